@@ -1,0 +1,8 @@
+"""drake_dcm: time-varying DCM model predictive control with footstep adjustment.
+
+The pure math lives in plain modules (`footsteps`, `omega`, `cop_reference`,
+`dcm_reverse`, `dcm_forward`, `reachability`, `reference`, `mpc`); Drake
+LeafSystems that adapt them to the systems framework live in `drake_dcm.systems`.
+"""
+
+__version__ = "0.1.0"

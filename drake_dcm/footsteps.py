@@ -1,0 +1,312 @@
+"""Footsteps, footstep plans with timing, walk generators and the phase schedule.
+
+Frames and units: world frame, x forward, y left, z up; metres, radians, seconds.
+A footstep pose is the sole centre of that foot, with yaw about +z.
+
+Timing of a plan with n steps (section V of the paper: "total step duration"
+is single support plus the double support that follows it):
+
+    [initial DS] [SS_1 DS_1] [SS_2 DS_2] ... [SS_n DS_n]
+
+* initial DS: both feet down, the CoP moves from the initial CoP to the first
+  stance foot.
+* SS_i: the foot `steps[i].side` swings to `steps[i]`; the other foot stands.
+* DS_i: both feet down; the CoP moves onto the foot just placed, or for the
+  last step onto the midpoint of the final feet.
+"""
+
+from __future__ import annotations
+
+import dataclasses as dc
+import math
+
+import numpy as np
+
+from drake_dcm.validation import ConfigError, check_choice, check_finite, check_positive, check_range
+
+SIDES = ("left", "right")
+
+
+def other_side(side: str) -> str:
+    """The opposite foot."""
+    return "right" if side == "left" else "left"
+
+
+def side_sign(side: str) -> float:
+    """+1 for the left foot, -1 for the right (lateral direction from the body centre)."""
+    return 1.0 if side == "left" else -1.0
+
+
+def rot2(yaw: float) -> np.ndarray:
+    """2x2 rotation matrix about +z."""
+    c, s = math.cos(yaw), math.sin(yaw)
+    return np.array([[c, -s], [s, c]])
+
+
+def wrap_angle(a: float) -> float:
+    """Wrap an angle to (-pi, pi]."""
+    return math.atan2(math.sin(a), math.cos(a))
+
+
+@dc.dataclass
+class Footstep:
+    """A foot placement: which foot, sole centre position (m) and yaw (rad), world frame."""
+
+    side: str = "left"
+    x: float = 0.0
+    y: float = 0.0
+    z: float = 0.0
+    yaw: float = 0.0
+
+    def validate(self, name: str = "footstep") -> None:
+        check_choice(f"{name}.side", self.side, SIDES)
+        for field in ("x", "y", "z", "yaw"):
+            check_finite(f"{name}.{field}", getattr(self, field))
+
+    @property
+    def xy(self) -> np.ndarray:
+        return np.array([self.x, self.y])
+
+    @property
+    def position(self) -> np.ndarray:
+        return np.array([self.x, self.y, self.z])
+
+    def moved(self, x: float, y: float, yaw: float) -> Footstep:
+        """A copy at a new x, y, yaw (same side and height)."""
+        return dc.replace(self, x=float(x), y=float(y), yaw=float(yaw))
+
+
+@dc.dataclass
+class Phase:
+    """One interval of the contact schedule.
+
+    `kind` is "double" or "single". In single support `swing_side` swings to
+    `steps[step_index]`. In double support `step_index` is the step just placed,
+    or -1 for the initial weight shift.
+    """
+
+    kind: str
+    t_start: float
+    t_end: float
+    step_index: int
+    stance_side: str | None
+    swing_side: str | None
+
+    @property
+    def duration(self) -> float:
+        return self.t_end - self.t_start
+
+
+@dc.dataclass
+class FootstepPlan:
+    """Initial feet, the steps to take, and per-step timing (s).
+
+    `step_durations[i]` is single plus double support of step i and
+    `double_support_durations[i]` the double support that follows its
+    touchdown (section V). Steps alternate feet.
+    """
+
+    initial_left: Footstep = dc.field(default_factory=lambda: Footstep("left", 0.0, 0.125))
+    initial_right: Footstep = dc.field(default_factory=lambda: Footstep("right", 0.0, -0.125))
+    steps: list[Footstep] = dc.field(default_factory=list)
+    step_durations: list[float] = dc.field(default_factory=list)
+    double_support_durations: list[float] = dc.field(default_factory=list)
+    initial_double_support_duration: float = 1.0
+
+    def validate(self, name: str = "plan") -> None:
+        self.initial_left.validate(f"{name}.initial_left")
+        self.initial_right.validate(f"{name}.initial_right")
+        if self.initial_left.side != "left":
+            raise ConfigError(f"{name}.initial_left.side = {self.initial_left.side!r}: must be 'left'")
+        if self.initial_right.side != "right":
+            raise ConfigError(
+                f"{name}.initial_right.side = {self.initial_right.side!r}: must be 'right'"
+            )
+        n = len(self.steps)
+        for field in ("step_durations", "double_support_durations"):
+            if len(getattr(self, field)) != n:
+                raise ConfigError(
+                    f"{name}.{field} has {len(getattr(self, field))} entries: must have one per "
+                    f"step ({n})"
+                )
+        check_positive(f"{name}.initial_double_support_duration",
+                       self.initial_double_support_duration, "s")
+        for i, step in enumerate(self.steps):
+            step.validate(f"{name}.steps[{i}]")
+            if i > 0 and step.side == self.steps[i - 1].side:
+                raise ConfigError(
+                    f"{name}.steps[{i}].side = {step.side!r}: steps must alternate feet "
+                    f"(steps[{i - 1}] is also {step.side!r})"
+                )
+            total = check_positive(f"{name}.step_durations[{i}]", self.step_durations[i], "s")
+            check_range(f"{name}.double_support_durations[{i}]", self.double_support_durations[i],
+                        0.0, total, lo_open=True, hi_open=True, unit="s")
+
+    # -- geometry -------------------------------------------------------------
+
+    @property
+    def num_steps(self) -> int:
+        return len(self.steps)
+
+    def initial_foot(self, side: str) -> Footstep:
+        return self.initial_left if side == "left" else self.initial_right
+
+    def foot_before_step(self, i: int, side: str) -> Footstep:
+        """Where foot `side` stands just before step i lifts off (i may equal num_steps)."""
+        for j in range(min(i, self.num_steps) - 1, -1, -1):
+            if self.steps[j].side == side:
+                return self.steps[j]
+        return self.initial_foot(side)
+
+    def stance_foot(self, i: int) -> Footstep:
+        """The foot that stands while step i swings."""
+        return self.foot_before_step(i, other_side(self.steps[i].side))
+
+    def final_feet(self) -> tuple[Footstep, Footstep]:
+        """(left, right) after the last step."""
+        n = self.num_steps
+        return self.foot_before_step(n, "left"), self.foot_before_step(n, "right")
+
+    def with_steps(self, steps: list[Footstep]) -> FootstepPlan:
+        """A copy with the same timing and new step poses."""
+        if len(steps) != self.num_steps:
+            raise ConfigError(f"with_steps: got {len(steps)} steps, plan has {self.num_steps}")
+        return dc.replace(self, steps=list(steps))
+
+    # -- timing ---------------------------------------------------------------
+
+    def single_support_duration(self, i: int) -> float:
+        return self.step_durations[i] - self.double_support_durations[i]
+
+    def liftoff_time(self, i: int) -> float:
+        """Start of step i's single support (s)."""
+        return self.initial_double_support_duration + float(np.sum(self.step_durations[:i]))
+
+    def touchdown_time(self, i: int) -> float:
+        """End of step i's single support (s)."""
+        return self.liftoff_time(i) + self.single_support_duration(i)
+
+    def end_of_double_support(self, i: int) -> float:
+        """End of the double support after step i (s)."""
+        return self.liftoff_time(i) + self.step_durations[i]
+
+    @property
+    def duration(self) -> float:
+        """Time at which the last double support ends (s)."""
+        return self.initial_double_support_duration + float(np.sum(self.step_durations))
+
+    def phases(self) -> list[Phase]:
+        """The contact schedule as a list of phases covering [0, duration]."""
+        first_stance = other_side(self.steps[0].side) if self.steps else None
+        out = [Phase("double", 0.0, self.initial_double_support_duration, -1, first_stance, None)]
+        for i, step in enumerate(self.steps):
+            t0, t1, t2 = self.liftoff_time(i), self.touchdown_time(i), self.end_of_double_support(i)
+            out.append(Phase("single", t0, t1, i, other_side(step.side), step.side))
+            next_stance = other_side(self.steps[i + 1].side) if i + 1 < self.num_steps else None
+            out.append(Phase("double", t1, t2, i, next_stance, None))
+        return out
+
+    def phase_at(self, t: float) -> Phase:
+        """The phase containing time t; before 0 the first, after the end the last."""
+        phases = self.phases()
+        for phase in phases:
+            if t < phase.t_end:
+                return phase
+        return phases[-1]
+
+
+# -- generators -------------------------------------------------------------------
+
+
+@dc.dataclass
+class WalkConfig:
+    """A straight or turning walk from standing.
+
+    The walk's midline advances `step_length` (m) per step along a heading that
+    turns uniformly to `total_yaw` (rad); feet sit `step_width`/2 either side.
+    The last of the `num_steps` steps closes: it lands beside the other foot.
+    """
+
+    num_steps: int = 6
+    step_length: float = 0.2
+    step_width: float = 0.25
+    total_yaw: float = 0.0
+    step_duration: float = 1.5
+    double_support_duration: float = 0.45
+    initial_double_support_duration: float = 1.0
+    first_side: str = "left"
+    start_x: float = 0.0
+    start_y: float = 0.0
+    start_yaw: float = 0.0
+    ground_z: float = 0.0
+
+    def validate(self, name: str = "walk") -> None:
+        if int(self.num_steps) != self.num_steps or not 1 <= self.num_steps <= 200:
+            raise ConfigError(f"{name}.num_steps = {self.num_steps}: must be an integer in [1, 200]")
+        check_range(f"{name}.step_length", self.step_length, -1.0, 1.0, unit="m")
+        check_range(f"{name}.step_width", self.step_width, 0.0, 1.0, lo_open=True, unit="m")
+        check_range(f"{name}.total_yaw", self.total_yaw, -2 * math.pi, 2 * math.pi, unit="rad")
+        total = check_positive(f"{name}.step_duration", self.step_duration, "s")
+        check_range(f"{name}.double_support_duration", self.double_support_duration, 0.0, total,
+                    lo_open=True, hi_open=True, unit="s")
+        check_positive(f"{name}.initial_double_support_duration",
+                       self.initial_double_support_duration, "s")
+        check_choice(f"{name}.first_side", self.first_side, SIDES)
+        for field in ("start_x", "start_y", "start_yaw", "ground_z"):
+            check_finite(f"{name}.{field}", getattr(self, field))
+
+
+def generate_walk(config: WalkConfig) -> FootstepPlan:
+    """Footstep plan for a straight (total_yaw = 0) or turning walk."""
+    config.validate()
+    n = int(config.num_steps)
+    half_width = 0.5 * config.step_width
+
+    def foot(side: str, mid: np.ndarray, heading: float) -> Footstep:
+        lateral = side_sign(side) * half_width * np.array([-math.sin(heading), math.cos(heading)])
+        p = mid + lateral
+        return Footstep(side, float(p[0]), float(p[1]), config.ground_z, heading)
+
+    mid = np.array([config.start_x, config.start_y])
+    heading = config.start_yaw
+    plan = FootstepPlan(
+        initial_left=foot("left", mid, heading),
+        initial_right=foot("right", mid, heading),
+        initial_double_support_duration=config.initial_double_support_duration,
+    )
+    side = config.first_side
+    advancing = max(n - 1, 1)  # the last step closes beside the other foot
+    for i in range(1, n + 1):
+        if i <= advancing:
+            new_heading = config.start_yaw + config.total_yaw * i / advancing
+            mean_heading = 0.5 * (heading + new_heading)
+            if n > 1:
+                mid = mid + config.step_length * np.array([math.cos(mean_heading),
+                                                           math.sin(mean_heading)])
+            heading = new_heading
+        plan.steps.append(foot(side, mid, heading))
+        plan.step_durations.append(config.step_duration)
+        plan.double_support_durations.append(config.double_support_duration)
+        side = other_side(side)
+    plan.validate()
+    return plan
+
+
+@dc.dataclass
+class PlanConfig:
+    """A footstep plan given either by a generator (`walk`) or explicitly (`footsteps`)."""
+
+    walk: WalkConfig | None = None
+    footsteps: FootstepPlan | None = None
+
+    def validate(self, name: str = "plan") -> None:
+        if (self.walk is None) == (self.footsteps is None):
+            raise ConfigError(f"{name}: give exactly one of 'walk' or 'footsteps'")
+        if self.walk is not None:
+            self.walk.validate(f"{name}.walk")
+        else:
+            self.footsteps.validate(f"{name}.footsteps")
+
+    def build(self) -> FootstepPlan:
+        self.validate()
+        return generate_walk(self.walk) if self.walk is not None else self.footsteps

@@ -1,0 +1,95 @@
+"""Input checks that raise errors naming the offending field and its allowed range."""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+from pathlib import Path
+from typing import TypeVar
+
+from pydrake.common.yaml import yaml_load_typed
+
+T = TypeVar("T")
+
+
+class ConfigError(ValueError):
+    """A configuration or input value outside its allowed range."""
+
+
+def check_finite(name: str, value: float) -> float:
+    """Return `value` as float, or raise if it is NaN or infinite."""
+    value = float(value)
+    if not math.isfinite(value):
+        raise ConfigError(f"{name} = {value}: must be a finite number")
+    return value
+
+
+def check_range(
+    name: str,
+    value: float,
+    lo: float = -math.inf,
+    hi: float = math.inf,
+    *,
+    lo_open: bool = False,
+    hi_open: bool = False,
+    unit: str = "",
+) -> float:
+    """Return `value` as float if it lies in the interval, else raise naming the interval.
+
+    The interval is [lo, hi], with either end open when `lo_open`/`hi_open`.
+    Infinite ends are always open. NaN is always rejected.
+    """
+    value = float(value)
+    lo_open = lo_open or math.isinf(lo)
+    hi_open = hi_open or math.isinf(hi)
+    below = value <= lo if lo_open else value < lo
+    above = value >= hi if hi_open else value > hi
+    if math.isnan(value) or below or above:
+        left = "(" if lo_open else "["
+        right = ")" if hi_open else "]"
+        suffix = f" {unit}" if unit else ""
+        raise ConfigError(
+            f"{name} = {value}{suffix}: must be in {left}{_fmt(lo)}, {_fmt(hi)}{right}{suffix}"
+        )
+    return value
+
+
+def check_positive(name: str, value: float, unit: str = "") -> float:
+    """Return `value` if it is finite and > 0."""
+    return check_range(name, value, 0.0, math.inf, lo_open=True, unit=unit)
+
+
+def check_choice(name: str, value: str, choices: Sequence[str]) -> str:
+    """Return `value` if it is one of `choices`."""
+    if value not in choices:
+        raise ConfigError(f"{name} = {value!r}: must be one of {list(choices)}")
+    return value
+
+
+def _fmt(x: float) -> str:
+    if math.isinf(x):
+        return "inf" if x > 0 else "-inf"
+    return f"{x:g}"
+
+
+def load_yaml(schema: type[T], path: str | Path | None = None, *, text: str | None = None) -> T:
+    """Load a dataclass config with `yaml_load_typed`, then run its `validate()`.
+
+    Unknown keys, wrong types and out-of-range values raise `ConfigError` that
+    names the file and the field.
+    """
+    if (path is None) == (text is None):
+        raise ValueError("load_yaml needs exactly one of path or text")
+    where = str(path) if path is not None else "<text>"
+    data = Path(path).read_text() if path is not None else text
+    try:
+        config = yaml_load_typed(schema=schema, data=data)
+    except (RuntimeError, ValueError, TypeError) as err:
+        raise ConfigError(f"{where}: {err}") from err
+    validate = getattr(config, "validate", None)
+    if validate is not None:
+        try:
+            validate()
+        except ConfigError as err:
+            raise ConfigError(f"{where}: {err}") from err
+    return config
