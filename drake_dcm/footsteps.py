@@ -22,7 +22,13 @@ import math
 
 import numpy as np
 
-from drake_dcm.validation import ConfigError, check_choice, check_finite, check_positive, check_range
+from drake_dcm.validation import (
+    ConfigError,
+    check_choice,
+    check_finite,
+    check_positive,
+    check_range,
+)
 
 SIDES = ("left", "right")
 
@@ -117,7 +123,9 @@ class FootstepPlan:
         self.initial_left.validate(f"{name}.initial_left")
         self.initial_right.validate(f"{name}.initial_right")
         if self.initial_left.side != "left":
-            raise ConfigError(f"{name}.initial_left.side = {self.initial_left.side!r}: must be 'left'")
+            raise ConfigError(
+                f"{name}.initial_left.side = {self.initial_left.side!r}: must be 'left'"
+            )
         if self.initial_right.side != "right":
             raise ConfigError(
                 f"{name}.initial_right.side = {self.initial_right.side!r}: must be 'right'"
@@ -242,7 +250,9 @@ class WalkConfig:
 
     def validate(self, name: str = "walk") -> None:
         if int(self.num_steps) != self.num_steps or not 1 <= self.num_steps <= 200:
-            raise ConfigError(f"{name}.num_steps = {self.num_steps}: must be an integer in [1, 200]")
+            raise ConfigError(
+                f"{name}.num_steps = {self.num_steps}: must be an integer in [1, 200]"
+            )
         check_range(f"{name}.step_length", self.step_length, -1.0, 1.0, unit="m")
         check_range(f"{name}.step_width", self.step_width, 0.0, 1.0, lo_open=True, unit="m")
         check_range(f"{name}.total_yaw", self.total_yaw, -2 * math.pi, 2 * math.pi, unit="rad")

@@ -2,7 +2,9 @@
 
 from __future__ import annotations
 
+import dataclasses as dc
 import math
+import typing
 from collections.abc import Sequence
 from pathlib import Path
 from typing import TypeVar
@@ -72,6 +74,25 @@ def _fmt(x: float) -> str:
     return f"{x:g}"
 
 
+def _resolve_field_types(schema: object, seen: set | None = None) -> None:
+    """Replace string annotations (from `from __future__ import annotations`) with types.
+
+    `yaml_load_typed` reads `dataclasses.fields(schema)[i].type`, which is a
+    string under postponed evaluation; resolve them once, recursively.
+    """
+    seen = set() if seen is None else seen
+    if schema in seen:
+        return
+    if dc.is_dataclass(schema) and isinstance(schema, type):
+        seen.add(schema)
+        hints = typing.get_type_hints(schema)
+        for field in dc.fields(schema):
+            field.type = hints[field.name]
+            _resolve_field_types(field.type, seen)
+    for arg in typing.get_args(schema):
+        _resolve_field_types(arg, seen)
+
+
 def load_yaml(schema: type[T], path: str | Path | None = None, *, text: str | None = None) -> T:
     """Load a dataclass config with `yaml_load_typed`, then run its `validate()`.
 
@@ -82,6 +103,7 @@ def load_yaml(schema: type[T], path: str | Path | None = None, *, text: str | No
         raise ValueError("load_yaml needs exactly one of path or text")
     where = str(path) if path is not None else "<text>"
     data = Path(path).read_text() if path is not None else text
+    _resolve_field_types(schema)
     try:
         config = yaml_load_typed(schema=schema, data=data)
     except (RuntimeError, ValueError, TypeError) as err:

@@ -1,0 +1,198 @@
+"""CoP/VRP reference from footsteps as linear operators (paper eq. 19, note section 5).
+
+The reference CoP holds at the stance foot (plus an inward offset) during single
+support and moves along a minimum-jerk segment during double support. Every
+segment s has end conditions (p0, p0dot, pf, pfdot); stacking them gives a
+vector E of length 4S per axis, affine in the footstep coordinates f:
+
+    E = P_s + F_e f                       (end conditions from the steps)
+    v_y,s = M E = M (P_s + F_e f)         (eq. 19: samples of the reference)
+
+`f` holds one axis of every foot in the plan: [initial_left, initial_right,
+steps[0], ..., steps[n-1]]. `F_e` is the same for x, y and z; `P_s` has one
+column per axis (the inward offsets in x and y, nothing in z). The offset is
+expressed in the frame of each foot's *nominal* yaw, so the reference stays
+affine in the step positions when the MPC changes a yaw (note section 5).
+In x-y the VRP equals the CoP (zero angular momentum); z is the CoP height.
+"""
+
+from __future__ import annotations
+
+import dataclasses as dc
+
+import numpy as np
+
+from drake_dcm.footsteps import FootstepPlan, rot2, side_sign
+from drake_dcm.validation import ConfigError, check_range
+
+
+def min_jerk_basis(s: np.ndarray, duration: float | np.ndarray, derivative: int = 0) -> np.ndarray:
+    """Quintic Hermite basis with zero end accelerations, shape (len(s), 4).
+
+    Columns multiply (p0, p0dot, pf, pfdot); `s` in [0, 1] is normalised time
+    over a segment of `duration` seconds (a scalar, or one per entry of `s`).
+    `derivative` (0, 1, 2) differentiates with respect to time.
+    """
+    s = np.asarray(s, dtype=float)
+    T = np.asarray(duration, dtype=float)
+    if derivative == 0:
+        h0 = 1 - 10 * s**3 + 15 * s**4 - 6 * s**5
+        h1 = s - 6 * s**3 + 8 * s**4 - 3 * s**5
+        h2 = 10 * s**3 - 15 * s**4 + 6 * s**5
+        h3 = -4 * s**3 + 7 * s**4 - 3 * s**5
+        return np.stack([h0, T * h1, h2, T * h3], axis=-1)
+    if derivative == 1:
+        d0 = (-30 * s**2 + 60 * s**3 - 30 * s**4) / T
+        d1 = 1 - 18 * s**2 + 32 * s**3 - 15 * s**4
+        d3 = -12 * s**2 + 28 * s**3 - 15 * s**4
+        return np.stack([d0, d1, -d0, d3], axis=-1)
+    if derivative == 2:
+        a0 = (-60 * s + 180 * s**2 - 120 * s**3) / T**2
+        a1 = (-36 * s + 96 * s**2 - 60 * s**3) / T
+        a3 = (-24 * s + 84 * s**2 - 60 * s**3) / T
+        return np.stack([a0, a1, -a0, a3], axis=-1)
+    raise ValueError(f"derivative = {derivative}: must be 0, 1 or 2")
+
+
+@dc.dataclass
+class CopReferenceConfig:
+    """Shape of the reference CoP: inward offset (m) toward the other foot (section V: 2 cm)."""
+
+    cop_inward_offset: float = 0.02
+    cop_forward_offset: float = 0.0
+
+    def validate(self, name: str = "cop") -> None:
+        check_range(f"{name}.cop_inward_offset", self.cop_inward_offset, -0.1, 0.1, unit="m")
+        check_range(f"{name}.cop_forward_offset", self.cop_forward_offset, -0.1, 0.1, unit="m")
+
+
+@dc.dataclass(frozen=True)
+class CopReference:
+    """Minimum-jerk CoP segments of a plan as the operators of eq. 19.
+
+    Attributes:
+        t_start, t_end: segment times (s), shape (S,), contiguous.
+        F_e: (4S, F) map from foot coordinates (one axis) to end conditions.
+        P_s: (4S, 3) constant end conditions per axis (x, y, z).
+        feet: (F, 3) nominal foot positions [initial_left, initial_right, steps...].
+    """
+
+    t_start: np.ndarray
+    t_end: np.ndarray
+    F_e: np.ndarray
+    P_s: np.ndarray
+    feet: np.ndarray
+
+    @property
+    def num_segments(self) -> int:
+        return len(self.t_start)
+
+    @property
+    def duration(self) -> float:
+        return float(self.t_end[-1])
+
+    def segment_index(self, t: np.ndarray) -> np.ndarray:
+        """Index of the segment containing each t; times outside clamp to the ends."""
+        idx = np.searchsorted(self.t_end, np.asarray(t, dtype=float), side="right")
+        return np.clip(idx, 0, self.num_segments - 1)
+
+    def M(self, t: np.ndarray, derivative: int = 0) -> np.ndarray:
+        """Sampling operator M of eq. 19, shape (len(t), 4S).
+
+        Times after the last segment hold its end value (zero derivatives).
+        """
+        t = np.atleast_1d(np.asarray(t, dtype=float))
+        seg = self.segment_index(t)
+        T = (self.t_end - self.t_start)[seg]
+        s = np.clip((t - self.t_start[seg]) / T, 0.0, 1.0)
+        basis = min_jerk_basis(s, T, derivative)
+        if derivative > 0:
+            basis[t > self.t_end[-1]] = 0.0
+        out = np.zeros((len(t), 4 * self.num_segments))
+        rows = np.arange(len(t))[:, None]
+        out[rows, 4 * seg[:, None] + np.arange(4)] = basis
+        return out
+
+    def end_conditions(self, feet: np.ndarray | None = None) -> np.ndarray:
+        """E = P_s + F_e f for all three axes, shape (4S, 3); defaults to the nominal feet."""
+        feet = self.feet if feet is None else np.asarray(feet, dtype=float)
+        return self.P_s + self.F_e @ feet
+
+    def sample(
+        self, t: np.ndarray, derivative: int = 0, feet: np.ndarray | None = None
+    ) -> np.ndarray:
+        """Reference CoP (or its derivatives) at times t, shape (len(t), 3), world frame."""
+        return self.M(t, derivative) @ self.end_conditions(feet)
+
+
+def foot_index(step_index: int) -> int:
+    """Column of `F_e` for steps[step_index] (columns 0 and 1 are the initial feet)."""
+    return 2 + step_index
+
+
+def build_cop_reference(
+    plan: FootstepPlan, config: CopReferenceConfig | None = None
+) -> CopReference:
+    """CoP segments and the operators F_e, P_s of eq. 19 for a whole plan."""
+    config = config or CopReferenceConfig()
+    config.validate()
+    plan.validate()
+    if plan.num_steps == 0:
+        raise ConfigError("plan.steps is empty: a reference needs at least one step")
+    all_feet = [plan.initial_left, plan.initial_right, *plan.steps]
+    F = len(all_feet)
+    feet = np.array([f.position for f in all_feet])
+
+    def foot_col(step: int, side: str) -> int:
+        """Column of the foot `side` stands on just before step `step`."""
+        for j in range(min(step, plan.num_steps) - 1, -1, -1):
+            if plan.steps[j].side == side:
+                return foot_index(j)
+        return 0 if side == "left" else 1
+
+    def stance_anchor(col: int) -> tuple[np.ndarray, np.ndarray]:
+        w = np.zeros(F)
+        w[col] = 1.0
+        foot = all_feet[col]
+        offset = rot2(foot.yaw) @ np.array(
+            [config.cop_forward_offset, -side_sign(foot.side) * config.cop_inward_offset]
+        )
+        return w, np.array([offset[0], offset[1], 0.0])
+
+    def midpoint_anchor(left_col: int, right_col: int) -> tuple[np.ndarray, np.ndarray]:
+        w = np.zeros(F)
+        w[left_col] += 0.5
+        w[right_col] += 0.5
+        return w, np.zeros(3)
+
+    anchors = [midpoint_anchor(0, 1)]
+    t_start, t_end, ends = [], [], []  # ends: (from anchor, to anchor) per segment
+
+    def add(t0: float, t1: float, a: int, b: int) -> None:
+        t_start.append(t0)
+        t_end.append(t1)
+        ends.append((a, b))
+
+    for i, step in enumerate(plan.steps):
+        stance_side = "right" if step.side == "left" else "left"
+        anchors.append(stance_anchor(foot_col(i, stance_side)))
+        prev, cur = len(anchors) - 2, len(anchors) - 1
+        t_lift = plan.liftoff_time(i)
+        # Transfer onto the stance foot: the initial DS, or the DS after step i-1.
+        add(t_lift - (plan.initial_double_support_duration if i == 0
+                      else plan.double_support_durations[i - 1]), t_lift, prev, cur)
+        add(t_lift, plan.touchdown_time(i), cur, cur)  # hold during single support
+    n = plan.num_steps
+    anchors.append(midpoint_anchor(foot_col(n, "left"), foot_col(n, "right")))
+    add(plan.touchdown_time(n - 1), plan.duration, len(anchors) - 2, len(anchors) - 1)
+
+    S = len(t_start)
+    F_e = np.zeros((4 * S, F))
+    P_s = np.zeros((4 * S, 3))
+    for s, (a, b) in enumerate(ends):
+        F_e[4 * s] = anchors[a][0]
+        P_s[4 * s] = anchors[a][1]
+        F_e[4 * s + 2] = anchors[b][0]
+        P_s[4 * s + 2] = anchors[b][1]
+        # rows 4s+1 and 4s+3 (end velocities) stay zero: the CoP rests at anchors
+    return CopReference(np.array(t_start), np.array(t_end), F_e, P_s, feet)

@@ -1,0 +1,101 @@
+"""The reference plan: omega(t), VRP and DCM for a footstep plan, by reverse-time integration.
+
+Pipeline (paper section III.A): CoP segments from the footsteps (eq. 19) ->
+CoM height plan -> omega(t) (reverse-time Riccati) -> VRP = CoP + [0, 0,
+g/(omega² - omegadot)] (eq. 4) -> DCM by reverse-time Heun (eqs. 7, 10, 11),
+starting at rest at the final VRP. World frame, SI units.
+"""
+
+from __future__ import annotations
+
+import dataclasses as dc
+import math
+
+import numpy as np
+
+from drake_dcm.cop_reference import CopReference, CopReferenceConfig, build_cop_reference
+from drake_dcm.dcm_reverse import reverse_dcm_trajectory
+from drake_dcm.footsteps import FootstepPlan
+from drake_dcm.interpolation import hermite_interpolate
+from drake_dcm.omega import ComHeightPlan, OmegaTrajectory, plan_omega
+from drake_dcm.validation import check_range
+
+
+@dc.dataclass
+class ReferenceConfig:
+    """CoM height (m above the CoP), CoP offsets, and the sample periods (s)."""
+
+    com_height: float = 0.925
+    cop: CopReferenceConfig = dc.field(default_factory=CopReferenceConfig)
+    dt: float = 0.01
+    omega_dt: float = 0.005
+
+    def validate(self, name: str = "reference") -> None:
+        check_range(f"{name}.com_height", self.com_height, 0.0, 3.0, lo_open=True, unit="m")
+        self.cop.validate(f"{name}.cop")
+        check_range(f"{name}.dt", self.dt, 0.0, 0.1, lo_open=True, unit="s")
+        check_range(f"{name}.omega_dt", self.omega_dt, 0.0, 0.1, lo_open=True, unit="s")
+
+
+@dc.dataclass(frozen=True)
+class ReferenceSample:
+    """Reference at one instant: DCM (m), its rate (m/s), VRP (m), omega (rad/s), omegadot."""
+
+    dcm: np.ndarray
+    dcm_dot: np.ndarray
+    vrp: np.ndarray
+    omega: float
+    omega_dot: float
+
+    @property
+    def b(self) -> float:
+        return self.omega - self.omega_dot / self.omega
+
+
+@dc.dataclass(frozen=True)
+class DcmReference:
+    """A sampled 3-D DCM/VRP reference with omega(t); `sample(t)` interpolates.
+
+    The DCM is interpolated with cubic Hermite splines through (dcm, dcm_dot),
+    which is exact for the piecewise-quadratic DCM of the MPC; the VRP
+    linearly. Outside [t[0], t[-1]] the end values are held at rest.
+    """
+
+    t: np.ndarray
+    dcm: np.ndarray
+    dcm_dot: np.ndarray
+    vrp: np.ndarray
+    omega: OmegaTrajectory
+
+    def sample(self, t: float) -> ReferenceSample:
+        dcm, dcm_dot = hermite_interpolate(self.t, self.dcm, self.dcm_dot, t)
+        vrp = np.array([np.interp(t, self.t, self.vrp[:, i]) for i in range(3)])
+        w = self.omega.sample(t)
+        return ReferenceSample(dcm[0], dcm_dot[0], vrp, float(w.omega[0]), float(w.omega_dot[0]))
+
+
+@dc.dataclass(frozen=True)
+class PlanReference:
+    """Everything planned for a footstep plan: CoP operators, omega, and the DCM reference."""
+
+    plan: FootstepPlan
+    cop: CopReference
+    omega: OmegaTrajectory
+    dcm: DcmReference
+
+
+def plan_reference(plan: FootstepPlan, config: ReferenceConfig | None = None) -> PlanReference:
+    """Plan omega(t), the VRP and the DCM for `plan` (reverse time from the final rest state)."""
+    config = config or ReferenceConfig()
+    config.validate()
+    cop = build_cop_reference(plan, config.cop)
+    omega = plan_omega(ComHeightPlan(cop, config.com_height), dt=config.omega_dt)
+    n = max(1, math.ceil(cop.duration / config.dt - 1e-9))
+    t = np.arange(n + 1) * config.dt
+    w = omega.sample(t)
+    vrp = cop.sample(t)
+    vrp[:, 2] += w.vrp_height
+    b = w.b
+    dcm = reverse_dcm_trajectory(b, vrp, vrp[-1], config.dt)
+    dcm_dot = b[:, None] * (dcm - vrp)  # eq. 3
+    return PlanReference(plan, cop, omega, DcmReference(t, dcm, dcm_dot, vrp, omega))

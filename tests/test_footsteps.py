@@ -1,0 +1,55 @@
+import itertools
+import math
+
+import numpy as np
+import pytest
+
+from drake_dcm.footsteps import FootstepPlan, PlanConfig, WalkConfig, generate_walk
+from drake_dcm.validation import ConfigError
+
+
+def test_straight_walk_geometry_and_timing():
+    plan = generate_walk(WalkConfig(num_steps=6, step_length=0.2, step_width=0.25,
+                                    step_duration=1.5, double_support_duration=0.45))
+    xs = [s.x for s in plan.steps]
+    assert xs == pytest.approx([0.2, 0.4, 0.6, 0.8, 1.0, 1.0])
+    assert [s.side for s in plan.steps] == ["left", "right"] * 3
+    assert all(abs(abs(s.y) - 0.125) < 1e-12 for s in plan.steps)
+    assert plan.duration == pytest.approx(1.0 + 6 * 1.5)
+    assert plan.touchdown_time(0) == pytest.approx(1.0 + 1.05)
+    phases = plan.phases()
+    assert phases[0].t_start == 0.0 and phases[-1].t_end == pytest.approx(plan.duration)
+    for a, b in itertools.pairwise(phases):
+        assert a.t_end == pytest.approx(b.t_start)
+        assert a.kind != b.kind
+    assert plan.phase_at(2.0).kind == "single" and plan.phase_at(2.0).swing_side == "left"
+    assert plan.phase_at(2.2).kind == "double"
+
+
+def test_turning_walk_reaches_total_yaw_and_keeps_width():
+    plan = generate_walk(WalkConfig(num_steps=6, step_length=0.3, total_yaw=0.9))
+    assert plan.steps[-1].yaw == pytest.approx(0.9)
+    assert plan.steps[-2].yaw == pytest.approx(0.9)
+    left, right = plan.final_feet()
+    # the closing step lands beside the other foot, step_width apart, across the heading
+    d = left.xy - right.xy
+    assert np.linalg.norm(d) == pytest.approx(0.25)
+    assert d @ np.array([math.cos(0.9), math.sin(0.9)]) == pytest.approx(0.0, abs=1e-12)
+
+
+def test_plan_config_needs_exactly_one_source():
+    with pytest.raises(ConfigError, match="exactly one"):
+        PlanConfig().validate()
+    with pytest.raises(ConfigError, match="exactly one"):
+        PlanConfig(walk=WalkConfig(), footsteps=FootstepPlan()).validate()
+
+
+def test_alternation_and_list_lengths_are_checked():
+    plan = generate_walk(WalkConfig(num_steps=3))
+    plan.steps[1].side = "left"
+    with pytest.raises(ConfigError, match=r"steps\[1\].side.*alternate"):
+        plan.validate()
+    plan = generate_walk(WalkConfig(num_steps=3))
+    plan.step_durations.pop()
+    with pytest.raises(ConfigError, match="step_durations has 2 entries"):
+        plan.validate()
