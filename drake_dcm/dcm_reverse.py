@@ -76,3 +76,22 @@ def reverse_dcm_trajectory(
     for k in range(len(a), 0, -1):
         xi[k - 1] = a[k - 1] * xi[k] + beta[k - 1] * vrp[k] + gamma[k - 1] * vrp[k - 1]
     return xi
+
+
+def reverse_dcm_initial_value(
+    b: np.ndarray, vrp: np.ndarray, xi_f: np.ndarray, dt: float
+) -> np.ndarray:
+    """xi_0 of the same recursion, vectorised (row 0 of eq. 11) without the O(N) sweep.
+
+    xi_0 = (prod_k a_k) xi_N + sum_k (prod_{i<k} a_i) (beta_k y_k + gamma_k y_{k-1}).
+    """
+    a, beta, gamma = heun_coefficients(b, dt)
+    vrp = np.asarray(vrp, dtype=float)
+    if vrp.shape[0] != len(a) + 1:
+        raise ConfigError(f"vrp has {vrp.shape[0]} samples: must match b ({len(a) + 1})")
+    prefix = np.concatenate([[1.0], np.cumprod(a)[:-1]])
+    w_next, w_prev = prefix * beta, prefix * gamma
+    shape = (-1,) + (1,) * (vrp.ndim - 1)
+    return (np.prod(a) * np.asarray(xi_f, dtype=float)
+            + np.sum(w_next.reshape(shape) * vrp[1:], axis=0)
+            + np.sum(w_prev.reshape(shape) * vrp[:-1], axis=0))

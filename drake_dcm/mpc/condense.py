@@ -1,0 +1,151 @@
+"""Exact elimination of the DCM accelerations from the MPC cost (eq. 20).
+
+The DCM accelerations carry no constraints, so for fixed steps they solve a
+linear least-squares problem. Per axis a in (x, y), eq. 20 reads
+
+    1/2 || J u_a + K p_a + k_a ||²  +  1/2 T ||p_a - p̄_a||²      (+ 1/2 V ||θ - θ̄||²)
+
+with the rows of [J | K | k_a] (N samples, m decision steps):
+
+    sqrt(F)     (xi_N - xi_f)                 final DCM position   (eq. 8, S_f)
+    sqrt(F)/b_N (xidot_N - xidot_f)           final DCM velocity   (eq. 8, S_f)
+    sqrt(R)     u                             DCM accelerations
+    sqrt(Q)     (y - M (P_fixed + F_dec p))   VRP of eq. 9 vs eq. 19
+    sqrt(D)     xidot                         DCM velocity damping
+
+One Householder QR of the augmented matrix [J | K | k_x | k_y] gives, without
+ever forming the normal equations (whose condition number reaches 1e10 with
+F = 1e7), the Schur complement in the steps: with R_aug = [[R1, Z, z],
+[0, R22, r], [0, 0, rho]], the minimum over u_a is 1/2 ||R22 p_a + r_a||² + c_a,
+and u_a = -R1^{-1} (Z p_a + z_a).
+"""
+
+from __future__ import annotations
+
+import dataclasses as dc
+
+import numpy as np
+
+from drake_dcm.dcm_forward import ForwardOperators, forward_dcm_operators
+from drake_dcm.mpc.config import MpcWeights
+from drake_dcm.mpc.window import MpcWindow
+
+
+@dc.dataclass(frozen=True)
+class LeastSquaresBlocks:
+    """Rows of eq. 20 per axis: residual = J u_a + K p_a + k[:, a]."""
+
+    J: np.ndarray
+    K: np.ndarray
+    k: np.ndarray
+    ops: ForwardOperators
+
+
+def least_squares_blocks(window: MpcWindow, weights: MpcWeights) -> LeastSquaresBlocks:
+    """Assemble [J | K | k] of the module docstring from eqs. 8, 9 and 19."""
+    ops = forward_dcm_operators(window.b, window.dt)
+    N, m = window.num_samples, window.num_steps
+    sF, sR, sQ, sD = (np.sqrt(getattr(weights, w)) for w in ("F", "R", "Q", "D"))
+    bN = window.b[-1]
+    x0 = window.x0.T  # (2 state, 2 axes)
+    J = np.vstack([
+        sF * ops.Pu[-1:],
+        (sF / bN) * ops.Vu[-1:],
+        sR * np.eye(N),
+        sQ * ops.Yu,
+        sD * ops.Vu,
+    ])
+    K = np.vstack([np.zeros((N + 2, m)), -sQ * (window.M @ window.F_dec), np.zeros((N, m))])
+    k = np.vstack([
+        sF * (ops.P0[-1:] @ x0 - window.xi_f),
+        (sF / bN) * (ops.V0[-1:] @ x0 - window.xi_dot_f),
+        np.zeros((N, 2)),
+        sQ * (ops.Y0 @ x0 - window.M @ window.P_fixed),
+        sD * (ops.V0 @ x0),
+    ])
+    return LeastSquaresBlocks(J, K, k, ops)
+
+
+@dc.dataclass(frozen=True)
+class CondensedCost:
+    """Eq. 20 minimised over the DCM accelerations: a quadratic in the steps only.
+
+    Over v_f = [x_1, y_1, theta_1, ..., x_m, y_m, theta_m] the cost is
+    1/2 v_fᵀ H v_f + gᵀ v_f + c. `accelerations` recovers the eliminated u.
+    """
+
+    H: np.ndarray
+    g: np.ndarray
+    c: float
+    R1: np.ndarray
+    Z: np.ndarray
+    z: np.ndarray
+    blocks: LeastSquaresBlocks
+
+    def cost(self, v_f: np.ndarray) -> float:
+        v_f = np.asarray(v_f, dtype=float)
+        return float(0.5 * v_f @ self.H @ v_f + self.g @ v_f + self.c)
+
+    def accelerations(self, steps_xy: np.ndarray) -> np.ndarray:
+        """Optimal DCM accelerations (N, 2) in x and y for decision-step positions (m, 2)."""
+        p = np.asarray(steps_xy, dtype=float).reshape(-1, 2)
+        rhs = self.z + (self.Z @ p if p.size else 0.0)
+        return -np.linalg.solve(self.R1, rhs)
+
+
+def condense(window: MpcWindow, weights: MpcWeights) -> CondensedCost:
+    """Schur complement of eq. 20 in the steps, by QR (see the module docstring)."""
+    blocks = least_squares_blocks(window, weights)
+    N, m = window.num_samples, window.num_steps
+    R_aug = np.linalg.qr(np.hstack([blocks.J, blocks.K, blocks.k]), mode="r")
+    R1, Z, z = R_aug[:N, :N], R_aug[:N, N:N + m], R_aug[:N, N + m:]
+    R22, r = R_aug[N:N + m, N:N + m], R_aug[N:N + m, N + m:]
+    rho = R_aug[N + m:N + m + 2, N + m:]
+    H_axis = R22.T @ R22
+    g_axis = R22.T @ r  # (m, 2)
+    c = 0.5 * float(np.sum(r**2) + np.sum(np.triu(rho) ** 2))
+
+    T, V = weights.T, weights.V
+    H = np.zeros((3 * m, 3 * m))
+    g = np.zeros(3 * m)
+    for a in (0, 1):
+        idx = 3 * np.arange(m) + a
+        H[np.ix_(idx, idx)] = H_axis + T * np.eye(m)
+        g[idx] = g_axis[:, a] - T * window.nominal[:, a]
+    th = 3 * np.arange(m) + 2
+    H[th, th] = V
+    g[th] = -V * window.nominal[:, 2]
+    c += 0.5 * T * float(np.sum(window.nominal[:, :2] ** 2)) + 0.5 * V * float(
+        np.sum(window.nominal[:, 2] ** 2))
+    return CondensedCost(H, g, c, R1, Z, z, blocks)
+
+
+def full_cost_matrices(cost: CondensedCost, window: MpcWindow,
+                       weights: MpcWeights) -> tuple[np.ndarray, np.ndarray, float]:
+    """Eq. 20 uncondensed over [u_x (N), u_y (N), v_f (3m)]: (Hessian, gradient, constant).
+
+    This is the paper's form, ill-conditioned for large F; it is exposed for
+    inspection and for handing the whole program to another solver.
+    """
+    J, K, k = cost.blocks.J, cost.blocks.K, cost.blocks.k
+    N, m = window.num_samples, window.num_steps
+    n = 2 * N + 3 * m
+    Hf = np.zeros((n, n))
+    gf = np.zeros(n)
+    c = 0.0
+    for a in (0, 1):
+        u = slice(a * N, (a + 1) * N)
+        p = 2 * N + 3 * np.arange(m) + a
+        Hf[u, u] = J.T @ J
+        Hf[u, p] = J.T @ K
+        Hf[p, u] = K.T @ J
+        Hf[np.ix_(p, p)] = K.T @ K + weights.T * np.eye(m)
+        gf[u] = J.T @ k[:, a]
+        gf[p] = K.T @ k[:, a] - weights.T * window.nominal[:, a]
+        c += 0.5 * float(k[:, a] @ k[:, a])
+    th = 2 * N + 3 * np.arange(m) + 2
+    Hf[th, th] = weights.V
+    gf[th] = -weights.V * window.nominal[:, 2]
+    c += 0.5 * weights.T * float(np.sum(window.nominal[:, :2] ** 2)) + 0.5 * weights.V * float(
+        np.sum(window.nominal[:, 2] ** 2))
+    return Hf, gf, c

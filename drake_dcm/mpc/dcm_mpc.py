@@ -1,0 +1,123 @@
+"""One DCM-MPC update as plain math: window -> condensation -> mixed-integer solve -> trajectories.
+
+`DcmMpcSolver.solve` is what the `DcmMpc` LeafSystem, `drake-dcm plan` and
+`drake-dcm bench mpc` call. It never raises on a solver failure: the status
+says what happened and `ok` is False.
+"""
+
+from __future__ import annotations
+
+import dataclasses as dc
+import time
+
+import numpy as np
+
+from drake_dcm.cop_reference import CopReferenceConfig
+from drake_dcm.footsteps import FootstepPlan
+from drake_dcm.mpc.condense import CondensedCost, condense
+from drake_dcm.mpc.config import MpcConfig
+from drake_dcm.mpc.program import build_program, step_constraints
+from drake_dcm.mpc.solver import ExactSolver, SolveResult
+from drake_dcm.mpc.window import MpcWindow, build_window
+from drake_dcm.omega import OmegaTrajectory
+from drake_dcm.reachability import TwoCircleRegion
+
+
+@dc.dataclass(frozen=True)
+class MpcSolution:
+    """Result of one update (world frame, SI).
+
+    steps: (m, 3) adjusted [x, y, yaw] of `window.step_indices` (NaN if not ok).
+    t: (N+1,) times t0..t_N; dcm, dcm_dot: (N+1, 2) planned DCM and rate;
+    u: (N, 2) DCM accelerations; vrp: (N, 2) VRP of the planned DCM (eq. 9) at
+    t_1..t_N; vrp_steps: (N, 2) VRP from the adjusted steps (eq. 19).
+    solve_ms: condensation plus mixed-integer solve; window_ms: building the window.
+    """
+
+    status: str
+    window: MpcWindow
+    steps: np.ndarray
+    objective: float
+    gap: float
+    solve_ms: float
+    window_ms: float
+    nodes: int
+    t: np.ndarray
+    dcm: np.ndarray
+    dcm_dot: np.ndarray
+    u: np.ndarray
+    vrp: np.ndarray
+    vrp_steps: np.ndarray
+
+    @property
+    def ok(self) -> bool:
+        return self.status == "optimal"
+
+
+class DcmMpcSolver:
+    """Solves the DCM-MPC of `config` at any time along a plan."""
+
+    def __init__(self, config: MpcConfig | None = None,
+                 cop_config: CopReferenceConfig | None = None) -> None:
+        self.config = config or MpcConfig()
+        self.config.validate()
+        self.cop_config = cop_config or CopReferenceConfig()
+        self.weights = self.config.resolved_weights()
+        self.region = TwoCircleRegion.from_config(self.config.reachability)
+        self._exact = ExactSolver()
+
+    def window(self, nominal: FootstepPlan, current: FootstepPlan, t0: float, x0: np.ndarray,
+               omega: OmegaTrajectory) -> MpcWindow:
+        c = self.config
+        return build_window(nominal, current, t0, x0, omega, num_steps=c.num_steps, dt=c.dt,
+                            freeze_time=c.freeze_time, cop_config=self.cop_config)
+
+    def solve(self, nominal: FootstepPlan, current: FootstepPlan, t0: float, x0: np.ndarray,
+              omega: OmegaTrajectory) -> MpcSolution:
+        """The MPC at time t0 (s) from DCM state x0 (2, 2): rows x, y; columns pos., velocity."""
+        t_start = time.perf_counter()
+        window = self.window(nominal, current, t0, x0, omega)
+        return self.solve_window(window, window_ms=1e3 * (time.perf_counter() - t_start))
+
+    def solve_window(self, window: MpcWindow, window_ms: float = 0.0) -> MpcSolution:
+        c = self.config
+        t_start = time.perf_counter()
+        cost = condense(window, self.weights)
+        cons = step_constraints(window, self.region, c.yaw_range, c.num_segments)
+        if c.solver == "exact":
+            res = self._exact.solve(cost, cons, rel_gap=c.rel_gap, time_limit=c.time_limit)
+        else:
+            res = self._solve_with_backend(window, cost, cons)
+        solve_ms = 1e3 * (time.perf_counter() - t_start)
+        return self._trajectories(window, cost, res, solve_ms, window_ms)
+
+    def _solve_with_backend(self, window: MpcWindow, cost: CondensedCost, cons) -> SolveResult:
+        """The same condensed program through a reference solver (SCIP or Gurobi)."""
+        t_start = time.perf_counter()
+        mp = build_program(window, cost, cons, self.weights)
+        m = window.num_steps
+        idx = [mp.prog.FindDecisionVariableIndex(v) for v in mp.steps.reshape(-1)]
+        from drake_dcm.mpc import reference_solvers as rs
+
+        fn = rs.solve_with_scip if self.config.solver == "scip" else rs.solve_with_gurobi
+        out = fn(mp.prog, rel_gap=self.config.rel_gap, time_limit_s=self.config.time_limit)
+        status, obj, gap = out.status, out.objective, out.gap
+        steps = out.x[idx] if out.status == "optimal" else None
+        steps = steps.reshape(m, 3) if steps is not None else np.full((m, 3), np.nan)
+        return SolveResult(status, steps, obj, gap, 1e3 * (time.perf_counter() - t_start), 0)
+
+    @staticmethod
+    def _trajectories(window: MpcWindow, cost: CondensedCost, res: SolveResult,
+                      solve_ms: float, window_ms: float) -> MpcSolution:
+        ops = cost.blocks.ops
+        ok = res.status == "optimal"
+        steps_xy = res.steps[:, :2] if ok else window.nominal[:, :2]
+        u = cost.accelerations(steps_xy)
+        x0 = window.x0.T
+        dcm = np.vstack([x0[0], ops.P0 @ x0 + ops.Pu @ u])
+        dcm_dot = np.vstack([x0[1], ops.V0 @ x0 + ops.Vu @ u])
+        vrp = ops.Y0 @ x0 + ops.Yu @ u
+        t = np.concatenate([[window.t0], window.t])
+        return MpcSolution(res.status, window, res.steps, res.objective, res.gap, solve_ms,
+                           window_ms, res.nodes, t, dcm, dcm_dot, u, vrp,
+                           window.vrp_from_steps(steps_xy))
