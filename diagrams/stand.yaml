@@ -1,0 +1,11 @@
+# Stand still for 10 s on the nominal posture (issue 4): CoM xy drift must stay < 5 mm.
+# Run: drake-dcm simulate diagrams/stand.yaml --out out/stand
+name: stand
+plan:
+  walk: null  # the default plan is a walk
+  footsteps:
+    initial_double_support_duration: 10.0
+reference:
+  com_height: 0.925
+run:
+  duration: 10.0

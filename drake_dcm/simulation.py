@@ -1,0 +1,342 @@
+"""The closed-loop diagram: footstep/DCM reference -> tracker -> WBC -> humanoid plant.
+
+`build_diagram(scenario)` wires the systems in a `DiagramBuilder` and returns
+the diagram with handles to its parts; `run_scenario(scenario, out_dir)`
+simulates it and writes `log.npz`, `summary.json` and PNG figures
+(issue 4, section 6).
+
+The reference source is pluggable: a `PlanSourceFactory` adds systems that
+output an abstract `FootstepPlan` and an abstract `DcmReference` (here the
+fixed nominal plan; the MPC of issue 5 outputs the adjusted steps), and an
+optional `PushSourceFactory` adds a system whose output is connected to the
+plant's applied-spatial-force input.
+"""
+
+from __future__ import annotations
+
+import dataclasses as dc
+import json
+import math
+import sys
+import time
+from collections.abc import Callable
+from pathlib import Path
+
+import numpy as np
+from pydrake.math import RigidTransform, RotationMatrix
+from pydrake.systems.analysis import Simulator
+from pydrake.systems.framework import Diagram, DiagramBuilder, EventStatus, OutputPort
+from pydrake.systems.primitives import LogVectorOutput, VectorLogSink
+
+from drake_dcm.footsteps import FootstepPlan
+from drake_dcm.omega import GRAVITY, OmegaTrajectory
+from drake_dcm.reference import DcmReference, plan_reference
+from drake_dcm.robot import PlantConfig, RobotConfig, RobotModel, add_robot_plant, fall_reason
+from drake_dcm.robot.posture import nominal_posture
+from drake_dcm.scenario import Scenario
+from drake_dcm.systems.contact_sequencer import ContactSequencer
+from drake_dcm.systems.dcm_tracker import DcmTracker
+from drake_dcm.systems.estimator import StateEstimator
+from drake_dcm.systems.fixed_plan import FixedPlanSource
+from drake_dcm.systems.wbc import WholeBodyController
+from drake_dcm.tracker import TrackerConfig
+from drake_dcm.validation import ConfigError, check_range, load_yaml
+from drake_dcm.wbc.config import WbcConfig
+from drake_dcm.wbc.contact import ContactConfig
+
+FALL_CHECK_PERIOD = 0.01  # s between ground-contact checks; the pelvis height: every step
+
+
+@dc.dataclass
+class ControlConfig:
+    """Control rate (s) and the settings of the tracker, WBC and contact sequencer."""
+
+    period: float = 1e-3
+    tracker: TrackerConfig = dc.field(default_factory=TrackerConfig)
+    wbc: WbcConfig = dc.field(default_factory=WbcConfig)
+    contact: ContactConfig = dc.field(default_factory=ContactConfig)
+
+    def validate(self, name: str = "control") -> None:
+        check_range(f"{name}.period", self.period, 1e-4, 0.02, unit="s")
+        self.tracker.validate(f"{name}.tracker")
+        self.wbc.validate(f"{name}.wbc")
+        self.contact.validate(f"{name}.contact")
+
+
+@dc.dataclass
+class RunConfig:
+    """How long to simulate and log.
+
+    `duration` 0 means the plan's duration plus `settle_time`.
+    """
+
+    duration: float = 0.0
+    settle_time: float = 1.0
+    log_period: float = 0.01
+    stop_on_fall: bool = True
+    figures: bool = True
+
+    def validate(self, name: str = "run") -> None:
+        check_range(f"{name}.duration", self.duration, 0.0, 600.0, unit="s")
+        check_range(f"{name}.settle_time", self.settle_time, 0.0, 60.0, unit="s")
+        check_range(f"{name}.log_period", self.log_period, 1e-3, 1.0, unit="s")
+
+
+@dc.dataclass
+class SimulationScenario(Scenario):
+    """A scenario (plan, reference, reachability) plus the robot, plant, control and run."""
+
+    robot: RobotConfig = dc.field(default_factory=RobotConfig)
+    plant: PlantConfig = dc.field(default_factory=PlantConfig)
+    control: ControlConfig = dc.field(default_factory=ControlConfig)
+    run: RunConfig = dc.field(default_factory=RunConfig)
+
+    def validate(self) -> None:
+        super().validate()
+        self.robot.validate("robot")
+        self.plant.validate("plant")
+        self.control.validate("control")
+        self.run.validate("run")
+        if self.control.period < self.plant.time_step - 1e-12:
+            raise ConfigError(f"control.period = {self.control.period} s: must be >= "
+                              f"plant.time_step ({self.plant.time_step} s)")
+
+
+def load_simulation_scenario(path: str | Path) -> SimulationScenario:
+    """Load and validate a simulation scenario YAML file."""
+    return load_yaml(SimulationScenario, path)
+
+
+# -- references ---------------------------------------------------------------------------
+
+
+def standing_reference(plan: FootstepPlan, com_height: float, duration: float) -> DcmReference:
+    """Constant DCM/VRP above the midpoint of the initial feet (flat ground, constant omega)."""
+    mid = 0.5 * (plan.initial_left.position + plan.initial_right.position)
+    dcm = mid + np.array([0.0, 0.0, com_height])
+    vrp = np.tile(dcm, (2, 1))
+    t = np.array([0.0, duration])
+    return DcmReference(t, vrp.copy(), np.zeros((2, 3)), vrp,
+                        OmegaTrajectory.constant(math.sqrt(GRAVITY / com_height), duration))
+
+
+def nominal_reference(scenario: SimulationScenario, plan: FootstepPlan,
+                      duration: float) -> DcmReference:
+    """The plan's reverse-time DCM reference, or a standing one for a plan without steps."""
+    if not plan.steps:
+        return standing_reference(plan, scenario.reference.com_height, duration)
+    return plan_reference(plan, scenario.reference).dcm
+
+
+# -- diagram ------------------------------------------------------------------------------
+
+
+@dc.dataclass
+class PlanSourcePorts:
+    """Output ports of the reference source: abstract `FootstepPlan` and `DcmReference`."""
+
+    footstep_plan: OutputPort
+    dcm_reference: OutputPort
+
+
+PlanSourceFactory = Callable[[DiagramBuilder, "SimulationScenario", FootstepPlan, float],
+                             PlanSourcePorts]
+PushSourceFactory = Callable[[DiagramBuilder, RobotModel], OutputPort]
+
+
+def fixed_plan_source(builder: DiagramBuilder, scenario: SimulationScenario, plan: FootstepPlan,
+                      duration: float) -> PlanSourcePorts:
+    """The fixed-footstep source: the nominal plan and its reference, constant."""
+    source = builder.AddNamedSystem(
+        "fixed_plan", FixedPlanSource(plan, nominal_reference(scenario, plan, duration)))
+    return PlanSourcePorts(source.GetOutputPort("footstep_plan"),
+                           source.GetOutputPort("dcm_reference"))
+
+
+@dc.dataclass
+class DiagramHandles:
+    """The parts of a built diagram that a run needs."""
+
+    scenario: SimulationScenario
+    plan: FootstepPlan
+    duration: float
+    robot: RobotModel
+    plant: object
+    q0: np.ndarray
+    wbc: WholeBodyController
+    sequencer: ContactSequencer
+    loggers: dict[str, VectorLogSink]
+
+
+def simulation_duration(scenario: SimulationScenario, plan: FootstepPlan) -> float:
+    return scenario.run.duration or plan.duration + scenario.run.settle_time
+
+
+def build_diagram(scenario: SimulationScenario,
+                  plan_source: PlanSourceFactory = fixed_plan_source,
+                  push_source: PushSourceFactory | None = None) -> tuple[Diagram, DiagramHandles]:
+    """Wire the closed loop; the plant is driven only by the WBC's torques (and pushes)."""
+    scenario.validate()
+    plan = scenario.plan.build()
+    duration = simulation_duration(scenario, plan)
+    period = scenario.control.period
+    builder = DiagramBuilder()
+    robot_plant = add_robot_plant(builder, scenario.robot, scenario.plant)
+    robot, plant = robot_plant.robot, robot_plant.plant
+    q0 = initial_posture(robot, plan)
+    source = plan_source(builder, scenario, plan, duration)
+    estimator = builder.AddNamedSystem("estimator", StateEstimator(robot, period))
+    tracker = builder.AddNamedSystem("dcm_tracker", DcmTracker(scenario.control.tracker,
+                                                               robot.mass, period))
+    sequencer = builder.AddNamedSystem("contact_sequencer", ContactSequencer(
+        robot, scenario.control.contact, period))
+    wbc = builder.AddNamedSystem("wbc", WholeBodyController(robot, scenario.control.wbc, q0,
+                                                            period))
+    state = plant.get_state_output_port()
+    builder.Connect(state, estimator.GetInputPort("state"))
+    builder.Connect(source.dcm_reference, estimator.GetInputPort("dcm_reference"))
+    builder.Connect(estimator.GetOutputPort("com"), tracker.GetInputPort("com"))
+    builder.Connect(estimator.GetOutputPort("dcm"), tracker.GetInputPort("dcm"))
+    builder.Connect(source.dcm_reference, tracker.GetInputPort("dcm_reference"))
+    builder.Connect(source.footstep_plan, sequencer.GetInputPort("footstep_plan"))
+    builder.Connect(state, sequencer.GetInputPort("state"))
+    builder.Connect(state, wbc.GetInputPort("state"))
+    builder.Connect(tracker.GetOutputPort("ldot_d"), wbc.GetInputPort("ldot_d"))
+    builder.Connect(sequencer.GetOutputPort("contact_command"),
+                    wbc.GetInputPort("contact_command"))
+    builder.Connect(wbc.GetOutputPort("actuation"), plant.get_actuation_input_port())
+    if push_source is not None:
+        builder.Connect(push_source(builder, robot), plant.get_applied_spatial_force_input_port())
+    log = scenario.run.log_period
+    loggers = {
+        "com": LogVectorOutput(estimator.GetOutputPort("com"), builder, log),
+        "dcm": LogVectorOutput(estimator.GetOutputPort("dcm"), builder, log),
+        "dcm_ref": LogVectorOutput(tracker.GetOutputPort("dcm_ref"), builder, log),
+        "vrp_cmd": LogVectorOutput(tracker.GetOutputPort("vrp_cmd"), builder, log),
+        "ldot_d": LogVectorOutput(tracker.GetOutputPort("ldot_d"), builder, log),
+        "cop": LogVectorOutput(wbc.GetOutputPort("cop"), builder, log),
+        "tau": LogVectorOutput(wbc.GetOutputPort("actuation"), builder, log),
+        "solver_stats": LogVectorOutput(wbc.GetOutputPort("solver_stats"), builder, log),
+        "contact": LogVectorOutput(sequencer.GetOutputPort("contact_flags"), builder, log),
+    }
+    diagram = builder.Build()
+    diagram.set_name(scenario.name)
+    return diagram, DiagramHandles(scenario, plan, duration, robot, plant, q0, wbc, sequencer,
+                                   loggers)
+
+
+def initial_posture(robot: RobotModel, plan: FootstepPlan) -> np.ndarray:
+    """The nominal posture moved onto the plan's initial feet (their midpoint and mean yaw)."""
+    left, right = plan.initial_left, plan.initial_right
+    width = math.hypot(left.x - right.x, left.y - right.y)
+    if abs(width - robot.config.nominal_step_width) > 1e-3:
+        raise ConfigError(f"plan initial feet are {width:.3f} m apart: must match "
+                          f"robot.nominal_step_width ({robot.config.nominal_step_width} m)")
+    q = nominal_posture(robot).copy()
+    yaw = math.atan2(math.sin(left.yaw) + math.sin(right.yaw),
+                     math.cos(left.yaw) + math.cos(right.yaw))
+    X_move = RigidTransform(RotationMatrix.MakeZRotation(yaw),
+                            0.5 * (left.position + right.position))
+    context = robot.plant.CreateDefaultContext()
+    robot.plant.SetPositions(context, q)
+    X_pelvis = X_move @ robot.plant.EvalBodyPoseInWorld(context, robot.pelvis)
+    robot.plant.SetFreeBodyPose(context, robot.pelvis, X_pelvis)
+    return robot.plant.GetPositions(context)
+
+
+# -- running ------------------------------------------------------------------------------
+
+
+@dc.dataclass
+class FallMonitor:
+    """Simulator monitor: records the first fall (issue 4, section 6) and stops if asked."""
+
+    handles: DiagramHandles
+    stop: bool
+    time: float | None = None
+    reason: str = ""
+    _next_check: float = 0.0
+
+    def __call__(self, root_context) -> EventStatus:
+        if self.time is not None:
+            return EventStatus.DidNothing()
+        plant, robot = self.handles.plant, self.handles.robot
+        context = plant.GetMyContextFromRoot(root_context)
+        t = root_context.get_time()
+        height = plant.EvalBodyPoseInWorld(context, robot.pelvis).translation()[2]
+        reason = ""
+        if height < robot.config.fall_pelvis_height or t >= self._next_check:
+            self._next_check = t + FALL_CHECK_PERIOD
+            contacts = plant.get_contact_results_output_port().Eval(context)
+            reason = fall_reason(robot, height, contacts)
+        if not reason:
+            return EventStatus.DidNothing()
+        self.time, self.reason = t, reason
+        if self.stop:
+            return EventStatus.ReachedTermination(None, f"fell: {reason}")
+        return EventStatus.DidNothing()
+
+
+def simulate(diagram: Diagram, handles: DiagramHandles, progress: bool = True) -> dict:
+    """Run the diagram from the initial posture; returns the raw results."""
+    simulator = Simulator(diagram)
+    root = simulator.get_mutable_context()
+    plant_context = handles.plant.GetMyMutableContextFromRoot(root)
+    handles.plant.SetPositions(plant_context, handles.q0)
+    monitor = FallMonitor(handles, handles.scenario.run.stop_on_fall)
+    simulator.set_monitor(monitor)
+    simulator.Initialize()
+    bar = ProgressBar(handles.duration, handles.scenario.name, enabled=progress)
+    wall = time.perf_counter()
+    t = 0.0
+    while t < handles.duration - 1e-9:
+        t = min(t + 0.1, handles.duration)
+        status = simulator.AdvanceTo(t)
+        bar.update(root.get_time())
+        if status.reason() == status.ReturnReason.kReachedTerminationCondition:
+            break
+    wall = time.perf_counter() - wall
+    bar.close()
+    return {"simulator": simulator, "context": root, "wall_time": wall,
+            "t_end": root.get_time(), "monitor": monitor}
+
+
+class ProgressBar:
+    """A one-line progress bar on stderr."""
+
+    def __init__(self, total: float, label: str, enabled: bool = True, width: int = 30):
+        self.total, self.label, self.enabled, self.width = total, label, enabled, width
+        self.start = time.perf_counter()
+
+    def update(self, done: float) -> None:
+        if not self.enabled:
+            return
+        frac = min(done / self.total, 1.0) if self.total > 0 else 1.0
+        filled = round(frac * self.width)
+        elapsed = time.perf_counter() - self.start
+        sys.stderr.write(f"\r{self.label} [{'#' * filled}{'.' * (self.width - filled)}] "
+                         f"{done:6.2f}/{self.total:.2f} s sim, {elapsed:6.1f} s wall")
+        sys.stderr.flush()
+
+    def close(self) -> None:
+        if self.enabled:
+            sys.stderr.write("\n")
+            sys.stderr.flush()
+
+
+def run_scenario(scenario: SimulationScenario, out_dir: str | Path,
+                 plan_source: PlanSourceFactory = fixed_plan_source,
+                 push_source: PushSourceFactory | None = None, progress: bool = True) -> dict:
+    """Build, simulate and write `log.npz`, `summary.json` and figures; returns the summary."""
+    from drake_dcm.sim_output import summarize, write_figures, write_log
+
+    out = Path(out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    diagram, handles = build_diagram(scenario, plan_source, push_source)
+    result = simulate(diagram, handles, progress)
+    log = write_log(handles, result, out / "log.npz")
+    summary = summarize(handles, result, log)
+    (out / "summary.json").write_text(json.dumps(summary, indent=2) + "\n")
+    if scenario.run.figures:
+        write_figures(handles, log, out)
+    return summary

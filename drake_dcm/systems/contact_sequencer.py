@@ -1,0 +1,100 @@
+"""Contact sequencer LeafSystem: contact flags and swing-foot targets from the footstep plan."""
+
+from __future__ import annotations
+
+import dataclasses as dc
+import math
+
+import numpy as np
+from pydrake.common.value import Value
+from pydrake.math import RotationMatrix
+from pydrake.systems.framework import LeafSystem
+
+from drake_dcm.footsteps import FootstepPlan
+from drake_dcm.robot.plant import SIDES, RobotModel
+from drake_dcm.wbc.contact import ContactConfig, ContactState, advance, initial_contact_state
+from drake_dcm.wbc.tasks import FootTarget
+
+
+@dc.dataclass(frozen=True)
+class ContactCommand:
+    """For the WBC at one instant: feet in contact, the swing target, and the heading (rad)."""
+
+    contact: dict[str, bool]
+    swing: dict[str, FootTarget]
+    heading: float
+    step_index: int
+
+
+def command_at(state: ContactState, plan: FootstepPlan, t: float) -> ContactCommand:
+    """Sample the current swing (if any) at time t; heading = mean yaw of the feet's targets."""
+    swing = {}
+    if state.swing is not None:
+        s = state.swing.sample(t)
+        side = state.swing.target.side
+        swing[side] = FootTarget(p=s.p, v=s.v, a=s.a,
+                                 R=RotationMatrix.MakeZRotation(s.yaw).matrix(),
+                                 w=np.array([0.0, 0.0, s.yaw_rate]),
+                                 alpha=np.array([0.0, 0.0, s.yaw_acc]))
+    i = min(state.step_index + 1, plan.num_steps)
+    yaws = [plan.foot_before_step(i, side).yaw for side in SIDES]
+    heading = math.atan2(sum(math.sin(a) for a in yaws), sum(math.cos(a) for a in yaws))
+    return ContactCommand(dict(state.contact), swing, heading, state.step_index)
+
+
+class ContactSequencer(LeafSystem):
+    """Inputs "footstep_plan" (abstract `FootstepPlan`) and "state" (plant state).
+
+    Abstract state: `ContactState`, advanced every `period` seconds from the
+    plan's timing and the measured sole poses (touchdown detection). Outputs
+    "contact_command" (abstract `ContactCommand`) and "contact_flags"
+    (2: left, right in contact).
+    """
+
+    def __init__(self, robot: RobotModel, config: ContactConfig, period: float):
+        super().__init__()
+        config.validate()
+        self._robot = robot
+        self._config = config
+        self._plant_context = robot.plant.CreateDefaultContext()
+        self._soles = {side: robot.sole_frame(side) for side in SIDES}
+        self._plan = self.DeclareAbstractInputPort("footstep_plan", Value[object](None))
+        self._state = self.DeclareVectorInputPort("state", robot.nq + robot.nv)
+        self._contact = self.DeclareAbstractState(Value[object](initial_contact_state()))
+        self.DeclareAbstractOutputPort(
+            "contact_command", lambda: Value[object](None), self._calc_command,
+            prerequisites_of_calc={self.abstract_state_ticket(self._contact),
+                                   self.input_port_ticket(self._plan.get_index()),
+                                   self.time_ticket()})
+        self.DeclareVectorOutputPort(
+            "contact_flags", 2, self._calc_flags,
+            prerequisites_of_calc={self.abstract_state_ticket(self._contact)})
+        self.DeclarePeriodicUnrestrictedUpdateEvent(period, 0.0, self._update)
+
+    def contact_state(self, context) -> ContactState:
+        return context.get_abstract_state(self._contact).get_value()
+
+    def _sole_poses(self, context):
+        plant, ctx = self._robot.plant, self._plant_context
+        plant.SetPositionsAndVelocities(ctx, self._state.Eval(context))
+        poses, vz = {}, {}
+        for side, frame in self._soles.items():
+            X = frame.CalcPoseInWorld(ctx)
+            yaw = math.atan2(X.rotation().matrix()[1, 0], X.rotation().matrix()[0, 0])
+            poses[side] = (X.translation(), yaw)
+            vz[side] = frame.CalcSpatialVelocityInWorld(ctx).translational()[2]
+        return poses, vz
+
+    def _update(self, context, state) -> None:
+        poses, vz = self._sole_poses(context)
+        new = advance(self.contact_state(context), self._plan.Eval(context), context.get_time(),
+                      poses, vz, self._config)
+        state.get_mutable_abstract_state(self._contact).set_value(new)
+
+    def _calc_command(self, context, output) -> None:
+        output.set_value(command_at(self.contact_state(context), self._plan.Eval(context),
+                                    context.get_time()))
+
+    def _calc_flags(self, context, output) -> None:
+        contact = self.contact_state(context).contact
+        output.SetFromVector([float(contact[side]) for side in SIDES])

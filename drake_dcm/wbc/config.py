@@ -1,0 +1,61 @@
+"""Weights, gains and contact limits of the whole-body controller (note section 10)."""
+
+from __future__ import annotations
+
+import dataclasses as dc
+
+from drake_dcm.validation import ConfigError, check_positive, check_range
+
+
+@dc.dataclass
+class WbcConfig:
+    """Inverse-dynamics QP settings.
+
+    Weights multiply squared task errors in normalised units: momentum rates
+    are divided by m g (linear) and m g * 0.1 m (angular); accelerations are
+    in m/s^2 and rad/s^2. Gains are PD gains (1/s^2, 1/s) on pose errors.
+    Friction uses an inner pyramid of the cone of coefficient `mu`.
+    """
+
+    mu: float = 0.7
+    min_normal_force: float = 0.0  # N per corner in contact
+    max_normal_force: float = 1500.0  # N per corner
+    w_linear_momentum: float = 100.0
+    w_angular_momentum: float = 10.0
+    angular_momentum_damping: float = 2.0  # 1/s: kdot_d = -k_d k
+    w_swing_foot: float = 10.0
+    swing_kp: float = 400.0
+    swing_kd: float = 40.0
+    stance_foot_damping: float = 20.0  # 1/s: stance foot acceleration = -d V
+    w_pelvis: float = 10.0
+    pelvis_kp: float = 200.0
+    pelvis_kd: float = 30.0
+    w_torso: float = 5.0
+    torso_kp: float = 200.0
+    torso_kd: float = 30.0
+    w_posture: float = 0.05
+    posture_kp: float = 100.0
+    posture_kd: float = 20.0
+    w_vdot: float = 1e-4  # regularisation of all accelerations
+    w_force: float = 1e-4  # regularisation of the (normalised) corner forces
+    primal_tol: float = 1e-6  # DAQP primal feasibility tolerance
+    max_iter: int = 1000  # DAQP active-set iterations
+
+    def validate(self, name: str = "wbc") -> None:
+        check_range(f"{name}.mu", self.mu, 0.0, 2.0, lo_open=True)
+        check_range(f"{name}.min_normal_force", self.min_normal_force, 0.0, 100.0, unit="N")
+        check_range(f"{name}.max_normal_force", self.max_normal_force, self.min_normal_force,
+                    1e5, lo_open=True, unit="N")
+        for field in dc.fields(self):
+            if field.name.startswith(("w_", "swing_k", "pelvis_k", "torso_k", "posture_k")):
+                check_range(f"{name}.{field.name}", getattr(self, field.name), 0.0, 1e6)
+        check_range(f"{name}.angular_momentum_damping", self.angular_momentum_damping, 0.0, 100.0,
+                    unit="1/s")
+        check_range(f"{name}.stance_foot_damping", self.stance_foot_damping, 0.0, 1000.0,
+                    unit="1/s")
+        check_positive(f"{name}.w_vdot", self.w_vdot)
+        check_positive(f"{name}.w_force", self.w_force)
+        check_range(f"{name}.primal_tol", self.primal_tol, 1e-12, 1e-2)
+        if int(self.max_iter) != self.max_iter or not 1 <= self.max_iter <= 100000:
+            raise ConfigError(f"{name}.max_iter = {self.max_iter}: must be an integer in "
+                              "[1, 100000]")

@@ -1,0 +1,125 @@
+"""Contact sequencing: which feet stand, which swings where, following the plan's timing.
+
+The sequence follows the footstep plan's phases (`FootstepPlan.phases`):
+at the lift-off time of step i the swing foot leaves contact and follows a
+minimum-jerk swing from where it actually is to `plan.steps[i]`; the swing is
+replanned whenever that target moves (the MPC adjusts steps). Touchdown is
+detected: after `min_swing_fraction` of the single support, a sole whose
+height is within `touchdown_height` of the target and that is not rising
+counts as landed, early or late. If nothing is detected `touchdown_timeout`
+seconds after the planned touchdown, contact is declared anyway.
+
+`ContactState` is immutable; `advance` returns a new one.
+"""
+
+from __future__ import annotations
+
+import dataclasses as dc
+
+import numpy as np
+
+from drake_dcm.footsteps import Footstep, FootstepPlan
+from drake_dcm.robot.plant import SIDES
+from drake_dcm.validation import check_range
+from drake_dcm.wbc.swing import SwingConfig, SwingTrajectory
+
+
+@dc.dataclass
+class ContactConfig:
+    """Touchdown detection thresholds."""
+
+    touchdown_height: float = 0.004  # m above the target height
+    min_swing_fraction: float = 0.6  # of single support before touchdown can be detected
+    touchdown_timeout: float = 0.15  # s after the planned touchdown
+    target_tolerance: float = 1e-4  # m, rad: a target that moves more is replanned
+    swing: SwingConfig = dc.field(default_factory=SwingConfig)
+
+    def validate(self, name: str = "contact") -> None:
+        check_range(f"{name}.touchdown_height", self.touchdown_height, 0.0, 0.05, lo_open=True,
+                    unit="m")
+        check_range(f"{name}.min_swing_fraction", self.min_swing_fraction, 0.0, 1.0)
+        check_range(f"{name}.touchdown_timeout", self.touchdown_timeout, 0.0, 1.0, unit="s")
+        check_range(f"{name}.target_tolerance", self.target_tolerance, 0.0, 0.1, lo_open=True)
+        self.swing.validate(f"{name}.swing")
+
+
+@dc.dataclass(frozen=True)
+class Touchdown:
+    """A landed step: plan index, side, time (s), sole pose (m, rad) and the step it aimed at."""
+
+    step_index: int
+    side: str
+    time: float
+    position: np.ndarray
+    yaw: float
+    target: Footstep
+
+
+@dc.dataclass(frozen=True)
+class ContactState:
+    """Feet in contact, the current swing (if any) and the touchdowns so far."""
+
+    contact: dict[str, bool]
+    step_index: int = -1  # the step swinging or last landed; -1 before the first lift-off
+    swing: SwingTrajectory | None = None
+    touchdowns: tuple[Touchdown, ...] = ()
+
+    @property
+    def swing_side(self) -> str | None:
+        for side in SIDES:
+            if not self.contact[side]:
+                return side
+        return None
+
+
+def initial_contact_state() -> ContactState:
+    return ContactState(contact={side: True for side in SIDES})
+
+
+def advance(state: ContactState, plan: FootstepPlan, t: float,
+            sole_poses: dict[str, tuple[np.ndarray, float]], sole_vz: dict[str, float],
+            config: ContactConfig) -> ContactState:
+    """The contact state at time t (s), given measured sole poses (position, yaw) in W.
+
+    `sole_vz` is each sole's vertical velocity (m/s), used to reject a rising foot.
+    """
+    if state.swing is not None:
+        return _advance_swing(state, plan, t, sole_poses, sole_vz, config)
+    nxt = state.step_index + 1
+    if nxt < plan.num_steps and t >= plan.liftoff_time(nxt):
+        step = plan.steps[nxt]
+        p0, yaw0 = sole_poses[step.side]
+        swing = SwingTrajectory.plan(t, max(plan.touchdown_time(nxt), t + 1e-3), p0, yaw0, step,
+                                     config.swing)
+        contact = dict(state.contact)
+        contact[step.side] = False
+        return dc.replace(state, contact=contact, step_index=nxt, swing=swing)
+    return state
+
+
+def _advance_swing(state: ContactState, plan: FootstepPlan, t: float,
+                   sole_poses: dict[str, tuple[np.ndarray, float]], sole_vz: dict[str, float],
+                   config: ContactConfig) -> ContactState:
+    i, swing = state.step_index, state.swing
+    target = plan.steps[i]
+    if _moved(swing.target, target, config.target_tolerance):
+        swing = swing.retarget(t, target)
+    side = target.side
+    p, yaw = sole_poses[side]
+    late_enough = t >= swing.t_start + config.min_swing_fraction * (swing.t_end - swing.t_start)
+    landed = (late_enough and p[2] <= target.z + config.touchdown_height
+              and sole_vz[side] <= 0.0)
+    if landed or t >= swing.t_end + config.touchdown_timeout:
+        contact = dict(state.contact)
+        contact[side] = True
+        touchdown = Touchdown(i, side, t, np.array(p, dtype=float), float(yaw), target)
+        return dc.replace(state, contact=contact, swing=None,
+                          touchdowns=(*state.touchdowns, touchdown))
+    if swing is not state.swing:
+        return dc.replace(state, swing=swing)
+    return state
+
+
+def _moved(a: Footstep, b: Footstep, tol: float) -> bool:
+    return (abs(a.x - b.x) > tol or abs(a.y - b.y) > tol or abs(a.z - b.z) > tol
+            or abs(a.yaw - b.yaw) > tol)

@@ -1,0 +1,28 @@
+"""The whole-body controller as pure math: state + reference -> joint torques."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from drake_dcm.robot.plant import RobotModel
+from drake_dcm.wbc.config import WbcConfig
+from drake_dcm.wbc.kinematics import KinematicsEvaluator, WbcKinematics
+from drake_dcm.wbc.qp import WbcQp, WbcSolution
+from drake_dcm.wbc.tasks import WbcReference, make_command
+
+
+class WholeBodyControl:
+    """Kinematics (one context update), task PD laws and the inverse-dynamics QP."""
+
+    def __init__(self, robot: RobotModel, config: WbcConfig):
+        config.validate()
+        self.robot = robot
+        self.config = config
+        self.evaluator = KinematicsEvaluator(robot)
+        self.qp = WbcQp(robot, config)
+
+    def compute(self, q: np.ndarray, v: np.ndarray,
+                ref: WbcReference) -> tuple[WbcSolution, WbcKinematics]:
+        kin = self.evaluator.evaluate(q, v)
+        cmd = make_command(kin, ref, self.config, self.robot.actuated_q, self.robot.actuated_v)
+        return self.qp.solve(kin, cmd), kin

@@ -1,0 +1,301 @@
+"""Momentum-based inverse-dynamics QP (note section 10; the paper's [14]), solved with DAQP.
+
+Variables x = [f~ (3 nc); vdot (nv)]: the world-frame forces at the sole
+corners, f = f_scale f~ with f_scale = m g / nc, and the generalized
+accelerations.
+
+Constraints:
+  * floating-base dynamics  M_b vdot + h_b = J_c,b' f              (6 rows)
+  * stance-foot contact     J_F vdot + Jdot_F v = -d V_F           (6 rows per stance foot)
+  * unilateral normals      f_min <= f_z <= f_max; a swinging foot's corner forces are 0
+                            (simple bounds on f~)
+  * friction pyramid        |f_x|, |f_y| <= mu/sqrt(2) f_z         (4 rows per corner)
+  * torque limits           |M_a vdot + h_a - J_c,a' f| <= tau_max (nu rows)
+Cost: 1/2 sum_i w_i |A_i x - b_i|^2 over the tasks of `WbcCommand`.
+
+The friction and torque rows are screened: the QP is solved with the rows
+that were active on the previous tick, then any violated row is added and
+the QP solved again, until none is violated. The result is the exact optimum
+of the full problem, and most ticks need one small solve. DAQP (a dual
+active-set solver for small dense QPs) is warm-started with the previous
+active set. `drake-dcm bench wbc --compare-solvers` measures the
+alternatives on the same problems (OSQP used directly with a fixed sparsity
+pattern and warm start, and Drake's OSQP and Clarabel on a program built once
+and updated in place).
+"""
+
+from __future__ import annotations
+
+import dataclasses as dc
+import math
+
+import daqp
+import numpy as np
+
+from drake_dcm.robot.plant import SIDES, RobotModel
+from drake_dcm.wbc.config import WbcConfig
+from drake_dcm.wbc.kinematics import WbcKinematics
+
+ANGULAR_LENGTH = 0.1  # m: normalises angular momentum rates by m g * 0.1 m
+DAQP_INF = 1e30  # DAQP's infinite bound
+_EQUALITY = 5  # DAQP sense: active and immutable
+_ACTIVE = 1  # DAQP sense: active inequality (warm start)
+_MAX_SCREENING_ROUNDS = 6
+
+
+@dc.dataclass
+class WbcCommand:
+    """Task references for one tick (world frame).
+
+    `contact[side]` says whether that foot is a stance foot. Accelerations
+    are spatial [angular; linear] for feet; angular for pelvis and torso.
+    """
+
+    ldot_d: np.ndarray  # (3,) desired linear momentum rate (N)
+    kdot_d: np.ndarray  # (3,) desired angular momentum rate about the CoM (N m)
+    contact: dict[str, bool]
+    foot_acc_d: dict[str, np.ndarray]  # side -> (6,) for swinging feet
+    pelvis_acc_d: np.ndarray  # (3,)
+    torso_acc_d: np.ndarray  # (3,)
+    joint_acc_d: np.ndarray  # (nu,) posture regularisation target
+
+
+@dc.dataclass
+class WbcSolution:
+    """QP result: torques (nu,) N m, accelerations (nv,), corner forces (nc, 3) N in W."""
+
+    tau: np.ndarray
+    vdot: np.ndarray
+    forces: np.ndarray
+    success: bool
+    iterations: int
+
+
+@dc.dataclass
+class QpData:
+    """min 1/2 x'Px + q'x s.t. A_eq x = b_eq, x_lo <= x[:nf] <= x_hi, and the screened rows.
+
+    `JcT` is J_c' (nv, 3 nc) scaled to the force variables: the generalized
+    force of the corner forces is JcT @ x[:3 nc]. The torque rows are
+    tau = M_a vdot + h_a - JcT_a f~ within the effort limits.
+    """
+
+    P: np.ndarray
+    q: np.ndarray
+    A_eq: np.ndarray
+    b_eq: np.ndarray
+    x_lo: np.ndarray
+    x_hi: np.ndarray
+    JcT: np.ndarray
+    M_a: np.ndarray
+    h_a: np.ndarray
+
+
+class WbcQp:
+    """Assembles the inverse-dynamics QP from matrices and solves it with screened rows."""
+
+    def __init__(self, robot: RobotModel, config: WbcConfig):
+        config.validate()
+        self.robot = robot
+        self.config = config
+        self.nv = robot.nv
+        self.corner_counts = [len(robot.corners[side]) for side in SIDES]
+        self.nc = sum(self.corner_counts)
+        self.nf = 3 * self.nc
+        self.n = self.nf + self.nv
+        self.f_scale = robot.mass * 9.81 / self.nc
+        self._act = robot.actuated_v
+        self._A_friction = self._friction_rows()
+        self._active = np.zeros(len(self._A_friction) + robot.nu, dtype=bool)
+        self._eye_f = np.eye(self.nf)
+        self._A_l = np.tile(np.eye(3), self.nc) / self.nc  # sum f / (m g) in f~ units
+
+    def _friction_rows(self) -> np.ndarray:
+        """Inner friction pyramid, (4 nc, n): +-f_x - mu' f_z <= 0, +-f_y - mu' f_z <= 0."""
+        mu = self.config.mu / math.sqrt(2.0)
+        A = np.zeros((4 * self.nc, self.n))
+        for i in range(self.nc):
+            for k, (axis, sign) in enumerate(((0, 1.0), (0, -1.0), (1, 1.0), (1, -1.0))):
+                A[4 * i + k, 3 * i + axis] = sign
+                A[4 * i + k, 3 * i + 2] = -mu
+        return A
+
+    # -- assembly ---------------------------------------------------------------------------
+
+    def _contact_jacobian_T(self, kin: WbcKinematics) -> np.ndarray:
+        """J_c' (nv, 3 nc) in f~ units: J_i' f = Jv' f + Jw' (r_i x f) for corner offset r_i."""
+        JcT = np.empty((self.nv, self.nf))
+        col = 0
+        for side in SIDES:
+            foot = kin.feet[side]
+            w0, w1, w2 = foot.J[0][:, None], foot.J[1][:, None], foot.J[2][:, None]
+            r = foot.r_corners
+            k = 3 * len(r)
+            # Jw' [r]x, column by column: [r]x e_x = (0, r_z, -r_y), e_y: (-r_z, 0, r_x),
+            # e_z: (r_y, -r_x, 0).
+            JcT[:, col:col + k:3] = foot.J[3][:, None] + w1 * r[:, 2] - w2 * r[:, 1]
+            JcT[:, col + 1:col + k:3] = foot.J[4][:, None] + w2 * r[:, 0] - w0 * r[:, 2]
+            JcT[:, col + 2:col + k:3] = foot.J[5][:, None] + w0 * r[:, 1] - w1 * r[:, 0]
+            col += k
+        return JcT * self.f_scale
+
+    def _cost(self, kin: WbcKinematics, cmd: WbcCommand) -> tuple[np.ndarray, np.ndarray]:
+        """P (n, n) and q (n,) of 1/2 x'Px + q'x = 1/2 sum w |A x - b|^2 (+ const)."""
+        c, nf, n = self.config, self.nf, self.n
+        P = np.zeros((n, n))
+        q = np.zeros(n)
+        mg = self.robot.mass * 9.81
+        # Centroidal momentum rates from the corner forces (Newton-Euler about the CoM):
+        # ldot = sum f + m g and kdot = sum (p_i - c) x f_i.
+        r = np.vstack([kin.feet[side].corners for side in SIDES]) - kin.com
+        A_k = np.zeros((3, nf))
+        A_k[0, 1::3], A_k[0, 2::3] = -r[:, 2], r[:, 1]
+        A_k[1, 0::3], A_k[1, 2::3] = r[:, 2], -r[:, 0]
+        A_k[2, 0::3], A_k[2, 1::3] = -r[:, 1], r[:, 0]
+        A_k *= self.f_scale / (mg * ANGULAR_LENGTH)
+        b_l = (cmd.ldot_d + np.array([0.0, 0.0, mg])) / mg
+        b_k = cmd.kdot_d / (mg * ANGULAR_LENGTH)
+        A_l = self._A_l
+        P[:nf, :nf] = (c.w_linear_momentum * (A_l.T @ A_l) + c.w_angular_momentum * (A_k.T @ A_k)
+                       + c.w_force * self._eye_f)
+        q[:nf] = -(c.w_linear_momentum * (A_l.T @ b_l) + c.w_angular_momentum * (A_k.T @ b_k))
+        Pv = P[nf:, nf:]
+        qv = q[nf:]
+        for side in SIDES:
+            if not cmd.contact[side]:
+                foot = kin.feet[side]
+                _add_task(Pv, qv, foot.J, cmd.foot_acc_d[side] - foot.Jdot_v, c.w_swing_foot)
+        _add_task(Pv, qv, kin.J_torso, cmd.torso_acc_d - kin.Jdot_v_torso, c.w_torso)
+        diag = np.full(self.nv, c.w_vdot)
+        diag[:3] += c.w_pelvis  # the pelvis angular acceleration is vdot[0:3]
+        diag[self._act] += c.w_posture
+        Pv[np.diag_indices(self.nv)] += diag
+        qv[:3] -= c.w_pelvis * cmd.pelvis_acc_d
+        qv[self._act] -= c.w_posture * cmd.joint_acc_d
+        return P, q
+
+    def assemble(self, kin: WbcKinematics, cmd: WbcCommand) -> QpData:
+        """The QP's matrices (dense) and bounds for one tick."""
+        c, nf = self.config, self.nf
+        P, q = self._cost(kin, cmd)
+        JcT = self._contact_jacobian_T(kin)
+        stance = [side for side in SIDES if cmd.contact[side]]
+        A_eq = np.zeros((6 + 6 * len(stance), self.n))
+        b_eq = np.empty(len(A_eq))
+        A_eq[:6, :nf] = -JcT[:6]
+        A_eq[:6, nf:] = kin.M[:6]
+        b_eq[:6] = -kin.h[:6]
+        for j, side in enumerate(stance):
+            foot = kin.feet[side]
+            A_eq[6 + 6 * j:12 + 6 * j, nf:] = foot.J
+            b_eq[6 + 6 * j:12 + 6 * j] = -foot.Jdot_v - c.stance_foot_damping * foot.V
+        x_lo = np.zeros(nf)
+        x_hi = np.zeros(nf)
+        start = 0
+        for j, side in enumerate(SIDES):
+            k = 3 * self.corner_counts[j]
+            if cmd.contact[side]:
+                x_lo[start:start + k] = -DAQP_INF
+                x_hi[start:start + k] = DAQP_INF
+                x_lo[start + 2:start + k:3] = c.min_normal_force / self.f_scale
+                x_hi[start + 2:start + k:3] = c.max_normal_force / self.f_scale
+            start += k
+        return QpData(P, q, A_eq, b_eq, x_lo, x_hi, JcT, kin.M[self._act], kin.h[self._act])
+
+    def inequality_rows(self, data: QpData, rows: np.ndarray):
+        """(A, l, u) of the screened rows: friction rows first (4 nc), then torque rows (nu)."""
+        nfr = len(self._A_friction)
+        fr = rows[rows < nfr]
+        tr = rows[rows >= nfr] - nfr
+        A_tau = np.empty((len(tr), self.n))
+        A_tau[:, :self.nf] = -data.JcT[self._act[tr]]
+        A_tau[:, self.nf:] = data.M_a[tr]
+        limits = self.robot.effort_limits[tr]
+        A = np.vstack([self._A_friction[fr], A_tau])
+        lo = np.concatenate([np.full(len(fr), -DAQP_INF), -limits - data.h_a[tr]])
+        hi = np.concatenate([np.zeros(len(fr)), limits - data.h_a[tr]])
+        return A, lo, hi
+
+    def _violated(self, data: QpData, x: np.ndarray) -> np.ndarray:
+        """Screened rows that x violates (boolean over friction then torque rows)."""
+        tol = 10.0 * self.config.primal_tol
+        friction = self._A_friction[:, :self.nf] @ x[:self.nf] > tol
+        tau = data.M_a @ x[self.nf:] + data.h_a - data.JcT[self._act] @ x[:self.nf]
+        torque = np.abs(tau) > self.robot.effort_limits + tol
+        return np.concatenate([friction, torque])
+
+    # -- solve ------------------------------------------------------------------------------
+
+    def solve(self, kin: WbcKinematics, cmd: WbcCommand) -> WbcSolution:
+        """Solve one tick; on failure `success` is False and `tau` is gravity compensation."""
+        data = self.assemble(kin, cmd)
+        x, iterations = self.solve_data(data)
+        return self.solution(kin, data, x, iterations)
+
+    def solve_data(self, data: QpData) -> tuple[np.ndarray | None, int]:
+        """Screened DAQP solve of `data`: (x, total iterations), x None on failure."""
+        working = self._active.copy()
+        iterations = 0
+        for _ in range(_MAX_SCREENING_ROUNDS):
+            x, lam_in, iters = self._daqp(data, working)
+            iterations += iters
+            if x is None:
+                break
+            violated = self._violated(data, x)
+            if not violated.any():
+                self._active = np.zeros_like(working)
+                self._active[np.flatnonzero(working)[lam_in != 0.0]] = True
+                return x, iterations
+            working |= violated
+        self._active[:] = False
+        return None, iterations
+
+    def _daqp(self, data: QpData, working: np.ndarray):
+        rows = np.flatnonzero(working)
+        n_eq = len(data.A_eq)
+        nb = len(data.x_lo)
+        if len(rows):
+            A_in, l_in, u_in = self.inequality_rows(data, rows)
+            A = np.vstack([data.A_eq, A_in])
+            hi = np.concatenate([data.x_hi, data.b_eq, u_in])
+            lo = np.concatenate([data.x_lo, data.b_eq, l_in])
+        else:
+            A = data.A_eq
+            hi = np.concatenate([data.x_hi, data.b_eq])
+            lo = np.concatenate([data.x_lo, data.b_eq])
+        sense = np.zeros(len(hi), dtype=np.int32)
+        sense[:nb][data.x_lo == data.x_hi] = _EQUALITY
+        sense[nb:nb + n_eq] = _EQUALITY
+        sense[nb + n_eq:] = np.where(self._active[rows], _ACTIVE, 0)
+        x, _, flag, info = daqp.solve(data.P, data.q, A, hi, lo, sense,
+                                      iter_limit=int(self.config.max_iter),
+                                      primal_tol=self.config.primal_tol)
+        x = np.asarray(x)
+        if flag != 1 or not np.all(np.isfinite(x)):
+            return None, None, int(info["iterations"])
+        return x, np.asarray(info["lam"])[nb + n_eq:], int(info["iterations"])
+
+    def solution(self, kin: WbcKinematics, data: QpData, x: np.ndarray | None,
+                 iterations: int) -> WbcSolution:
+        """Torques from a QP solution x, or gravity compensation when x is None (failure)."""
+        robot, nf = self.robot, self.nf
+        if x is not None:
+            f, vdot = x[:nf], x[nf:]
+            tau = data.M_a @ vdot + data.h_a - data.JcT[self._act] @ f
+        else:
+            f, vdot = np.zeros(nf), np.zeros(self.nv)
+            tau = data.h_a
+        tau = np.clip(tau, -robot.effort_limits, robot.effort_limits)
+        return WbcSolution(tau, vdot, (f * self.f_scale).reshape(-1, 3), x is not None,
+                           iterations)
+
+
+def _add_task(P: np.ndarray, q: np.ndarray, J: np.ndarray, b: np.ndarray, w: float) -> None:
+    """P += w J'J, q -= w J'b (the task |J vdot - b|^2 with weight w)."""
+    if w > 0.0:
+        P += w * (J.T @ J)
+        q -= w * (J.T @ b)
+
+
+def _skew(a: np.ndarray) -> np.ndarray:
+    return np.array([[0.0, -a[2], a[1]], [a[2], 0.0, -a[0]], [-a[1], a[0], 0.0]])
