@@ -69,6 +69,7 @@ class RobotModel:
     actuated_q: np.ndarray  # (nu,) position index of actuator k's joint
     actuated_v: np.ndarray  # (nu,) velocity index of actuator k's joint
     effort_limits: np.ndarray  # (nu,) N m
+    leg_joints: np.ndarray  # (nu,) bool: actuator k's joint lies between the pelvis and a foot
     q_lower: np.ndarray  # (nq,) position limits (floating base: -inf/inf)
     q_upper: np.ndarray
     corners: dict[str, np.ndarray]  # side -> (4, 3) contact points in the sole frame
@@ -156,6 +157,7 @@ def make_robot_model(plant: MultibodyPlant, scene_graph: SceneGraph, instance: M
         actuated_q=np.array([j.position_start() for j in joints]),
         actuated_v=np.array([j.velocity_start() for j in joints]),
         effort_limits=np.array([a.effort_limit() for a in actuators]),
+        leg_joints=np.array([_moves_a_foot(plant, j.index(), instance, sides) for j in joints]),
         q_lower=plant.GetPositionLowerLimits(),
         q_upper=plant.GetPositionUpperLimits(),
         corners={side: _sole_corners(plant, scene_graph, instance, sides[side], frames[side],
@@ -164,6 +166,12 @@ def make_robot_model(plant: MultibodyPlant, scene_graph: SceneGraph, instance: M
         foot_body_names=sides,
         sole_frame_names=frames,
     )
+
+
+def _moves_a_foot(plant: MultibodyPlant, joint_index, instance: ModelInstanceIndex,
+                  feet: dict[str, str]) -> bool:
+    moved = set(plant.GetBodiesKinematicallyAffectedBy([joint_index]))
+    return any(plant.GetBodyByName(name, instance).index() in moved for name in feet.values())
 
 
 def _sole_corners(plant: MultibodyPlant, scene_graph: SceneGraph, instance: ModelInstanceIndex,

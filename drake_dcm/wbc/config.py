@@ -11,9 +11,13 @@ from drake_dcm.validation import ConfigError, check_positive, check_range
 class WbcConfig:
     """Inverse-dynamics QP settings.
 
-    Weights multiply squared task errors in normalised units: momentum rates
-    are divided by m g (linear) and m g * 0.1 m (angular); accelerations are
-    in m/s^2 and rad/s^2. Gains are PD gains (1/s^2, 1/s) on pose errors.
+    Weights multiply squared task errors in acceleration units: the linear
+    momentum rate is divided by m (CoM acceleration, m/s^2) and the angular one
+    by m (0.3 m)^2 (about the centroidal inertia, rad/s^2); the rest are in
+    m/s^2 and rad/s^2. Gains are PD gains (1/s^2, 1/s) on pose errors. The
+    posture task pulls every joint towards the nominal posture, with a much
+    smaller weight on the leg joints (those between the pelvis and a foot),
+    whose motion the feet, pelvis and momentum tasks already determine.
     Friction uses an inner pyramid of the cone of coefficient `mu`.
     """
 
@@ -21,7 +25,7 @@ class WbcConfig:
     min_normal_force: float = 0.0  # N per corner in contact
     max_normal_force: float = 1500.0  # N per corner
     w_linear_momentum: float = 100.0
-    w_angular_momentum: float = 10.0
+    w_angular_momentum: float = 1.0
     angular_momentum_damping: float = 2.0  # 1/s: kdot_d = -k_d k
     w_swing_foot: float = 10.0
     swing_kp: float = 400.0
@@ -33,7 +37,8 @@ class WbcConfig:
     w_torso: float = 5.0
     torso_kp: float = 200.0
     torso_kd: float = 30.0
-    w_posture: float = 0.05
+    w_posture: float = 0.1
+    w_posture_legs: float = 1e-3
     posture_kp: float = 100.0
     posture_kd: float = 20.0
     w_vdot: float = 1e-4  # regularisation of all accelerations

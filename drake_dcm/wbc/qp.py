@@ -36,7 +36,7 @@ from drake_dcm.robot.plant import SIDES, RobotModel
 from drake_dcm.wbc.config import WbcConfig
 from drake_dcm.wbc.kinematics import WbcKinematics
 
-ANGULAR_LENGTH = 0.1  # m: normalises angular momentum rates by m g * 0.1 m
+GYRATION_RADIUS = 0.3  # m: angular momentum rates are normalised by m (0.3 m)^2
 DAQP_INF = 1e30  # DAQP's infinite bound
 _EQUALITY = 5  # DAQP sense: active and immutable
 _ACTIVE = 1  # DAQP sense: active inequality (warm start)
@@ -108,7 +108,8 @@ class WbcQp:
         self._A_friction = self._friction_rows()
         self._active = np.zeros(len(self._A_friction) + robot.nu, dtype=bool)
         self._eye_f = np.eye(self.nf)
-        self._A_l = np.tile(np.eye(3), self.nc) / self.nc  # sum f / (m g) in f~ units
+        self._A_l = np.tile(np.eye(3), self.nc) * (self.f_scale / robot.mass)  # sum f / m
+        self._w_posture = np.where(robot.leg_joints, config.w_posture_legs, config.w_posture)
 
     def _friction_rows(self) -> np.ndarray:
         """Inner friction pyramid, (4 nc, n): +-f_x - mu' f_z <= 0, +-f_y - mu' f_z <= 0."""
@@ -144,7 +145,7 @@ class WbcQp:
         c, nf, n = self.config, self.nf, self.n
         P = np.zeros((n, n))
         q = np.zeros(n)
-        mg = self.robot.mass * 9.81
+        m = self.robot.mass
         # Centroidal momentum rates from the corner forces (Newton-Euler about the CoM):
         # ldot = sum f + m g and kdot = sum (p_i - c) x f_i.
         r = np.vstack([kin.feet[side].corners for side in SIDES]) - kin.com
@@ -152,9 +153,10 @@ class WbcQp:
         A_k[0, 1::3], A_k[0, 2::3] = -r[:, 2], r[:, 1]
         A_k[1, 0::3], A_k[1, 2::3] = r[:, 2], -r[:, 0]
         A_k[2, 0::3], A_k[2, 1::3] = -r[:, 1], r[:, 0]
-        A_k *= self.f_scale / (mg * ANGULAR_LENGTH)
-        b_l = (cmd.ldot_d + np.array([0.0, 0.0, mg])) / mg
-        b_k = cmd.kdot_d / (mg * ANGULAR_LENGTH)
+        inertia = m * GYRATION_RADIUS**2
+        A_k *= self.f_scale / inertia
+        b_l = cmd.ldot_d / m + np.array([0.0, 0.0, 9.81])
+        b_k = cmd.kdot_d / inertia
         A_l = self._A_l
         P[:nf, :nf] = (c.w_linear_momentum * (A_l.T @ A_l) + c.w_angular_momentum * (A_k.T @ A_k)
                        + c.w_force * self._eye_f)
@@ -168,10 +170,10 @@ class WbcQp:
         _add_task(Pv, qv, kin.J_torso, cmd.torso_acc_d - kin.Jdot_v_torso, c.w_torso)
         diag = np.full(self.nv, c.w_vdot)
         diag[:3] += c.w_pelvis  # the pelvis angular acceleration is vdot[0:3]
-        diag[self._act] += c.w_posture
+        diag[self._act] += self._w_posture
         Pv[np.diag_indices(self.nv)] += diag
         qv[:3] -= c.w_pelvis * cmd.pelvis_acc_d
-        qv[self._act] -= c.w_posture * cmd.joint_acc_d
+        qv[self._act] -= self._w_posture * cmd.joint_acc_d
         return P, q
 
     def assemble(self, kin: WbcKinematics, cmd: WbcCommand) -> QpData:
