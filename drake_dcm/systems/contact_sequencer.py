@@ -25,6 +25,9 @@ class ContactCommand:
     heading: float
     step_index: int
 
+    def __deepcopy__(self, memo) -> ContactCommand:
+        return self  # immutable: Drake's copies of the output value can share it
+
 
 def command_at(state: ContactState, plan: FootstepPlan, t: float) -> ContactCommand:
     """Sample the current swing (if any) at time t; heading = mean yaw of the feet's targets."""

@@ -64,6 +64,10 @@ class ContactState:
     swing: SwingTrajectory | None = None
     touchdowns: tuple[Touchdown, ...] = ()
 
+    def __deepcopy__(self, memo) -> ContactState:
+        # Immutable (never mutated once built): Drake's copies of the abstract state can share it.
+        return self
+
     @property
     def swing_side(self) -> str | None:
         for side in SIDES:
