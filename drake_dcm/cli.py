@@ -38,6 +38,49 @@ def cmd_reference(args: argparse.Namespace) -> int:
     return 0
 
 
+def cmd_plan(args: argparse.Namespace) -> int:
+    """One MPC solve from standing: adjusted vs nominal steps, DCM and VRP (Figs. 4-6)."""
+    from drake_dcm.mpc.planning import plan_from_rest
+    from drake_dcm.plotting import plot_mpc_plan
+    from drake_dcm.scenario import load_scenario
+
+    scenario = load_scenario(args.file)
+    result = plan_from_rest(scenario)
+    sol = result.adjusted
+    out = Path(args.out)
+    out.mkdir(parents=True, exist_ok=True)
+    nominal = [[s.x, s.y, s.yaw] for s in result.reference.plan.steps]
+    summary = {
+        "scenario": scenario.name,
+        "optimised_steps": list(sol.window.step_indices),
+        "nominal_steps": nominal,
+        "adjusted_steps": result.adjusted_steps().tolist(),
+        "objective": sol.objective,
+        "solve_ms": sol.solve_ms,
+        "status": sol.status,
+        "gap": sol.gap,
+        "nodes": sol.nodes,
+    }
+    (out / "plan.json").write_text(json.dumps(summary, indent=2))
+    plot_mpc_plan(result, out / "plan.png")
+    print(json.dumps({k: summary[k] for k in ("scenario", "status", "objective", "solve_ms")}))
+    return 0
+
+
+def cmd_bench_mpc(args: argparse.Namespace) -> int:
+    """Solve-time and global-optimality benchmark of the MPC against SCIP (and Gurobi)."""
+    from drake_dcm.mpc.bench import format_table, run_mpc_bench
+
+    solves = args.solves if args.solves is not None else (20 if args.quick else 200)
+    if solves < 1:
+        raise ConfigError(f"--solves = {solves}: must be >= 1")
+    report = run_mpc_bench(Path(args.out), horizons=tuple(args.m), solves=solves,
+                           quick=args.quick, use_gurobi=not args.no_gurobi)
+    print(format_table(report))
+    print(f"wrote {Path(args.out) / 'bench.json'}")
+    return 0
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(
         prog="drake-dcm",
@@ -49,6 +92,22 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("file", help="scenario YAML file")
     p.add_argument("--out", required=True, help="output directory")
     p.set_defaults(func=cmd_reference)
+
+    p = sub.add_parser("plan", help="one MPC solve from standing (Figs. 4-6): plan.json, plan.png")
+    p.add_argument("file", help="scenario YAML file")
+    p.add_argument("--out", required=True, help="output directory")
+    p.set_defaults(func=cmd_plan)
+
+    bench = sub.add_parser("bench", help="benchmarks: mpc, wbc, sim")
+    bench_sub = bench.add_subparsers(dest="bench", required=True, metavar="BENCH")
+    p = bench_sub.add_parser("mpc", help="MPC solve times and gap to SCIP/Gurobi per m")
+    p.add_argument("--out", required=True, help="output directory (bench.json)")
+    p.add_argument("--quick", action="store_true", help="20 solves per m (for CI)")
+    p.add_argument("--solves", type=int, default=None, help="solves per m (default 200)")
+    p.add_argument("--m", type=int, nargs="+", default=[1, 2, 3, 4, 6],
+                   help="numbers of optimised steps")
+    p.add_argument("--no-gurobi", action="store_true", help="skip the Gurobi reference")
+    p.set_defaults(func=cmd_bench_mpc)
     return parser
 
 

@@ -188,7 +188,7 @@ class FootstepPlan:
 
     def liftoff_time(self, i: int) -> float:
         """Start of step i's single support (s)."""
-        return self.initial_double_support_duration + float(np.sum(self.step_durations[:i]))
+        return self.initial_double_support_duration + math.fsum(self.step_durations[:i])
 
     def touchdown_time(self, i: int) -> float:
         """End of step i's single support (s)."""
@@ -201,7 +201,7 @@ class FootstepPlan:
     @property
     def duration(self) -> float:
         """Time at which the last double support ends (s)."""
-        return self.initial_double_support_duration + float(np.sum(self.step_durations))
+        return self.initial_double_support_duration + math.fsum(self.step_durations)
 
     def phases(self) -> list[Phase]:
         """The contact schedule as a list of phases covering [0, duration]."""

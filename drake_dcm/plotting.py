@@ -65,3 +65,45 @@ def plot_reference(ref: PlanReference, path: str | Path) -> None:
     fig.tight_layout()
     fig.savefig(path, dpi=110)
     plt.close(fig)
+
+
+def plot_mpc_plan(result, path: str | Path) -> None:
+    """Figs. 4-6: DCM and VRP with and without step adjustment, with the footstep outlines."""
+    from drake_dcm.footsteps import Footstep
+
+    sol = result.adjusted
+    plan = result.reference.plan
+    adjusted = [Footstep(s.side, x, y, s.z, yaw)
+                for s, (x, y, yaw) in zip(plan.steps, result.adjusted_steps(), strict=True)]
+    fig = plt.figure(figsize=(12, 7))
+    top = fig.add_subplot(1, 2, 1)
+    draw_footsteps(top, [plan.initial_left, plan.initial_right], color="0.5")
+    draw_footsteps(top, plan.steps, color="r", linestyle="--", label="planned steps")
+    draw_footsteps(top, adjusted, color="k", label="adjusted steps")
+    top.plot(result.fixed_vrp[:, 0], result.fixed_vrp[:, 1], color="salmon", lw=1,
+             label="VRP, steps fixed")
+    top.plot(result.fixed_dcm[:, 0], result.fixed_dcm[:, 1], color="lightsteelblue", lw=2,
+             label="DCM, steps fixed")
+    top.plot(sol.vrp_steps[:, 0], sol.vrp_steps[:, 1], "r-", lw=1.2, label="VRP, adjusted")
+    top.plot(sol.dcm[:, 0], sol.dcm[:, 1], "b-", lw=1.5, label="DCM, adjusted")
+    top.set_aspect("equal")
+    top.set_xlabel("x [m]")
+    top.set_ylabel("y [m]")
+    top.set_title(f"MPC from rest, m = {sol.window.num_steps}: {sol.status}, "
+                  f"{sol.solve_ms:.1f} ms")
+    top.legend(loc="best", fontsize=7)
+    for row, i in enumerate((0, 1)):
+        ax = fig.add_subplot(2, 2, 2 * row + 2)
+        ax.plot(sol.t[1:], result.fixed_vrp[:, i], color="salmon", label="VRP, steps fixed")
+        ax.plot(sol.t, result.fixed_dcm[:, i], color="lightsteelblue", lw=2,
+                label="DCM, steps fixed")
+        ax.plot(sol.t[1:], sol.vrp_steps[:, i], "r-", label="VRP, adjusted")
+        ax.plot(sol.t, sol.dcm[:, i], "b-", label="DCM, adjusted")
+        ax.set_ylabel(("x", "y")[row] + " [m]")
+        ax.grid(alpha=0.3)
+        if row == 0:
+            ax.legend(fontsize=7)
+    ax.set_xlabel("t [s]")
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)

@@ -54,7 +54,7 @@ def test_com_height_must_be_above_ground(value):
 # with a letter here.
 @given(st.from_regex(r"[a-z][a-z_0-9]{2,11}", fullmatch=True))
 def test_unknown_yaml_keys_are_named(key):
-    if key in {"name", "plan", "reference", "reachability"} | {
+    if key in {"name", "plan", "reference", "mpc"} | {
         f.name for f in dataclasses.fields(WalkConfig)
     }:
         return

@@ -69,6 +69,7 @@ class MpcConfig:
     solver: str = "exact"
     rel_gap: float = 1e-8
     time_limit: float = 1.0
+    force_failure: bool = False  # test only: every solve fails, to exercise the fallback
 
     def validate(self, name: str = "mpc") -> None:
         if int(self.num_steps) != self.num_steps or not 0 <= self.num_steps <= 12:

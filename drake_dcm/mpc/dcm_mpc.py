@@ -27,7 +27,8 @@ from drake_dcm.reachability import TwoCircleRegion
 class MpcSolution:
     """Result of one update (world frame, SI).
 
-    steps: (m, 3) adjusted [x, y, yaw] of `window.step_indices` (NaN if not ok).
+    steps: (m, 3) adjusted [x, y, yaw] of `window.step_indices`; if not ok,
+    the current (last good) steps, which the trajectories then use.
     t: (N+1,) times t0..t_N; dcm, dcm_dot: (N+1, 2) planned DCM and rate;
     u: (N, 2) DCM accelerations; vrp: (N, 2) VRP of the planned DCM (eq. 9) at
     t_1..t_N; vrp_steps: (N, 2) VRP from the adjusted steps (eq. 19).
@@ -65,6 +66,8 @@ class DcmMpcSolver:
         self.weights = self.config.resolved_weights()
         self.region = TwoCircleRegion.from_config(self.config.reachability)
         self._exact = ExactSolver()
+        if self.config.solver == "exact":
+            self._exact.prepare(self.config.num_steps, self.config.num_segments)
 
     def window(self, nominal: FootstepPlan, current: FootstepPlan, t0: float, x0: np.ndarray,
                omega: OmegaTrajectory) -> MpcWindow:
@@ -110,14 +113,13 @@ class DcmMpcSolver:
     def _trajectories(window: MpcWindow, cost: CondensedCost, res: SolveResult,
                       solve_ms: float, window_ms: float) -> MpcSolution:
         ops = cost.blocks.ops
-        ok = res.status == "optimal"
-        steps_xy = res.steps[:, :2] if ok else window.nominal[:, :2]
-        u = cost.accelerations(steps_xy)
+        steps = res.steps if res.status == "optimal" else window.current
+        u = cost.accelerations(steps[:, :2])
         x0 = window.x0.T
         dcm = np.vstack([x0[0], ops.P0 @ x0 + ops.Pu @ u])
         dcm_dot = np.vstack([x0[1], ops.V0 @ x0 + ops.Vu @ u])
         vrp = ops.Y0 @ x0 + ops.Yu @ u
         t = np.concatenate([[window.t0], window.t])
-        return MpcSolution(res.status, window, res.steps, res.objective, res.gap, solve_ms,
+        return MpcSolution(res.status, window, steps, res.objective, res.gap, solve_ms,
                            window_ms, res.nodes, t, dcm, dcm_dot, u, vrp,
-                           window.vrp_from_steps(steps_xy))
+                           window.vrp_from_steps(steps[:, :2]))

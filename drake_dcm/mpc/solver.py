@@ -137,6 +137,18 @@ class ExactSolver:
     def __init__(self) -> None:
         self._nodes: dict[tuple[int, int], _NodeProgram] = {}
 
+    def prepare(self, max_steps: int, num_segments: int) -> None:
+        """Build the node programs for 1..max_steps steps ahead of time (not in a solve)."""
+        for m in range(1, max_steps + 1):
+            self._node(m, num_segments)
+
+    def _node(self, m: int, L: int) -> _NodeProgram:
+        L = L if m > 1 else 0  # a single step has no sin/cos to approximate
+        node = self._nodes.get((m, L))
+        if node is None:
+            node = self._nodes[(m, L)] = _NodeProgram(m, L)
+        return node
+
     def solve(self, cost: CondensedCost, cons: StepConstraints, *, rel_gap: float = 1e-8,
               time_limit: float = 1.0) -> SolveResult:
         t_start = time.perf_counter()
@@ -148,10 +160,7 @@ class ExactSolver:
         if cons.violation(v_free) <= FEAS_TOL:
             return SolveResult("optimal", v_free.reshape(m, 3), cost.cost(v_free), 0.0,
                                _ms(t_start), 0)
-        L = cons.pwl[0].num_segments if cons.pwl else 1
-        node = self._nodes.get((m, L))
-        if node is None:
-            node = self._nodes[(m, L)] = _NodeProgram(m, L)
+        node = self._node(m, cons.pwl[0].num_segments if cons.pwl else 0)
         node.load(cost, cons)
         return _branch_and_bound(node, cons, rel_gap, time_limit, t_start)
 

@@ -47,6 +47,7 @@ class MpcWindow:
         step_indices: plan indices of the m decision steps; sides: their feet.
         nominal: (m, 3) the planner's [x, y, yaw] of the decision steps, yaws
             unwrapped along the chain from the stance foot.
+        current: (m, 3) the same steps as currently adjusted (the fallback).
         stance: the fixed foot that the first decision step steps from.
         M: (N, 4S) sampling operator of eq. 19 at t_1..t_N.
         F_dec: (4S, m) end conditions per unit decision-step coordinate.
@@ -65,6 +66,7 @@ class MpcWindow:
     step_indices: tuple[int, ...]
     sides: tuple[str, ...]
     nominal: np.ndarray
+    current: np.ndarray
     stance: Footstep
     M: np.ndarray
     F_dec: np.ndarray
@@ -147,5 +149,7 @@ def build_window(
         t0=float(t0), dt=dt, t=t, b=omega.sample(t).b, x0=x0, xi_f=xi_f, xi_dot_f=xi_dot_f,
         step_indices=decision, sides=tuple(nominal.steps[j].side for j in decision),
         nominal=nominal_steps,
+        current=np.array([[current.steps[j].x, current.steps[j].y, current.steps[j].yaw]
+                          for j in decision]).reshape(-1, 3),
         stance=stance, M=cop.M(t), F_dec=cop.F_e[:, cols], P_fixed=P_fixed, plan=plan,
     )

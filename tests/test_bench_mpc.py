@@ -1,0 +1,23 @@
+import json
+import subprocess
+import sys
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[1]
+
+
+def test_bench_mpc_quick_writes_json_and_table(tmp_path):
+    proc = subprocess.run(
+        [sys.executable, "-m", "drake_dcm.cli", "bench", "mpc", "--out", str(tmp_path), "--quick",
+         "--solves", "4", "--m", "1", "2", "--no-gurobi"],
+        capture_output=True, text=True, cwd=ROOT, check=False)
+    assert proc.returncode == 0, proc.stderr
+    report = json.loads((tmp_path / "bench.json").read_text())
+    assert report["quick"] is True
+    for m in ("1", "2"):
+        e = report["per_m"][m]
+        assert e["solves"] == 4 and e["status"] == {"optimal": 4}
+        for key in ("median_ms", "p90_ms", "p99_ms", "max_ms", "scip_median_ms"):
+            assert e[key] > 0
+        assert e["max_rel_gap"] <= 1e-6
+    assert "max_rel_gap" in proc.stdout
