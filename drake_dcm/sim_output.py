@@ -21,6 +21,9 @@ def collect_log(handles, result) -> dict[str, np.ndarray]:
         data = logger.FindLog(root)
         log["t"] = data.sample_times().copy()
         log[name] = data.data().T.copy()
+    stats = log.pop("solver_stats")
+    log["wbc_failures"], log["wbc_iterations"] = stats[:, 0], stats[:, 1]
+    log["wbc_tick_s"] = stats[:, 2]  # wall time: the only entry that differs between runs
     plan = handles.plan
     touchdowns = handles.sequencer.contact_state(
         handles.sequencer.GetMyContextFromRoot(root)).touchdowns
@@ -65,7 +68,7 @@ def summarize(handles, result, log: dict[str, np.ndarray]) -> dict:
         "rms_dcm_error_m": float(np.sqrt(np.mean(error**2))) if len(error) else 0.0,
         "com_xy_drift_m": float(np.linalg.norm(com_xy - com_xy[0], axis=1).max())
         if len(com_xy) else 0.0,
-        "wbc_failures": int(log["solver_stats"][-1, 0]) if len(t) else 0,
+        "wbc_failures": int(log["wbc_failures"][-1]) if len(t) else 0,
         "real_time_factor": float(result["t_end"] / result["wall_time"]),
         "wall_time_s": float(result["wall_time"]),
         "robot_mass_kg": float(robot.mass),

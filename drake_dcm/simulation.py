@@ -340,3 +340,26 @@ def run_scenario(scenario: SimulationScenario, out_dir: str | Path,
     if scenario.run.figures:
         write_figures(handles, log, out)
     return summary
+
+
+def cmd_simulate(args) -> int:
+    """`drake-dcm simulate FILE.yaml --out DIR [--duration S] [--no-figures] [--quiet]`."""
+    scenario = load_simulation_scenario(args.file)
+    if getattr(args, "duration", None):
+        scenario.run.duration = args.duration
+    if getattr(args, "no_figures", False):
+        scenario.run.figures = False
+    summary = run_scenario(scenario, args.out, progress=not getattr(args, "quiet", False))
+    print(json.dumps(summary, indent=2))
+    return 1 if summary["fell"] else 0
+
+
+def add_simulate_arguments(parser) -> None:
+    """Flags of `drake-dcm simulate` (for the lead's `cli.py`)."""
+    parser.add_argument("file", help="scenario YAML file")
+    parser.add_argument("--out", required=True, help="output directory")
+    parser.add_argument("--duration", type=float, default=None,
+                        help="simulated seconds (default: the scenario's)")
+    parser.add_argument("--no-figures", action="store_true", help="skip the PNG figures")
+    parser.add_argument("--quiet", action="store_true", help="no progress bar")
+    parser.set_defaults(func=cmd_simulate)

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import time
+
 import numpy as np
 from pydrake.common.value import Value
 from pydrake.math import RotationMatrix
@@ -31,8 +33,8 @@ class WholeBodyController(LeafSystem):
     an initialization event solves it once at the initial state.
     On a solver failure it keeps the previous torques and counts the failure.
     Outputs "actuation" (nu, N m, actuator order), "cop" (3, m: centre of
-    pressure of the planned contact forces) and "solver_stats"
-    (failures so far, DAQP iterations of the last tick).
+    pressure of the planned contact forces) and "solver_stats" (failures so
+    far, DAQP iterations and wall time (s) of the last tick).
     """
 
     def __init__(self, robot: RobotModel, config: WbcConfig, q_nominal: np.ndarray,
@@ -45,8 +47,8 @@ class WholeBodyController(LeafSystem):
         self._state = self.DeclareVectorInputPort("state", robot.nq + robot.nv)
         self._ldot = self.DeclareVectorInputPort("ldot_d", 3)
         self._command = self.DeclareAbstractInputPort("contact_command", Value[object](None))
-        # Discrete state: [tau (nu), cop (3), failures, iterations].
-        initial = np.concatenate([np.zeros(nu), np.full(3, np.nan), [0.0, 0.0]])
+        # Discrete state: [tau (nu), cop (3), failures, iterations, tick time].
+        initial = np.concatenate([np.zeros(nu), np.full(3, np.nan), np.zeros(3)])
         self._xd = self.DeclareDiscreteState(initial)
         ticket = {self.discrete_state_ticket(self._xd)}
         self.DeclareVectorOutputPort(
@@ -56,7 +58,7 @@ class WholeBodyController(LeafSystem):
             "cop", 3, lambda c, o: o.SetFromVector(self._get(c)[nu:nu + 3]),
             prerequisites_of_calc=ticket)
         self.DeclareVectorOutputPort(
-            "solver_stats", 2, lambda c, o: o.SetFromVector(self._get(c)[nu + 3:]),
+            "solver_stats", 3, lambda c, o: o.SetFromVector(self._get(c)[nu + 3:]),
             prerequisites_of_calc=ticket)
         self.DeclarePeriodicDiscreteUpdateEvent(period, 0.0, self._update)
         self.DeclareInitializationDiscreteUpdateEvent(self._update)  # torques before tick 1
@@ -69,6 +71,7 @@ class WholeBodyController(LeafSystem):
         return context.get_discrete_state(self._xd).get_value()
 
     def _update(self, context, discrete_state) -> None:
+        start = time.perf_counter()
         nu = self._robot.nu
         x = self._state.Eval(context)
         command = self._command.Eval(context)
@@ -85,4 +88,5 @@ class WholeBodyController(LeafSystem):
         else:
             out[nu + 3] += 1.0
         out[nu + 4] = solution.iterations
+        out[nu + 5] = time.perf_counter() - start
         discrete_state.set_value(self._xd, out)

@@ -1,0 +1,189 @@
+"""Benchmarks of the robot stack: `drake-dcm bench wbc` and `drake-dcm bench sim`.
+
+These measure wall time on the current machine; they are not tests.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import time
+
+import numpy as np
+
+from drake_dcm.simulation import build_diagram, load_simulation_scenario, simulate
+
+DEFAULT_SCENARIO = "diagrams/walk_fixed.yaml"
+
+
+def _stats_ms(seconds: np.ndarray) -> dict:
+    ms = 1e3 * np.asarray(seconds)
+    return {"median": float(np.median(ms)), "p90": float(np.percentile(ms, 90)),
+            "p99": float(np.percentile(ms, 99)), "max": float(ms.max()), "n": len(ms)}
+
+
+def bench_wbc(scenario_path: str = DEFAULT_SCENARIO, duration: float = 4.0) -> dict:
+    """WBC tick wall time (ms) over a closed-loop run (standing, then single and double support).
+
+    The tick is the whole control update: one kinematics evaluation, the task
+    laws, the QP assembly and the DAQP solve, and the torque computation.
+    """
+    scenario = load_simulation_scenario(scenario_path)
+    scenario.run.duration = duration
+    scenario.run.log_period = scenario.control.period
+    diagram, handles = build_diagram(scenario)
+    result = simulate(diagram, handles, progress=False)
+    stats = handles.loggers["solver_stats"].FindLog(result["context"]).data()
+    ticks = stats[2, 1:]  # the first sample is the initialisation solve
+    return {"scenario": scenario.name, "sim_time_s": float(result["t_end"]),
+            "wbc_tick_ms": _stats_ms(ticks), "daqp_iterations_median": float(np.median(stats[1])),
+            "wbc_failures": int(stats[0, -1])}
+
+
+def compare_qp_solvers(n: int = 200) -> dict:
+    """Solve the same WBC QPs with DAQP (ours), OSQP used directly, and Drake's OSQP/Clarabel.
+
+    The QPs come from the nominal posture with random velocities and
+    momentum-rate commands, half in double support and half with the right
+    foot swinging. OSQP direct reuses its workspace (fixed sparsity, values
+    updated, warm start); Drake's solvers get a program built once whose
+    costs and constraints are updated in place. Reported: median solve time
+    (ms) and the worst constraint violation and relative cost gap to DAQP.
+    """
+    import osqp
+    import scipy.sparse as sp
+    from pydrake.solvers import ClarabelSolver, MathematicalProgram, OsqpSolver
+    from pydrake.systems.framework import DiagramBuilder
+
+    from drake_dcm.robot import PlantConfig, RobotConfig, add_robot_plant, nominal_posture
+    from drake_dcm.wbc.config import WbcConfig
+    from drake_dcm.wbc.controller import WholeBodyControl
+    from drake_dcm.wbc.qp import DAQP_INF
+    from drake_dcm.wbc.tasks import FootTarget, WbcReference, make_command
+
+    robot = add_robot_plant(DiagramBuilder(), RobotConfig(), PlantConfig()).robot
+    q = nominal_posture(robot)
+    control = WholeBodyControl(robot, WbcConfig())
+    qp = control.qp
+    rng = np.random.default_rng(0)
+    problems = []
+    for k in range(n):
+        single = k >= n // 2
+        swing = {"right": FootTarget(np.array([0.05, -0.125, 0.05]), np.array([0.3, 0, 0.1]),
+                                     np.zeros(3), np.eye(3))} if single else {}
+        ref = WbcReference(rng.normal(size=3) * 20, {"left": True, "right": not single}, swing,
+                           np.eye(3), np.eye(3), q[robot.actuated_q])
+        kin = control.evaluator.evaluate(q, rng.normal(size=robot.nv) * 0.05)
+        data = qp.assemble(kin, make_command(kin, ref, control.config, robot.actuated_q,
+                                             robot.actuated_v))
+        # One dense form with the same rows for every problem: l <= A x <= u; a swinging
+        # foot's contact rows are kept with infinite bounds.
+        A_in, l_in, u_in = qp.inequality_rows(data, np.arange(4 * qp.nc + robot.nu))
+        bounds = np.zeros((qp.nf, qp.n))
+        bounds[:, :qp.nf] = np.eye(qp.nf)
+        swing_rows = np.zeros((6, qp.n))
+        swing_rows[:, qp.nf:] = kin.feet["right"].J
+        free = np.full(6, np.inf) if single else np.zeros(0)
+        A = np.vstack([data.A_eq, swing_rows[:len(free)], bounds, A_in])
+        lo = np.concatenate([data.b_eq, -free, data.x_lo, l_in])
+        hi = np.concatenate([data.b_eq, free, data.x_hi, u_in])
+        lo[lo <= -DAQP_INF] = -np.inf
+        hi[hi >= DAQP_INF] = np.inf
+        problems.append((data, A, lo, hi))
+
+    def cost(data, x):
+        return 0.5 * x @ data.P @ x + data.q @ x
+
+    def violation(A, lo, hi, x):
+        g = A @ x
+        return float(max(np.max(lo - g), np.max(g - hi), 0.0))
+
+    results = {}
+    times, xs = [], []
+    for data, *_ in problems:
+        t = time.perf_counter()
+        x, _ = qp.solve_data(data)
+        times.append(time.perf_counter() - t)
+        xs.append(x)
+    results["daqp_screened"] = {"median_ms": 1e3 * float(np.median(times))}
+
+    def report(name, times, sols):
+        gaps = [abs(cost(p[0], x) - cost(p[0], x0)) / max(abs(cost(p[0], x0)), 1e-9)
+                for p, x, x0 in zip(problems, sols, xs, strict=True)]
+        viol = [violation(p[1], p[2], p[3], x) for p, x in zip(problems, sols, strict=True)]
+        results[name] = {"median_ms": 1e3 * float(np.median(times)),
+                         "max_violation": float(np.max(viol)),
+                         "max_rel_cost_gap": float(np.max(gaps))}
+
+    # OSQP direct: the union sparsity pattern over all problems, values updated per solve.
+    pattern_P = sp.csc_matrix(np.triu(sum(np.abs(p[0].P) > 0 for p in problems)) > 0)
+    pattern_A = sp.csc_matrix(sum(np.abs(p[1]) > 0 for p in problems) > 0)
+    idx_P = (pattern_P.indices, np.repeat(np.arange(qp.n), np.diff(pattern_P.indptr)))
+    idx_A = (pattern_A.indices, np.repeat(np.arange(qp.n), np.diff(pattern_A.indptr)))
+    solver = osqp.OSQP()
+    d0, A0, lo0, hi0 = problems[0]
+    solver.setup(sp.csc_matrix((d0.P[idx_P], pattern_P.indices, pattern_P.indptr)), d0.q,
+                 sp.csc_matrix((A0[idx_A], pattern_A.indices, pattern_A.indptr), shape=A0.shape),
+                 lo0, hi0, verbose=False, eps_abs=1e-4, eps_rel=1e-4, polishing=False,
+                 warm_starting=True)
+    times, sols = [], []
+    for data, A, lo, hi in problems:
+        t = time.perf_counter()
+        solver.update(q=data.q, l=lo, u=hi, Px=data.P[idx_P], Ax=A[idx_A])
+        sols.append(solver.solve().x.copy())
+        times.append(time.perf_counter() - t)
+    report("osqp_direct", times, sols)
+
+    prog = MathematicalProgram()
+    x_var = prog.NewContinuousVariables(qp.n)
+    quad = prog.AddQuadraticCost(d0.P, d0.q, x_var, is_convex=True)
+    lin = prog.AddLinearConstraint(A0, lo0, hi0, x_var)
+    for name, drake_solver in (("drake_osqp", OsqpSolver()), ("drake_clarabel", ClarabelSolver())):
+        times, sols = [], []
+        for data, A, lo, hi in problems:
+            t = time.perf_counter()
+            quad.evaluator().UpdateCoefficients(data.P, data.q)
+            lin.evaluator().UpdateCoefficients(A, lo, hi)
+            sols.append(drake_solver.Solve(prog).GetSolution(x_var))
+            times.append(time.perf_counter() - t)
+        report(name, times, sols)
+    return {"problems": n, "variables": qp.n, "rows": len(problems[0][1]),
+            "solvers": results}
+
+
+def bench_sim(scenario_path: str = DEFAULT_SCENARIO) -> dict:
+    """Real-time factor of a closed-loop scenario (default walk_fixed) at its control rate."""
+    scenario = load_simulation_scenario(scenario_path)
+    scenario.run.figures = False
+    diagram, handles = build_diagram(scenario)
+    result = simulate(diagram, handles, progress=False)
+    return {"scenario": scenario.name, "control_period_s": scenario.control.period,
+            "sim_time_s": float(result["t_end"]), "wall_time_s": float(result["wall_time"]),
+            "real_time_factor": float(result["t_end"] / result["wall_time"]),
+            "fell": result["monitor"].time is not None}
+
+
+def cmd_bench_wbc(args: argparse.Namespace) -> int:
+    """`drake-dcm bench wbc [--scenario FILE] [--duration S] [--compare-solvers]`."""
+    out = bench_wbc(args.scenario, args.duration)
+    if args.compare_solvers:
+        out["qp_solvers"] = compare_qp_solvers()
+    print(json.dumps(out, indent=2))
+    return 0
+
+
+def cmd_bench_sim(args: argparse.Namespace) -> int:
+    """`drake-dcm bench sim [--scenario FILE]`."""
+    print(json.dumps(bench_sim(args.scenario), indent=2))
+    return 0
+
+
+def add_bench_arguments(wbc: argparse.ArgumentParser, sim: argparse.ArgumentParser) -> None:
+    """Flags of the two bench subcommands (for the lead's `cli.py`)."""
+    wbc.add_argument("--scenario", default=DEFAULT_SCENARIO, help="scenario YAML file")
+    wbc.add_argument("--duration", type=float, default=4.0, help="simulated seconds")
+    wbc.add_argument("--compare-solvers", action="store_true",
+                     help="also time OSQP (direct) and Drake's OSQP/Clarabel on the same QPs")
+    wbc.set_defaults(func=cmd_bench_wbc)
+    sim.add_argument("--scenario", default=DEFAULT_SCENARIO, help="scenario YAML file")
+    sim.set_defaults(func=cmd_bench_sim)
