@@ -99,6 +99,9 @@ class OmegaTrajectory:
     omega: np.ndarray
     omega_dot: np.ndarray
 
+    def __deepcopy__(self, memo) -> OmegaTrajectory:
+        return self  # immutable: Drake's copies of abstract values can share it
+
     @property
     def t_end(self) -> float:
         return float(self.t[-1])

@@ -67,6 +67,9 @@ class DcmReference:
     vrp: np.ndarray
     omega: OmegaTrajectory
 
+    def __deepcopy__(self, memo) -> DcmReference:
+        return self  # immutable: Drake's copies of abstract values can share it
+
     def sample(self, t: float) -> ReferenceSample:
         dcm, dcm_dot = hermite_interpolate(self.t, self.dcm, self.dcm_dot, t)
         vrp = np.array([np.interp(t, self.t, self.vrp[:, i]) for i in range(3)])

@@ -64,7 +64,8 @@ def test_updates_every_period_and_moves_steps_outward_after_a_lateral_offset():
     reference = mpc.GetOutputPort("dcm_reference").Eval(
         mpc.GetMyContextFromRoot(sim.get_context()))
     assert reference.t[0] == pytest.approx(4.45) and reference.dcm.shape[1] == 3
-    assert reference.dcm[0, :2] == pytest.approx(NOMINAL.dcm.sample(4.2).dcm[:2] + np.array([0, 0.08]))
+    start = NOMINAL.dcm.sample(4.2).dcm[:2] + np.array([0, 0.08])
+    assert reference.dcm[0, :2] == pytest.approx(start)
 
 
 def test_swing_step_freezes_for_the_last_period_of_single_support():

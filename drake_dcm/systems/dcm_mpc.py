@@ -36,6 +36,9 @@ class MpcState:
     reference: DcmReference
     stats: np.ndarray
 
+    def __deepcopy__(self, memo) -> MpcState:
+        return self  # immutable: Drake's copies of abstract values can share it
+
 
 def status_code(status: str) -> int:
     return STATUS_CODES.get(status, STATUS_CODES["error"])
