@@ -1,0 +1,223 @@
+"""The inverse-dynamics WBC on its own (issue 4: standing forces, torque limits, task tracking)."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from hypothesis import given
+from hypothesis import strategies as st
+from pydrake.systems.analysis import Simulator
+from pydrake.systems.framework import DiagramBuilder
+
+from drake_dcm.robot import PlantConfig, RobotConfig, add_robot_plant, nominal_posture
+from drake_dcm.robot.config import REPO_ROOT
+from drake_dcm.validation import ConfigError
+from drake_dcm.wbc.config import WbcConfig
+from drake_dcm.wbc.controller import WholeBodyControl
+from drake_dcm.wbc.kinematics import skew
+from drake_dcm.wbc.qp import WbcCommand
+from drake_dcm.wbc.tasks import FootTarget, WbcReference, make_command
+
+
+@pytest.fixture(scope="module")
+def rig():
+    builder = DiagramBuilder()
+    rp = add_robot_plant(builder, RobotConfig(), PlantConfig())
+    diagram = builder.Build()
+    robot = rp.robot
+    return diagram, rp.plant, robot, nominal_posture(robot), WholeBodyControl(robot, WbcConfig())
+
+
+def _standing_ref(robot, q, ldot=(0.0, 0.0, 0.0)):
+    return WbcReference(ldot_d=np.asarray(ldot, dtype=float),
+                        contact={"left": True, "right": True}, swing={}, R_pelvis=np.eye(3),
+                        R_torso=np.eye(3), q_joints=q[robot.actuated_q])
+
+
+def test_standing_forces_balance_gravity(rig):
+    _, _, robot, q, wbc = rig
+    solution, _ = wbc.compute(q, np.zeros(robot.nv), _standing_ref(robot, q))
+    assert solution.success
+    total = solution.forces.sum(axis=0)
+    np.testing.assert_allclose(total, [0.0, 0.0, robot.mass * 9.81], atol=0.05)
+    assert np.all(solution.forces[:, 2] >= -1e-6)
+    assert np.all(np.abs(solution.tau) <= robot.effort_limits + 1e-9)
+    # Both feet carry weight, about evenly in the symmetric posture.
+    left, right = solution.forces[:4, 2].sum(), solution.forces[4:, 2].sum()
+    assert abs(left - right) < 0.02 * robot.mass * 9.81
+
+
+def test_standing_torques_within_limits_with_velocities(rig):
+    _, _, robot, q, wbc = rig
+    rng = np.random.default_rng(3)
+    for _ in range(20):
+        v = rng.normal(size=robot.nv) * 0.2
+        solution, _ = wbc.compute(q, v, _standing_ref(robot, q, rng.normal(size=3) * 30))
+        assert solution.success
+        assert np.all(np.abs(solution.tau) <= robot.effort_limits + 1e-9)
+        f = solution.forces
+        mu = wbc.config.mu / np.sqrt(2)
+        assert np.all(np.abs(f[:, :2]) <= mu * f[:, 2:3] + 1e-6)
+
+
+def _step_plant(diagram, plant, q, v, tau, steps: int = 1):
+    """Hold torques tau from (q, v) for `steps` discrete steps.
+
+    Returns plant contexts before and after the last step.
+    """
+    context = diagram.CreateDefaultContext()
+    plant_context = plant.GetMyMutableContextFromRoot(context)
+    plant.SetPositions(plant_context, q)
+    plant.SetVelocities(plant_context, v)
+    plant.get_actuation_input_port().FixValue(plant_context, tau)
+    simulator = Simulator(diagram, context)
+    simulator.Initialize()
+    before = plant.CreateDefaultContext()
+    for k in range(1, steps + 1):
+        plant.SetPositionsAndVelocities(before, plant.GetPositionsAndVelocities(plant_context))
+        simulator.AdvanceTo(k * plant.time_step())  # runs the step at (k - 1) dt
+    return before, plant_context
+
+
+@pytest.fixture(scope="module")
+def settled():
+    """(q, v) after standing 0.5 s in closed loop: the contact forces carry the weight."""
+    from drake_dcm.footsteps import FootstepPlan, PlanConfig
+    from drake_dcm.simulation import SimulationScenario, build_diagram, simulate
+
+    scenario = SimulationScenario(name="settle", plan=PlanConfig(
+        footsteps=FootstepPlan(initial_double_support_duration=1.0)))
+    scenario.run.duration = 0.5
+    diagram, handles = build_diagram(scenario)
+    result = simulate(diagram, handles, progress=False)
+    x = handles.plant.GetPositionsAndVelocities(
+        handles.plant.GetMyContextFromRoot(result["context"]))
+    return x[:handles.robot.nq], x[handles.robot.nq:]
+
+
+def test_momentum_rate_realised_by_the_plant(rig, settled):
+    """The commanded momentum rate, realised once the compliant contact has caught up.
+
+    The SAP contact has a 2 ms relaxation time (models/README.md), so in the
+    first 1 ms step the contact forces lag (about 70 % of the change); from the
+    third step on the plant's momentum rate matches ldot_d.
+    """
+    diagram, plant, robot, _, wbc = rig
+    q, v = settled
+    ldot_d = np.array([25.0, -40.0, 15.0])
+    solution, _ = wbc.compute(q, v, _standing_ref(robot, q, ldot_d))
+    assert solution.success
+    before, after = _step_plant(diagram, plant, q, v, solution.tau, steps=3)
+    dt = plant.time_step()
+    l0 = plant.CalcSpatialMomentumInWorldAboutPoint(before, np.zeros(3)).translational()
+    l1 = plant.CalcSpatialMomentumInWorldAboutPoint(after, np.zeros(3)).translational()
+    np.testing.assert_allclose((l1 - l0) / dt, ldot_d, atol=1.5)
+
+
+@pytest.fixture(scope="module")
+def mid_swing():
+    """(q, v, ldot_d) at 1.5 s of walk_fixed: mid single support, left foot swinging."""
+    from drake_dcm.simulation import build_diagram, load_simulation_scenario, simulate
+
+    scenario = load_simulation_scenario(REPO_ROOT / "diagrams" / "walk_fixed.yaml")
+    scenario.run.duration = 1.5
+    diagram, handles = build_diagram(scenario)
+    result = simulate(diagram, handles, progress=False)
+    root = result["context"]
+    x = handles.plant.GetPositionsAndVelocities(handles.plant.GetMyContextFromRoot(root))
+    ldot = handles.loggers["ldot_d"].FindLog(root).data()[:, -1]
+    contact = handles.sequencer.contact_state(handles.sequencer.GetMyContextFromRoot(root))
+    assert contact.contact == {"left": False, "right": True}
+    return x[:handles.robot.nq], x[handles.robot.nq:], ldot
+
+
+def test_swing_foot_acceleration_realised_in_one_step(rig, mid_swing):
+    """In mid single support, one plant step realises the swing-foot acceleration the QP planned.
+
+    The stance contact is settled, so the plant's step matches the QP's
+    prediction; the prediction is close to the command (the task is soft).
+    """
+    diagram, plant, robot, q0, wbc = rig
+    q, v, ldot = mid_swing
+    kin = wbc.evaluator.evaluate(q, v)
+    foot = kin.feet["left"]
+    ref = WbcReference(ldot, {"left": False, "right": True},
+                       {"left": FootTarget(foot.p, foot.V[3:], np.zeros(3), foot.R)},
+                       np.eye(3), np.eye(3), q0[robot.actuated_q])
+    base = make_command(kin, ref, wbc.config, robot.actuated_q, robot.actuated_v)
+    a_d = np.array([0.0, 0.0, 0.0, 1.5, -0.5, 2.0])  # [angular; linear] of the left sole
+    cmd = WbcCommand(base.ldot_d, base.kdot_d, base.contact, {"left": a_d, "right": np.zeros(6)},
+                     base.pelvis_acc_d, base.torso_acc_d, base.joint_acc_d)
+    solution = wbc.qp.solve(kin, cmd)
+    assert solution.success
+    before, after = _step_plant(diagram, plant, q, v, solution.tau)
+    frame = robot.sole_frame("left")
+    v0 = frame.CalcSpatialVelocityInWorld(before)
+    v1 = frame.CalcSpatialVelocityInWorld(after)
+    dt = plant.time_step()
+    realised = np.concatenate([v1.rotational() - v0.rotational(),
+                               v1.translational() - v0.translational()]) / dt
+    predicted = foot.J @ solution.vdot + foot.Jdot_v  # what the QP planned
+    np.testing.assert_allclose(realised, predicted, atol=0.03)
+    # The swing task is soft: the QP trades 10 % of it against the other tasks.
+    np.testing.assert_allclose(predicted, a_d, atol=0.25)
+
+
+def test_contact_jacobian_matches_drake(rig):
+    _, plant, robot, q, wbc = rig
+    from pydrake.multibody.tree import JacobianWrtVariable
+
+    q = q.copy()
+    q[7:] += 0.1 * np.random.default_rng(0).normal(size=robot.nq - 7)
+    kin = wbc.evaluator.evaluate(q, np.zeros(robot.nv))
+    JcT = wbc.qp._contact_jacobian_T(kin) / wbc.qp.f_scale
+    ctx = wbc.evaluator.context
+    world = plant.world_frame()
+    J = np.vstack([plant.CalcJacobianTranslationalVelocity(
+        ctx, JacobianWrtVariable.kV, robot.sole_frame(side), robot.corners[side].T, world, world)
+        for side in ("left", "right")])
+    np.testing.assert_allclose(JcT, J.T, atol=1e-12)
+    h = plant.CalcBiasTerm(ctx) - plant.CalcGravityGeneralizedForces(ctx)
+    np.testing.assert_allclose(kin.h, h, atol=1e-9)
+
+
+def test_skew():
+    a, b = np.array([1.0, -2.0, 0.5]), np.array([0.3, 0.2, -1.0])
+    np.testing.assert_allclose(skew(a) @ b, np.cross(a, b))
+
+
+def test_solver_failure_falls_back(rig):
+    _, _, robot, q, _ = rig
+    wbc = WholeBodyControl(robot, WbcConfig(max_normal_force=1.0))  # cannot carry the weight
+    ref = _standing_ref(robot, q)
+    solution, _ = wbc.compute(q, np.zeros(robot.nv), ref)
+    # The momentum task is soft, so the QP stays feasible; the forces are capped.
+    assert solution.success
+    assert np.all(solution.forces[:, 2] <= 1.0 + 1e-6)
+    infeasible = WholeBodyControl(robot, WbcConfig(min_normal_force=50.0, max_normal_force=51.0))
+    ref.contact = {"left": True, "right": True}
+    sol = infeasible.qp.solution(*_kin_and_data(infeasible, q, ref), None, 0)
+    assert not sol.success
+    assert np.all(np.isfinite(sol.tau))
+
+
+def _kin_and_data(wbc, q, ref):
+    kin = wbc.evaluator.evaluate(q, np.zeros(wbc.robot.nv))
+    cmd = make_command(kin, ref, wbc.config, wbc.robot.actuated_q, wbc.robot.actuated_v)
+    return kin, wbc.qp.assemble(kin, cmd)
+
+
+@given(st.sampled_from(["mu", "w_linear_momentum", "max_normal_force", "primal_tol"]),
+       st.floats(allow_nan=True, allow_infinity=True))
+def test_config_rejects_out_of_range(field, value):
+    config = WbcConfig(**{field: value})
+    limits = {"mu": (0.0, 2.0), "w_linear_momentum": (0.0, 1e6),
+              "max_normal_force": (0.0, 1e5), "primal_tol": (1e-12, 1e-2)}
+    lo, hi = limits[field]
+    ok = np.isfinite(value) and lo < value <= hi if field in ("mu", "max_normal_force") else (
+        np.isfinite(value) and lo <= value <= hi)
+    if ok:
+        config.validate()
+    else:
+        with pytest.raises(ConfigError, match=field):
+            config.validate()
