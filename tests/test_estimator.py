@@ -1,0 +1,69 @@
+"""Estimator: CoM, CoM velocity and the time-varying DCM from the plant state (eq. 2)."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+from pydrake.systems.framework import DiagramBuilder
+
+from drake_dcm.footsteps import WalkConfig, generate_walk
+from drake_dcm.reference import plan_reference
+from drake_dcm.robot import PlantConfig, RobotConfig, add_robot_plant, nominal_posture
+from drake_dcm.systems.estimator import StateEstimator, com_state, dcm_from_com
+
+
+@pytest.fixture(scope="module")
+def robot():
+    return add_robot_plant(DiagramBuilder(), RobotConfig(), PlantConfig()).robot
+
+
+def test_com_state_of_a_translating_robot(robot):
+    q = nominal_posture(robot)
+    v = np.zeros(robot.nv)
+    v[3:6] = [0.3, -0.1, 0.05]  # pure base translation: every body moves with it
+    context = robot.plant.CreateDefaultContext()
+    com, com_vel = com_state(robot, context, np.concatenate([q, v]))
+    np.testing.assert_allclose(com, [0.0, 0.0, 0.925], atol=1e-6)
+    np.testing.assert_allclose(com_vel, [0.3, -0.1, 0.05], atol=1e-12)
+
+
+def test_com_velocity_matches_finite_difference(robot):
+    rng = np.random.default_rng(1)
+    q = nominal_posture(robot)
+    v = rng.normal(size=robot.nv) * 0.3
+    plant = robot.plant
+    context = plant.CreateDefaultContext()
+    com, com_vel = com_state(robot, context, np.concatenate([q, v]))
+    h = 1e-6
+    plant.SetPositionsAndVelocities(context, np.concatenate([q, v]))
+    qdot = plant.MapVelocityToQDot(context, v)
+    plant.SetPositions(context, q + h * qdot)
+    fd = (plant.CalcCenterOfMassPositionInWorld(context) - com) / h
+    np.testing.assert_allclose(com_vel, fd, atol=1e-5)
+
+
+def test_dcm_definition():
+    np.testing.assert_allclose(dcm_from_com(np.array([0.1, 0.0, 0.9]), np.array([0.3, -0.6, 0.0]),
+                                            3.0), [0.2, -0.2, 0.9])
+
+
+def test_estimator_system_uses_reference_omega(robot):
+    plan = generate_walk(WalkConfig(num_steps=2))
+    ref = plan_reference(plan).dcm
+    estimator = StateEstimator(robot, 1e-3)
+    context = estimator.CreateDefaultContext()
+    q = nominal_posture(robot)
+    v = np.zeros(robot.nv)
+    v[3] = 0.2
+    estimator.GetInputPort("state").FixValue(context, np.concatenate([q, v]))
+    estimator.GetInputPort("dcm_reference").FixValue(context, ref)
+    context.SetTime(1.5)
+    omega = ref.sample(1.5).omega
+    assert omega == pytest.approx(math.sqrt(9.81 / 0.925))
+    com = estimator.GetOutputPort("com").Eval(context)
+    np.testing.assert_allclose(estimator.GetOutputPort("com_vel").Eval(context), [0.2, 0, 0],
+                               atol=1e-12)
+    np.testing.assert_allclose(estimator.GetOutputPort("dcm").Eval(context),
+                               com + np.array([0.2, 0, 0]) / omega, atol=1e-9)
