@@ -44,7 +44,7 @@ from drake_dcm.validation import ConfigError, check_range, load_yaml
 from drake_dcm.wbc.config import WbcConfig
 from drake_dcm.wbc.contact import ContactConfig
 
-FALL_CHECK_PERIOD = 0.01  # s between ground-contact checks; the pelvis height: every step
+FALL_CHECK_PERIOD = 0.01  # s between fall checks (pelvis height and ground contacts)
 
 
 @dc.dataclass
@@ -258,17 +258,14 @@ class FallMonitor:
     _next_check: float = 0.0
 
     def __call__(self, root_context) -> EventStatus:
-        if self.time is not None:
+        t = root_context.get_time()
+        if self.time is not None or t < self._next_check:
             return EventStatus.DidNothing()
+        self._next_check = t + FALL_CHECK_PERIOD
         plant, robot = self.handles.plant, self.handles.robot
         context = plant.GetMyContextFromRoot(root_context)
-        t = root_context.get_time()
         height = plant.EvalBodyPoseInWorld(context, robot.pelvis).translation()[2]
-        reason = ""
-        if height < robot.config.fall_pelvis_height or t >= self._next_check:
-            self._next_check = t + FALL_CHECK_PERIOD
-            contacts = plant.get_contact_results_output_port().Eval(context)
-            reason = fall_reason(robot, height, contacts)
+        reason = fall_reason(robot, height, plant.get_contact_results_output_port().Eval(context))
         if not reason:
             return EventStatus.DidNothing()
         self.time, self.reason = t, reason

@@ -68,6 +68,10 @@ def test_retarget_is_continuous_and_reaches_new_target(t_replan):
     assert new.t_end == swing.t_end
 
 
+def _measure(poses, vz):
+    return lambda: (poses, vz)
+
+
 def _poses(left=(0.0, 0.125, 0.0), right=(0.0, -0.125, 0.0)):
     return {"left": (np.array(left), 0.0), "right": (np.array(right), 0.0)}
 
@@ -77,44 +81,46 @@ def test_contact_sequence_follows_plan_timing():
     config = ContactConfig()
     vz = {"left": 0.0, "right": 0.0}
     state = initial_contact_state()
-    state = advance(state, plan, 0.99, _poses(), vz, config)
+    state = advance(state, plan, 0.99, _measure(_poses(), vz), config)
     assert state.contact == {"left": True, "right": True} and state.swing is None
-    state = advance(state, plan, 1.0, _poses(), vz, config)  # lift-off of step 0 (left)
+    state = advance(state, plan, 1.0, _measure(_poses(), vz), config)  # lift-off of step 0 (left)
     assert state.contact == {"left": False, "right": True}
     assert state.step_index == 0 and state.swing.t_end == pytest.approx(plan.touchdown_time(0))
     # Early in the swing a low foot is not a touchdown.
-    assert advance(state, plan, 1.1, _poses(), vz, config).swing is not None
+    assert advance(state, plan, 1.1, _measure(_poses(), vz), config).swing is not None
     # Late in the swing a foot at the ground, not rising, is.
-    landed = advance(state, plan, 1.9, _poses(left=(0.2, 0.125, 0.002)), vz, config)
+    landed = advance(state, plan, 1.9, _measure(_poses(left=(0.2, 0.125, 0.002)), vz), config)
     assert landed.contact["left"] and landed.swing is None
     assert landed.touchdowns[-1].time == pytest.approx(1.9)
     np.testing.assert_allclose(landed.touchdowns[-1].position, [0.2, 0.125, 0.002])
     assert landed.touchdowns[-1].target == plan.steps[0]
     # A rising foot is not landing.
-    rising = advance(state, plan, 1.9, _poses(left=(0.2, 0.125, 0.002)),
-                     {"left": 0.05, "right": 0.0}, config)
+    rising = advance(state, plan, 1.9, _measure(_poses(left=(0.2, 0.125, 0.002)),
+                                                {"left": 0.05, "right": 0.0}), config)
     assert rising.swing is not None
     # Without detection, contact is declared after the timeout.
     high = _poses(left=(0.2, 0.125, 0.05))
     t_td = plan.touchdown_time(0)
-    assert advance(state, plan, t_td + 0.1, high, vz, config).swing is not None
-    assert advance(state, plan, t_td + config.touchdown_timeout, high, vz, config).swing is None
+    assert advance(state, plan, t_td + 0.1, _measure(high, vz), config).swing is not None
+    assert advance(state, plan, t_td + config.touchdown_timeout, _measure(high, vz),
+                   config).swing is None
 
 
 def test_moved_target_is_replanned():
     plan = generate_walk(WalkConfig(num_steps=2))
     config = ContactConfig()
     vz = {"left": 0.0, "right": 0.0}
-    state = advance(initial_contact_state(), plan, 1.0, _poses(), vz, config)
+    state = advance(initial_contact_state(), plan, 1.0, _measure(_poses(), vz), config)
     steps = list(plan.steps)
     steps[0] = steps[0].moved(steps[0].x + 0.05, steps[0].y + 0.03, 0.0)
     moved_plan = plan.with_steps(steps)
-    new = advance(state, moved_plan, 1.3, _poses(left=(0.05, 0.125, 0.06)), vz, config)
+    new = advance(state, moved_plan, 1.3, _measure(_poses(left=(0.05, 0.125, 0.06)), vz), config)
     assert new.swing.target == steps[0]
     end = new.swing.sample(plan.touchdown_time(0))
     np.testing.assert_allclose(end.p[:2], [steps[0].x, steps[0].y], atol=1e-9)
     # An unchanged plan keeps the same trajectory object.
-    same = advance(new, moved_plan, 1.31, _poses(left=(0.05, 0.125, 0.06)), vz, config)
+    same = advance(new, moved_plan, 1.31, _measure(_poses(left=(0.05, 0.125, 0.06)), vz),
+                   config)
     assert same.swing is new.swing
 
 

@@ -89,9 +89,8 @@ class ContactSequencer(LeafSystem):
         return poses, vz
 
     def _update(self, context, state) -> None:
-        poses, vz = self._sole_poses(context)
         new = advance(self.contact_state(context), self._plan.Eval(context), context.get_time(),
-                      poses, vz, self._config)
+                      lambda: self._sole_poses(context), self._config)
         state.get_mutable_abstract_state(self._contact).set_value(new)
 
     def _calc_command(self, context, output) -> None:

@@ -15,6 +15,7 @@ seconds after the planned touchdown, contact is declared anyway.
 from __future__ import annotations
 
 import dataclasses as dc
+from collections.abc import Callable
 
 import numpy as np
 
@@ -80,19 +81,23 @@ def initial_contact_state() -> ContactState:
     return ContactState(contact={side: True for side in SIDES})
 
 
-def advance(state: ContactState, plan: FootstepPlan, t: float,
-            sole_poses: dict[str, tuple[np.ndarray, float]], sole_vz: dict[str, float],
-            config: ContactConfig) -> ContactState:
-    """The contact state at time t (s), given measured sole poses (position, yaw) in W.
+SoleMeasurement = Callable[[], tuple[dict[str, tuple[np.ndarray, float]], dict[str, float]]]
 
-    `sole_vz` is each sole's vertical velocity (m/s), used to reject a rising foot.
+
+def advance(state: ContactState, plan: FootstepPlan, t: float, measure: SoleMeasurement,
+            config: ContactConfig) -> ContactState:
+    """The contact state at time t (s).
+
+    `measure()` returns the measured sole poses {side: (position, yaw)} in W
+    and their vertical velocities {side: vz} (m/s, to reject a rising foot);
+    it is only called at lift-off and when a touchdown can be detected.
     """
     if state.swing is not None:
-        return _advance_swing(state, plan, t, sole_poses, sole_vz, config)
+        return _advance_swing(state, plan, t, measure, config)
     nxt = state.step_index + 1
     if nxt < plan.num_steps and t >= plan.liftoff_time(nxt):
         step = plan.steps[nxt]
-        p0, yaw0 = sole_poses[step.side]
+        p0, yaw0 = measure()[0][step.side]
         swing = SwingTrajectory.plan(t, max(plan.touchdown_time(nxt), t + 1e-3), p0, yaw0, step,
                                      config.swing)
         contact = dict(state.contact)
@@ -101,19 +106,21 @@ def advance(state: ContactState, plan: FootstepPlan, t: float,
     return state
 
 
-def _advance_swing(state: ContactState, plan: FootstepPlan, t: float,
-                   sole_poses: dict[str, tuple[np.ndarray, float]], sole_vz: dict[str, float],
+def _advance_swing(state: ContactState, plan: FootstepPlan, t: float, measure: SoleMeasurement,
                    config: ContactConfig) -> ContactState:
     i, swing = state.step_index, state.swing
     target = plan.steps[i]
     if _moved(swing.target, target, config.target_tolerance):
         swing = swing.retarget(t, target)
     side = target.side
-    p, yaw = sole_poses[side]
     late_enough = t >= swing.t_start + config.min_swing_fraction * (swing.t_end - swing.t_start)
-    landed = (late_enough and p[2] <= target.z + config.touchdown_height
-              and sole_vz[side] <= 0.0)
-    if landed or t >= swing.t_end + config.touchdown_timeout:
+    timed_out = t >= swing.t_end + config.touchdown_timeout
+    landed = False
+    if late_enough or timed_out:
+        poses, vz = measure()
+        p, yaw = poses[side]
+        landed = p[2] <= target.z + config.touchdown_height and vz[side] <= 0.0
+    if landed or timed_out:
         contact = dict(state.contact)
         contact[side] = True
         touchdown = Touchdown(i, side, t, np.array(p, dtype=float), float(yaw), target)

@@ -31,6 +31,7 @@ import math
 
 import daqp
 import numpy as np
+from scipy.linalg import lapack
 
 from drake_dcm.robot.plant import SIDES, RobotModel
 from drake_dcm.wbc.config import WbcConfig
@@ -91,6 +92,24 @@ class QpData:
     h_a: np.ndarray
 
 
+@dc.dataclass
+class ReducedQp:
+    """The QP in the forces alone: min 1/2 f'Hf + g'f, x_lo <= f <= x_hi, screened rows.
+
+    vdot = a + B f is the minimiser over vdot for given forces under the
+    equality constraints, and the torques are tau = T f + t0.
+    """
+
+    H: np.ndarray
+    g: np.ndarray
+    a: np.ndarray
+    B: np.ndarray
+    T: np.ndarray
+    t0: np.ndarray
+    x_lo: np.ndarray
+    x_hi: np.ndarray
+
+
 class WbcQp:
     """Assembles the inverse-dynamics QP from matrices and solves it with screened rows."""
 
@@ -107,9 +126,16 @@ class WbcQp:
         self._act = robot.actuated_v
         self._A_friction = self._friction_rows()
         self._active = np.zeros(len(self._A_friction) + robot.nu, dtype=bool)
-        self._eye_f = np.eye(self.nf)
         self._A_l = np.tile(np.eye(3), self.nc) * (self.f_scale / robot.mass)  # sum f / m
         self._w_posture = np.where(robot.leg_joints, config.w_posture_legs, config.w_posture)
+        # Constant parts of the cost: linear-momentum Hessian and force regularisation, and
+        # the diagonal (regularisation, pelvis orientation, posture) of the acceleration block.
+        self._P_ff_const = (config.w_linear_momentum * (self._A_l.T @ self._A_l)
+                            + config.w_force * np.eye(self.nf))
+        diag = np.full(self.nv, config.w_vdot)
+        diag[:3] += config.w_pelvis  # the pelvis angular acceleration is vdot[0:3]
+        diag[self._act] += self._w_posture
+        self._P_vv_diag = np.diag(diag)
 
     def _friction_rows(self) -> np.ndarray:
         """Inner friction pyramid, (4 nc, n): +-f_x - mu' f_z <= 0, +-f_y - mu' f_z <= 0."""
@@ -157,21 +183,24 @@ class WbcQp:
         A_k *= self.f_scale / inertia
         b_l = cmd.ldot_d / m + np.array([0.0, 0.0, 9.81])
         b_k = cmd.kdot_d / inertia
-        A_l = self._A_l
-        P[:nf, :nf] = (c.w_linear_momentum * (A_l.T @ A_l) + c.w_angular_momentum * (A_k.T @ A_k)
-                       + c.w_force * self._eye_f)
-        q[:nf] = -(c.w_linear_momentum * (A_l.T @ b_l) + c.w_angular_momentum * (A_k.T @ b_k))
-        Pv = P[nf:, nf:]
-        qv = q[nf:]
+        P[:nf, :nf] = self._P_ff_const + c.w_angular_momentum * (A_k.T @ A_k)
+        q[:nf] = -(c.w_linear_momentum * (self._A_l.T @ b_l)
+                   + c.w_angular_momentum * (A_k.T @ b_k))
+        # Task-space terms of the acceleration block, stacked: sum_i w_i |J_i vdot - b_i|^2.
+        Js = [kin.J_torso]
+        bs = [cmd.torso_acc_d - kin.Jdot_v_torso]
+        ws = [c.w_torso]
         for side in SIDES:
             if not cmd.contact[side]:
                 foot = kin.feet[side]
-                _add_task(Pv, qv, foot.J, cmd.foot_acc_d[side] - foot.Jdot_v, c.w_swing_foot)
-        _add_task(Pv, qv, kin.J_torso, cmd.torso_acc_d - kin.Jdot_v_torso, c.w_torso)
-        diag = np.full(self.nv, c.w_vdot)
-        diag[:3] += c.w_pelvis  # the pelvis angular acceleration is vdot[0:3]
-        diag[self._act] += self._w_posture
-        Pv[np.diag_indices(self.nv)] += diag
+                Js.append(foot.J)
+                bs.append(cmd.foot_acc_d[side] - foot.Jdot_v)
+                ws.append(c.w_swing_foot)
+        J = np.vstack(Js)
+        WJ = np.repeat(ws, [len(b) for b in bs])[:, None] * J
+        P[nf:, nf:] = self._P_vv_diag + J.T @ WJ
+        qv = q[nf:]
+        qv -= WJ.T @ np.concatenate(bs)
         qv[:3] -= c.w_pelvis * cmd.pelvis_acc_d
         qv[self._act] -= self._w_posture * cmd.joint_acc_d
         return P, q
@@ -218,14 +247,6 @@ class WbcQp:
         hi = np.concatenate([np.zeros(len(fr)), limits - data.h_a[tr]])
         return A, lo, hi
 
-    def _violated(self, data: QpData, x: np.ndarray) -> np.ndarray:
-        """Screened rows that x violates (boolean over friction then torque rows)."""
-        tol = 10.0 * self.config.primal_tol
-        friction = self._A_friction[:, :self.nf] @ x[:self.nf] > tol
-        tau = data.M_a @ x[self.nf:] + data.h_a - data.JcT[self._act] @ x[:self.nf]
-        torque = np.abs(tau) > self.robot.effort_limits + tol
-        return np.concatenate([friction, torque])
-
     # -- solve ------------------------------------------------------------------------------
 
     def solve(self, kin: WbcKinematics, cmd: WbcCommand) -> WbcSolution:
@@ -234,48 +255,81 @@ class WbcQp:
         x, iterations = self.solve_data(data)
         return self.solution(kin, data, x, iterations)
 
+    def reduce(self, data: QpData) -> ReducedQp:
+        """Eliminate vdot: the cost has no force-acceleration terms, so for given forces the
+        best vdot solves the equality-constrained KKT system
+        [[P_vv, E_v'], [E_v, 0]] [vdot; lambda] = [-q_v; b_eq - E_f f], affine in f."""
+        nf, nv = self.nf, self.nv
+        P_vv, q_v = data.P[nf:, nf:], data.q[nf:]
+        E_f, E_v = data.A_eq[:, :nf], data.A_eq[:, nf:]
+        m = len(E_v)
+        K = np.zeros((nv + m, nv + m))
+        K[:nv, :nv] = P_vv
+        K[:nv, nv:] = E_v.T
+        K[nv:, :nv] = E_v
+        rhs = np.zeros((nv + m, 1 + nf))
+        rhs[:nv, 0] = -q_v
+        rhs[nv:, 0] = data.b_eq
+        rhs[nv:, 1:] = -E_f
+        _, _, X, info = lapack.dgesv(K, rhs)  # LAPACK directly: less overhead than np.linalg
+        if info != 0:
+            raise np.linalg.LinAlgError(f"WBC KKT system singular (dgesv info {info})")
+        a, B = X[:nv, 0], X[:nv, 1:]
+        H = data.P[:nf, :nf] + B.T @ (P_vv @ B)
+        g = data.q[:nf] + B.T @ (P_vv @ a + q_v)
+        T = data.M_a @ B - data.JcT[self._act]
+        t0 = data.M_a @ a + data.h_a
+        return ReducedQp(0.5 * (H + H.T), g, a, B, T, t0, data.x_lo, data.x_hi)
+
     def solve_data(self, data: QpData) -> tuple[np.ndarray | None, int]:
-        """Screened DAQP solve of `data`: (x, total iterations), x None on failure."""
+        """Screened DAQP solve of the reduced QP: (x = [f~; vdot], iterations), x None on failure.
+
+        The friction and torque rows that were active on the previous tick are
+        included; any other violated row is added and the QP solved again.
+        """
+        try:
+            red = self.reduce(data)
+        except np.linalg.LinAlgError:
+            return None, 0
+        A_rows = np.vstack([self._A_friction[:, :self.nf], red.T])
+        limits = self.robot.effort_limits
+        nfr = len(self._A_friction)
+        lo_rows = np.concatenate([np.full(nfr, -DAQP_INF), -limits - red.t0])
+        hi_rows = np.concatenate([np.zeros(nfr), limits - red.t0])
+        tol = 10.0 * self.config.primal_tol
         working = self._active.copy()
         iterations = 0
         for _ in range(_MAX_SCREENING_ROUNDS):
-            x, lam_in, iters = self._daqp(data, working)
+            rows = np.flatnonzero(working)
+            f, lam, iters = self._daqp(red, A_rows[rows], lo_rows[rows], hi_rows[rows],
+                                       self._active[rows])
             iterations += iters
-            if x is None:
+            if f is None:
                 break
-            violated = self._violated(data, x)
+            g = A_rows @ f
+            violated = (g > hi_rows + tol) | (g < lo_rows - tol)
             if not violated.any():
                 self._active = np.zeros_like(working)
-                self._active[np.flatnonzero(working)[lam_in != 0.0]] = True
-                return x, iterations
+                self._active[rows[lam != 0.0]] = True
+                return np.concatenate([f, red.a + red.B @ f]), iterations
             working |= violated
         self._active[:] = False
         return None, iterations
 
-    def _daqp(self, data: QpData, working: np.ndarray):
-        rows = np.flatnonzero(working)
-        n_eq = len(data.A_eq)
-        nb = len(data.x_lo)
-        if len(rows):
-            A_in, l_in, u_in = self.inequality_rows(data, rows)
-            A = np.vstack([data.A_eq, A_in])
-            hi = np.concatenate([data.x_hi, data.b_eq, u_in])
-            lo = np.concatenate([data.x_lo, data.b_eq, l_in])
-        else:
-            A = data.A_eq
-            hi = np.concatenate([data.x_hi, data.b_eq])
-            lo = np.concatenate([data.x_lo, data.b_eq])
-        sense = np.zeros(len(hi), dtype=np.int32)
-        sense[:nb][data.x_lo == data.x_hi] = _EQUALITY
-        sense[nb:nb + n_eq] = _EQUALITY
-        sense[nb + n_eq:] = np.where(self._active[rows], _ACTIVE, 0)
-        x, _, flag, info = daqp.solve(data.P, data.q, A, hi, lo, sense,
+    def _daqp(self, red: ReducedQp, A: np.ndarray, lo: np.ndarray, hi: np.ndarray,
+              active: np.ndarray):
+        nb = len(red.x_lo)
+        sense = np.zeros(nb + len(A), dtype=np.int32)
+        sense[:nb][red.x_lo == red.x_hi] = _EQUALITY
+        sense[nb:][active] = _ACTIVE
+        f, _, flag, info = daqp.solve(red.H, red.g, A, np.concatenate([red.x_hi, hi]),
+                                      np.concatenate([red.x_lo, lo]), sense,
                                       iter_limit=int(self.config.max_iter),
                                       primal_tol=self.config.primal_tol)
-        x = np.asarray(x)
-        if flag != 1 or not np.all(np.isfinite(x)):
+        f = np.asarray(f)
+        if flag != 1 or not np.all(np.isfinite(f)):
             return None, None, int(info["iterations"])
-        return x, np.asarray(info["lam"])[nb + n_eq:], int(info["iterations"])
+        return f, np.asarray(info["lam"])[nb:], int(info["iterations"])
 
     def solution(self, kin: WbcKinematics, data: QpData, x: np.ndarray | None,
                  iterations: int) -> WbcSolution:
@@ -290,13 +344,6 @@ class WbcQp:
         tau = np.clip(tau, -robot.effort_limits, robot.effort_limits)
         return WbcSolution(tau, vdot, (f * self.f_scale).reshape(-1, 3), x is not None,
                            iterations)
-
-
-def _add_task(P: np.ndarray, q: np.ndarray, J: np.ndarray, b: np.ndarray, w: float) -> None:
-    """P += w J'J, q -= w J'b (the task |J vdot - b|^2 with weight w)."""
-    if w > 0.0:
-        P += w * (J.T @ J)
-        q -= w * (J.T @ b)
 
 
 def _skew(a: np.ndarray) -> np.ndarray:
