@@ -221,3 +221,54 @@ def test_config_rejects_out_of_range(field, value):
     else:
         with pytest.raises(ConfigError, match=field):
             config.validate()
+
+
+def test_reduced_qp_matches_full_qp(rig):
+    """Eliminating vdot (KKT) and solving for the forces gives the full QP's optimum."""
+    from pydrake.solvers import ClarabelSolver, MathematicalProgram
+
+    from drake_dcm.wbc.qp import DAQP_INF
+
+    _, _, robot, q, wbc = rig
+    rng = np.random.default_rng(7)
+    qp = wbc.qp
+    for contact in ({"left": True, "right": True}, {"left": True, "right": False}):
+        v = rng.normal(size=robot.nv) * 0.1
+        kin = wbc.evaluator.evaluate(q, v)
+        foot = kin.feet["right"]
+        ref = WbcReference(rng.normal(size=3) * 40, contact,
+                           {"right": FootTarget(foot.p + np.array([0.02, 0, 0.03]), np.zeros(3),
+                                                np.zeros(3), foot.R)},
+                           np.eye(3), np.eye(3), q[robot.actuated_q])
+        data = qp.assemble(kin, make_command(kin, ref, wbc.config, robot.actuated_q,
+                                             robot.actuated_v))
+        x, _ = qp.solve_data(data)
+        prog = MathematicalProgram()
+        xv = prog.NewContinuousVariables(qp.n)
+        prog.AddQuadraticCost(data.P, data.q, xv, is_convex=True)
+        prog.AddLinearEqualityConstraint(data.A_eq, data.b_eq, xv)
+        lo, hi = data.x_lo.copy(), data.x_hi.copy()
+        lo[lo <= -DAQP_INF], hi[hi >= DAQP_INF] = -np.inf, np.inf
+        prog.AddBoundingBoxConstraint(lo, hi, xv[:qp.nf])
+        A, l_in, u_in = qp.inequality_rows(data, np.arange(4 * qp.nc + robot.nu))
+        l_in[l_in <= -DAQP_INF] = -np.inf
+        prog.AddLinearConstraint(A, l_in, u_in, xv)
+        ref_x = ClarabelSolver().Solve(prog).GetSolution(xv)
+        cost = 0.5 * x @ data.P @ x + data.q @ x
+        ref_cost = 0.5 * ref_x @ data.P @ ref_x + data.q @ ref_x
+        assert cost == pytest.approx(ref_cost, rel=1e-6, abs=1e-6)
+        np.testing.assert_allclose(data.A_eq @ x, data.b_eq, atol=1e-7)
+
+
+@given(st.lists(st.floats(-3.1, 3.1), min_size=6, max_size=6))
+def test_rotation_error_matches_drake(angles):
+    from pydrake.math import RollPitchYaw, RotationMatrix
+
+    from drake_dcm.wbc.tasks import rotation_error
+
+    R_d = RotationMatrix(RollPitchYaw(angles[:3])).matrix()
+    R = RotationMatrix(RollPitchYaw(angles[3:])).matrix()
+    aa = RotationMatrix(R_d @ R.T).ToAngleAxis()
+    expected = aa.angle() * aa.axis()
+    if aa.angle() < 3.1:  # near a half turn the sign of the axis is arbitrary
+        np.testing.assert_allclose(rotation_error(R_d, R), expected, atol=1e-8)

@@ -126,6 +126,7 @@ class WbcQp:
         self._act = robot.actuated_v
         self._A_friction = self._friction_rows()
         self._active = np.zeros(len(self._A_friction) + robot.nu, dtype=bool)
+        self._kkt: dict[int, tuple[np.ndarray, np.ndarray]] = {}
         self._A_l = np.tile(np.eye(3), self.nc) * (self.f_scale / robot.mass)  # sum f / m
         self._w_posture = np.where(robot.leg_joints, config.w_posture_legs, config.w_posture)
         # Constant parts of the cost: linear-momentum Hessian and force regularisation, and
@@ -136,6 +137,14 @@ class WbcQp:
         diag[:3] += config.w_pelvis  # the pelvis angular acceleration is vdot[0:3]
         diag[self._act] += self._w_posture
         self._P_vv_diag = np.diag(diag)
+        # Wrench map of the corner forces, blockdiag over feet of [[r_i]x ...; I ...], scaled
+        # to f~; the identity blocks are constant, the cross-product blocks change each tick.
+        self._G = np.zeros((6 * len(SIDES), self.nf))
+        col = 0
+        for j, k in enumerate(self.corner_counts):
+            self._G[6 * j + 3:6 * j + 6, col:col + 3 * k] = np.tile(np.eye(3), k)
+            col += 3 * k
+        self._G *= self.f_scale
 
     def _friction_rows(self) -> np.ndarray:
         """Inner friction pyramid, (4 nc, n): +-f_x - mu' f_z <= 0, +-f_y - mu' f_z <= 0."""
@@ -150,21 +159,21 @@ class WbcQp:
     # -- assembly ---------------------------------------------------------------------------
 
     def _contact_jacobian_T(self, kin: WbcKinematics) -> np.ndarray:
-        """J_c' (nv, 3 nc) in f~ units: J_i' f = Jv' f + Jw' (r_i x f) for corner offset r_i."""
-        JcT = np.empty((self.nv, self.nf))
-        col = 0
+        """J_c' (nv, 3 nc) in f~ units: J_i' f = Jv' f + Jw' (r_i x f) for corner offset r_i,
+        i.e. [J_L' J_R'] blockdiag(G_L, G_R) with G = [[r_1]x ... [r_k]x; I ... I] per foot."""
+        G = self._G
+        row, col = 0, 0
         for side in SIDES:
-            foot = kin.feet[side]
-            w0, w1, w2 = foot.J[0][:, None], foot.J[1][:, None], foot.J[2][:, None]
-            r = foot.r_corners
+            r = kin.feet[side].r_corners
             k = 3 * len(r)
-            # Jw' [r]x, column by column: [r]x e_x = (0, r_z, -r_y), e_y: (-r_z, 0, r_x),
-            # e_z: (r_y, -r_x, 0).
-            JcT[:, col:col + k:3] = foot.J[3][:, None] + w1 * r[:, 2] - w2 * r[:, 1]
-            JcT[:, col + 1:col + k:3] = foot.J[4][:, None] + w2 * r[:, 0] - w0 * r[:, 2]
-            JcT[:, col + 2:col + k:3] = foot.J[5][:, None] + w0 * r[:, 1] - w1 * r[:, 0]
-            col += k
-        return JcT * self.f_scale
+            Gw = G[row:row + 3, col:col + k]  # the [r_i]x blocks
+            r = r * self.f_scale
+            Gw[0, 1::3], Gw[0, 2::3] = -r[:, 2], r[:, 1]
+            Gw[1, 0::3], Gw[1, 2::3] = r[:, 2], -r[:, 0]
+            Gw[2, 0::3], Gw[2, 1::3] = -r[:, 1], r[:, 0]
+            row, col = row + 6, col + k
+        J = np.vstack([kin.feet[side].J for side in SIDES])
+        return J.T @ G
 
     def _cost(self, kin: WbcKinematics, cmd: WbcCommand) -> tuple[np.ndarray, np.ndarray]:
         """P (n, n) and q (n,) of 1/2 x'Px + q'x = 1/2 sum w |A x - b|^2 (+ const)."""
@@ -263,11 +272,12 @@ class WbcQp:
         P_vv, q_v = data.P[nf:, nf:], data.q[nf:]
         E_f, E_v = data.A_eq[:, :nf], data.A_eq[:, nf:]
         m = len(E_v)
-        K = np.zeros((nv + m, nv + m))
+        if m not in self._kkt:  # one buffer pair per contact mode; zero blocks stay zero
+            self._kkt[m] = (np.zeros((nv + m, nv + m)), np.zeros((nv + m, 1 + nf)))
+        K, rhs = self._kkt[m]
         K[:nv, :nv] = P_vv
         K[:nv, nv:] = E_v.T
         K[nv:, :nv] = E_v
-        rhs = np.zeros((nv + m, 1 + nf))
         rhs[:nv, 0] = -q_v
         rhs[nv:, 0] = data.b_eq
         rhs[nv:, 1:] = -E_f

@@ -6,6 +6,7 @@ World frame; spatial accelerations stack [angular; linear].
 from __future__ import annotations
 
 import dataclasses as dc
+import math
 
 import numpy as np
 from pydrake.math import RotationMatrix
@@ -48,8 +49,16 @@ class WbcReference:
 
 def rotation_error(R_d: np.ndarray, R: np.ndarray) -> np.ndarray:
     """Rotation vector (rad, world frame) taking R to R_d: log(R_d R')."""
-    aa = RotationMatrix(R_d @ R.T).ToAngleAxis()
-    return aa.angle() * aa.axis()
+    E = R_d @ R.T
+    v = 0.5 * np.array([E[2, 1] - E[1, 2], E[0, 2] - E[2, 0], E[1, 0] - E[0, 1]])  # sin(a) axis
+    s = math.sqrt(v @ v)
+    angle = math.atan2(s, 0.5 * (E[0, 0] + E[1, 1] + E[2, 2] - 1.0))
+    if s < 1e-9:
+        if angle < 1.0:
+            return v  # small rotation
+        aa = RotationMatrix(E).ToAngleAxis()  # a half turn: the axis is not in the skew part
+        return aa.angle() * aa.axis()
+    return (angle / s) * v
 
 
 def make_command(kin: WbcKinematics, ref: WbcReference, config: WbcConfig,
