@@ -8,7 +8,8 @@ simulates it and writes `log.npz`, `summary.json` and PNG figures
 The reference source is pluggable: a `PlanSourceFactory` adds systems that
 output an abstract `FootstepPlan` and an abstract `DcmReference` (here the
 fixed nominal plan; the MPC of issue 5 outputs the adjusted steps), and an
-optional `PushSourceFactory` adds a system whose output is connected to the
+optional `PushSourceFactory` adds a system (given the robot and the nominal
+plan, for a push timed by step phase) whose output is connected to the
 plant's applied-spatial-force input.
 """
 
@@ -141,7 +142,7 @@ class PlanSourcePorts:
 
 PlanSourceFactory = Callable[[DiagramBuilder, "SimulationScenario", FootstepPlan, float],
                              PlanSourcePorts]
-PushSourceFactory = Callable[[DiagramBuilder, RobotModel], OutputPort]
+PushSourceFactory = Callable[[DiagramBuilder, RobotModel, FootstepPlan], OutputPort]
 
 
 def fixed_plan_source(builder: DiagramBuilder, scenario: SimulationScenario, plan: FootstepPlan,
@@ -206,7 +207,8 @@ def build_diagram(scenario: SimulationScenario,
                     wbc.GetInputPort("contact_command"))
     builder.Connect(wbc.GetOutputPort("actuation"), plant.get_actuation_input_port())
     if push_source is not None:
-        builder.Connect(push_source(builder, robot), plant.get_applied_spatial_force_input_port())
+        builder.Connect(push_source(builder, robot, plan),
+                        plant.get_applied_spatial_force_input_port())
     log = scenario.run.log_period
     loggers = {
         "com": LogVectorOutput(estimator.GetOutputPort("com"), builder, log),

@@ -105,7 +105,7 @@ def test_torque_only_and_free_base():
     assert plant.GetFloatingBaseBodies() == {handles.robot.pelvis.index()}
     assert plant.num_actuated_dofs() == plant.num_velocities() - 6
 
-    def push_source(builder, robot):
+    def push_source(builder, robot, plan):
         forces = Value[list[ExternallyAppliedSpatialForce_[float]]]([])
         return builder.AddSystem(ConstantValueSource(forces)).get_output_port()
 
