@@ -150,3 +150,27 @@ def test_scenario_errors_name_the_field(text, field):
 
     with pytest.raises(ConfigError, match=field.replace(".", r"\.")):
         load_yaml(SimulationScenario, text="name: bad\n" + text)
+
+
+def test_walk_torques_within_limits(walk):
+    _, out = walk
+    log = np.load(out / "log.npz")
+    from pydrake.systems.framework import DiagramBuilder
+
+    from drake_dcm.robot import PlantConfig, RobotConfig, add_robot_plant
+
+    limits = add_robot_plant(DiagramBuilder(), RobotConfig(), PlantConfig()).robot.effort_limits
+    assert np.all(np.abs(log["tau"]) <= limits + 1e-9)
+
+
+def test_solver_failures_are_counted_not_fatal(tmp_path):
+    """Every solve fails (test-only switch): the WBC holds its torques and counts, no crash."""
+    scenario = load_simulation_scenario(DIAGRAMS / "stand.yaml")
+    scenario.run.duration = 0.3
+    scenario.run.figures = False
+    scenario.run.stop_on_fall = False
+    scenario.control.wbc.force_failure = True
+    summary = run_scenario(scenario, tmp_path, progress=False)
+    assert summary["t_end"] == pytest.approx(0.3)
+    # One failure per control tick, including the initialisation solve (sampled at 0.3 s).
+    assert summary["wbc_failures"] == pytest.approx(300, abs=2)

@@ -45,6 +45,7 @@ class WbcConfig:
     w_force: float = 1e-4  # regularisation of the (normalised) corner forces
     primal_tol: float = 1e-6  # DAQP primal feasibility tolerance
     max_iter: int = 1000  # DAQP active-set iterations
+    force_failure: bool = False  # test only: every solve reports failure (exercises the fallback)
 
     def validate(self, name: str = "wbc") -> None:
         check_range(f"{name}.mu", self.mu, 0.0, 2.0, lo_open=True)

@@ -297,6 +297,8 @@ class WbcQp:
         The friction and torque rows that were active on the previous tick are
         included; any other violated row is added and the QP solved again.
         """
+        if self.config.force_failure:
+            return None, 0
         try:
             red = self.reduce(data)
         except np.linalg.LinAlgError:
