@@ -1,6 +1,6 @@
 """Generate `humanoid.sdf` and `README.md` from one table of numbers.
 
-The humanoid is of ESCHER's size and layout: 77.5 kg, 1.80 m, a floating
+The humanoid is of ESCHER's size and layout: 77.5 kg, 1.82 m, a floating
 pelvis and 32 revolute joints (6-DoF legs, a 3-DoF waist, 7-DoF arms and a
 3-DoF neck), so nq = 39 and nv = 38.
 
@@ -24,16 +24,16 @@ TOTAL_MASS = 77.5  # kg, ESCHER (paper, section V); the torso takes the remainde
 
 # Geometry (m), zero configuration, model frame on the ground below the pelvis.
 HIP_Y = 0.10  # lateral hip offset
-HIP_Z = 0.92  # hip joint centre height (straight legs)
-THIGH = 0.42  # hip to knee
-SHANK = 0.42  # knee to ankle
-ANKLE_Z = HIP_Z - THIGH - SHANK  # ankle height above the sole = 0.08
+THIGH = 0.44  # hip to knee
+SHANK = 0.44  # knee to ankle
+ANKLE_Z = 0.08  # ankle height above the sole
+HIP_Z = ANKLE_Z + THIGH + SHANK  # hip joint centre height (straight legs) = 0.96
 SOLE = (0.25, 0.14, 0.04)  # sole box length, width, thickness
 SOLE_X = 0.03  # sole centre ahead of the ankle
 CORNER_RADIUS = 0.01  # contact spheres at the sole corners
-WAIST_Z = 1.04
-NECK_Z = 1.50
-SHOULDER_Y, SHOULDER_Z = 0.22, 1.44
+WAIST_Z = HIP_Z + 0.12
+NECK_Z = HIP_Z + 0.56
+SHOULDER_Y, SHOULDER_Z = 0.22, HIP_Z + 0.50
 UPPER_ARM, FOREARM = 0.30, 0.27
 
 # Contact (SAP, point contact).

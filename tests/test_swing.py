@@ -89,13 +89,13 @@ def test_contact_sequence_follows_plan_timing():
     # Early in the swing a low foot is not a touchdown.
     assert advance(state, plan, 1.1, _measure(_poses(), vz), config).swing is not None
     # Late in the swing a foot at the ground, not rising, is.
-    landed = advance(state, plan, 1.9, _measure(_poses(left=(0.2, 0.125, 0.002)), vz), config)
+    landed = advance(state, plan, 1.9, _measure(_poses(left=(0.2, 0.125, 0.001)), vz), config)
     assert landed.contact["left"] and landed.swing is None
     assert landed.touchdowns[-1].time == pytest.approx(1.9)
-    np.testing.assert_allclose(landed.touchdowns[-1].position, [0.2, 0.125, 0.002])
+    np.testing.assert_allclose(landed.touchdowns[-1].position, [0.2, 0.125, 0.001])
     assert landed.touchdowns[-1].target == plan.steps[0]
     # A rising foot is not landing.
-    rising = advance(state, plan, 1.9, _measure(_poses(left=(0.2, 0.125, 0.002)),
+    rising = advance(state, plan, 1.9, _measure(_poses(left=(0.2, 0.125, 0.001)),
                                                 {"left": 0.05, "right": 0.0}), config)
     assert rising.swing is not None
     # Without detection, contact is declared after the timeout.

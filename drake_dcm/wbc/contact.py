@@ -29,7 +29,7 @@ from drake_dcm.wbc.swing import SwingConfig, SwingTrajectory
 class ContactConfig:
     """Touchdown detection thresholds."""
 
-    touchdown_height: float = 0.004  # m above the target height
+    touchdown_height: float = 0.0015  # m above the target height
     min_swing_fraction: float = 0.6  # of single support before touchdown can be detected
     touchdown_timeout: float = 0.15  # s after the planned touchdown
     target_tolerance: float = 1e-4  # m, rad: a target that moves more is replanned
