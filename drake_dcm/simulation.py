@@ -140,14 +140,18 @@ class PlanSourcePorts:
     dcm_reference: OutputPort
 
 
-PlanSourceFactory = Callable[[DiagramBuilder, "SimulationScenario", FootstepPlan, float],
-                             PlanSourcePorts]
+PlanSourceFactory = Callable[
+    [DiagramBuilder, "SimulationScenario", FootstepPlan, float, StateEstimator], PlanSourcePorts]
 PushSourceFactory = Callable[[DiagramBuilder, RobotModel, FootstepPlan], OutputPort]
 
 
 def fixed_plan_source(builder: DiagramBuilder, scenario: SimulationScenario, plan: FootstepPlan,
-                      duration: float) -> PlanSourcePorts:
-    """The fixed-footstep source: the nominal plan and its reference, constant."""
+                      duration: float, estimator: StateEstimator) -> PlanSourcePorts:
+    """The fixed-footstep source: the nominal plan and its reference, constant.
+
+    A source that needs the robot's state (the MPC: "dcm" and "dcm_rate")
+    connects to the `estimator`'s outputs.
+    """
     source = builder.AddNamedSystem(
         "fixed_plan", FixedPlanSource(plan, nominal_reference(scenario, plan, duration)))
     return PlanSourcePorts(source.GetOutputPort("footstep_plan"),
@@ -185,8 +189,8 @@ def build_diagram(scenario: SimulationScenario,
     robot_plant = add_robot_plant(builder, scenario.robot, scenario.plant)
     robot, plant = robot_plant.robot, robot_plant.plant
     q0 = initial_posture(robot, plan)
-    source = plan_source(builder, scenario, plan, duration)
     estimator = builder.AddNamedSystem("estimator", StateEstimator(robot, period))
+    source = plan_source(builder, scenario, plan, duration, estimator)
     tracker = builder.AddNamedSystem("dcm_tracker", DcmTracker(scenario.control.tracker,
                                                                robot.mass, period))
     sequencer = builder.AddNamedSystem("contact_sequencer", ContactSequencer(
@@ -196,6 +200,8 @@ def build_diagram(scenario: SimulationScenario,
     state = plant.get_state_output_port()
     builder.Connect(state, estimator.GetInputPort("state"))
     builder.Connect(source.dcm_reference, estimator.GetInputPort("dcm_reference"))
+    builder.Connect(plant.get_contact_results_output_port(),
+                    estimator.GetInputPort("contact_results"))
     builder.Connect(estimator.GetOutputPort("com"), tracker.GetInputPort("com"))
     builder.Connect(estimator.GetOutputPort("dcm"), tracker.GetInputPort("dcm"))
     builder.Connect(source.dcm_reference, tracker.GetInputPort("dcm_reference"))
@@ -213,6 +219,7 @@ def build_diagram(scenario: SimulationScenario,
     loggers = {
         "com": LogVectorOutput(estimator.GetOutputPort("com"), builder, log),
         "dcm": LogVectorOutput(estimator.GetOutputPort("dcm"), builder, log),
+        "dcm_rate": LogVectorOutput(estimator.GetOutputPort("dcm_rate"), builder, log),
         "dcm_ref": LogVectorOutput(tracker.GetOutputPort("dcm_ref"), builder, log),
         "vrp_cmd": LogVectorOutput(tracker.GetOutputPort("vrp_cmd"), builder, log),
         "ldot_d": LogVectorOutput(tracker.GetOutputPort("ldot_d"), builder, log),

@@ -11,7 +11,7 @@ from pydrake.systems.framework import DiagramBuilder
 from drake_dcm.footsteps import WalkConfig, generate_walk
 from drake_dcm.reference import plan_reference
 from drake_dcm.robot import PlantConfig, RobotConfig, add_robot_plant, nominal_posture
-from drake_dcm.systems.estimator import StateEstimator, com_state, dcm_from_com
+from drake_dcm.systems.estimator import StateEstimator, com_state, dcm_from_com, dcm_rate
 
 
 @pytest.fixture(scope="module")
@@ -67,3 +67,30 @@ def test_estimator_system_uses_reference_omega(robot):
                                atol=1e-12)
     np.testing.assert_allclose(estimator.GetOutputPort("dcm").Eval(context),
                                com + np.array([0.2, 0, 0]) / omega, atol=1e-9)
+
+
+def test_dcm_rate_formula():
+    # xi = x + xdot / omega with omega(t): d/dt = xdot + xddot / omega - xdot omegadot / omega^2
+    v, a, w, wd = np.array([0.2, -0.1, 0.0]), np.array([1.0, 0.5, 0.0]), 3.0, 0.6
+    np.testing.assert_allclose(dcm_rate(v, a, w, wd), v + a / w - v * wd / w**2)
+
+
+def test_dcm_rate_matches_logged_dcm_derivative(tmp_path):
+    """In closed loop, the force-based DCM rate matches the derivative of the logged DCM."""
+    from drake_dcm.robot.config import REPO_ROOT
+    from drake_dcm.simulation import load_simulation_scenario, run_scenario
+
+    scenario = load_simulation_scenario(REPO_ROOT / "diagrams" / "walk_fixed.yaml")
+    scenario.run.duration = 2.5
+    scenario.run.figures = False
+    scenario.run.log_period = 0.002
+    run_scenario(scenario, tmp_path, progress=False)
+    log = np.load(tmp_path / "log.npz")
+    t, dcm, rate = log["t"], log["dcm"], log["dcm_rate"]
+    fd = np.gradient(dcm, t, axis=0)
+    inside = (t > 0.1) & (t < 2.4)
+    err = np.linalg.norm(rate[inside] - fd[inside], axis=1)
+    # m/s, against DCM rates up to ~0.4 m/s; the few samples at lift-off and touchdown
+    # impacts, where both differ, are left out by the percentile.
+    assert np.percentile(err, 95) < 0.01
+    assert np.abs(fd[inside, 1]).max() > 0.1
