@@ -98,6 +98,12 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--out", required=True, help="output directory")
     p.set_defaults(func=cmd_plan)
 
+    from drake_dcm.bench_robot import add_bench_arguments
+    from drake_dcm.simulation import add_simulate_arguments
+
+    add_simulate_arguments(sub.add_parser(
+        "simulate", help="closed-loop simulation of a scenario: log.npz, summary.json, PNGs"))
+
     bench = sub.add_parser("bench", help="benchmarks: mpc, wbc, sim")
     bench_sub = bench.add_subparsers(dest="bench", required=True, metavar="BENCH")
     p = bench_sub.add_parser("mpc", help="MPC solve times and gap to SCIP/Gurobi per m")
@@ -108,6 +114,8 @@ def build_parser() -> argparse.ArgumentParser:
                    help="numbers of optimised steps")
     p.add_argument("--no-gurobi", action="store_true", help="skip the Gurobi reference")
     p.set_defaults(func=cmd_bench_mpc)
+    add_bench_arguments(bench_sub.add_parser("wbc", help="whole-body controller tick time"),
+                        bench_sub.add_parser("sim", help="closed-loop real-time factor"))
     return parser
 
 
