@@ -27,11 +27,7 @@ class FootKinematics:
     Jdot_v: np.ndarray  # (6,) bias spatial acceleration
     V: np.ndarray  # (6,) spatial velocity [w; v]
     r_corners: np.ndarray  # (k, 3) contact points relative to p, in W (m)
-
-    @property
-    def corners(self) -> np.ndarray:
-        """(k, 3) contact points in W (m)."""
-        return self.p + self.r_corners
+    corners: np.ndarray  # (k, 3) contact points in W (m)
 
 
 @dc.dataclass
@@ -105,8 +101,10 @@ class KinematicsEvaluator:
         Jdot_v = np.empty(6)
         Jdot_v[:3] = bias.rotational()
         Jdot_v[3:] = bias.translational()
-        r = self.robot.corners[side] @ X.rotation().matrix().T  # corner offsets in W
-        return FootKinematics(X.translation(), X.rotation().matrix(), J, Jdot_v, J @ v, r)
+        R = X.rotation().matrix()
+        p = X.translation()
+        r = self.robot.corners[side] @ R.T  # corner offsets in W
+        return FootKinematics(p, R, J, Jdot_v, J @ v, r, r + p)
 
 
 def skew(a: np.ndarray) -> np.ndarray:

@@ -94,20 +94,25 @@ class QpData:
 
 @dc.dataclass
 class ReducedQp:
-    """The QP in the forces alone: min 1/2 f'Hf + g'f, x_lo <= f <= x_hi, screened rows.
+    """The QP in the forces alone: min 1/2 f'Hf + g'f, x_lo <= f <= x_hi (+ screened rows).
 
-    vdot = a + B f is the minimiser over vdot for given forces under the
-    equality constraints, and the torques are tau = T f + t0.
+    For given forces the best accelerations under the equality constraints
+    E_f f + E_v vdot = e are vdot(f) = Y lambda - z with Y = P^-1 E_v',
+    z = P^-1 q_v, lambda = S^-1 (w - E_f f), S = E_v Y and w = e + E_v z
+    (P, q_v: the acceleration block of the cost). `SE` = S^-1 E_f, `Sw` = S^-1 w.
     """
 
     H: np.ndarray
     g: np.ndarray
-    a: np.ndarray
-    B: np.ndarray
-    T: np.ndarray
-    t0: np.ndarray
     x_lo: np.ndarray
     x_hi: np.ndarray
+    Y: np.ndarray
+    z: np.ndarray
+    SE: np.ndarray
+    Sw: np.ndarray
+
+    def vdot(self, f: np.ndarray) -> np.ndarray:
+        return self.Y @ (self.Sw - self.SE @ f) - self.z
 
 
 class WbcQp:
@@ -126,7 +131,6 @@ class WbcQp:
         self._act = robot.actuated_v
         self._A_friction = self._friction_rows()
         self._active = np.zeros(len(self._A_friction) + robot.nu, dtype=bool)
-        self._kkt: dict[int, tuple[np.ndarray, np.ndarray]] = {}
         self._A_l = np.tile(np.eye(3), self.nc) * (self.f_scale / robot.mass)  # sum f / m
         self._w_posture = np.where(robot.leg_joints, config.w_posture_legs, config.w_posture)
         # Constant parts of the cost: linear-momentum Hessian and force regularisation, and
@@ -137,6 +141,10 @@ class WbcQp:
         diag[:3] += config.w_pelvis  # the pelvis angular acceleration is vdot[0:3]
         diag[self._act] += self._w_posture
         self._P_vv_diag = np.diag(diag)
+        # Row weights of the stacked task Jacobians: torso (3), then each swinging foot (6).
+        self._task_weights = {1 + k: np.concatenate([np.full(3, config.w_torso),
+                                                     np.full(6 * k, config.w_swing_foot)])[:, None]
+                              for k in range(len(SIDES) + 1)}
         # Wrench map of the corner forces, blockdiag over feet of [[r_i]x ...; I ...], scaled
         # to f~; the identity blocks are constant, the cross-product blocks change each tick.
         self._G = np.zeros((6 * len(SIDES), self.nf))
@@ -172,7 +180,7 @@ class WbcQp:
             Gw[1, 0::3], Gw[1, 2::3] = r[:, 2], -r[:, 0]
             Gw[2, 0::3], Gw[2, 1::3] = -r[:, 1], r[:, 0]
             row, col = row + 6, col + k
-        J = np.vstack([kin.feet[side].J for side in SIDES])
+        J = np.concatenate([kin.feet[side].J for side in SIDES])
         return J.T @ G
 
     def _cost(self, kin: WbcKinematics, cmd: WbcCommand) -> tuple[np.ndarray, np.ndarray]:
@@ -183,7 +191,7 @@ class WbcQp:
         m = self.robot.mass
         # Centroidal momentum rates from the corner forces (Newton-Euler about the CoM):
         # ldot = sum f + m g and kdot = sum (p_i - c) x f_i.
-        r = np.vstack([kin.feet[side].corners for side in SIDES]) - kin.com
+        r = np.concatenate([kin.feet[side].corners for side in SIDES]) - kin.com
         A_k = np.zeros((3, nf))
         A_k[0, 1::3], A_k[0, 2::3] = -r[:, 2], r[:, 1]
         A_k[1, 0::3], A_k[1, 2::3] = r[:, 2], -r[:, 0]
@@ -198,15 +206,15 @@ class WbcQp:
         # Task-space terms of the acceleration block, stacked: sum_i w_i |J_i vdot - b_i|^2.
         Js = [kin.J_torso]
         bs = [cmd.torso_acc_d - kin.Jdot_v_torso]
-        ws = [c.w_torso]
+        ws = [c.w_torso]  # only the count matters below: the weights are precomputed
         for side in SIDES:
             if not cmd.contact[side]:
                 foot = kin.feet[side]
                 Js.append(foot.J)
                 bs.append(cmd.foot_acc_d[side] - foot.Jdot_v)
                 ws.append(c.w_swing_foot)
-        J = np.vstack(Js)
-        WJ = np.repeat(ws, [len(b) for b in bs])[:, None] * J
+        J = np.concatenate(Js)
+        WJ = self._task_weights[len(ws)] * J
         P[nf:, nf:] = self._P_vv_diag + J.T @ WJ
         qv = q[nf:]
         qv -= WJ.T @ np.concatenate(bs)
@@ -265,31 +273,43 @@ class WbcQp:
         return self.solution(kin, data, x, iterations)
 
     def reduce(self, data: QpData) -> ReducedQp:
-        """Eliminate vdot: the cost has no force-acceleration terms, so for given forces the
-        best vdot solves the equality-constrained KKT system
-        [[P_vv, E_v'], [E_v, 0]] [vdot; lambda] = [-q_v; b_eq - E_f f], affine in f."""
+        """Eliminate vdot (see `ReducedQp`); the cost has no force-acceleration terms.
+
+        Then H = P_ff + E_f' S^-1 E_f and g = q_f - E_f' S^-1 w. Two Cholesky
+        factorisations (of the positive definite acceleration Hessian and of S),
+        through LAPACK directly, which costs less than numpy's wrappers here.
+        """
         nf, nv = self.nf, self.nv
-        P_vv, q_v = data.P[nf:, nf:], data.q[nf:]
+        P, q_v = data.P[nf:, nf:], data.q[nf:]
         E_f, E_v = data.A_eq[:, :nf], data.A_eq[:, nf:]
         m = len(E_v)
-        if m not in self._kkt:  # one buffer pair per contact mode; zero blocks stay zero
-            self._kkt[m] = (np.zeros((nv + m, nv + m)), np.zeros((nv + m, 1 + nf)))
-        K, rhs = self._kkt[m]
-        K[:nv, :nv] = P_vv
-        K[:nv, nv:] = E_v.T
-        K[nv:, :nv] = E_v
-        rhs[:nv, 0] = -q_v
-        rhs[nv:, 0] = data.b_eq
-        rhs[nv:, 1:] = -E_f
-        _, _, X, info = lapack.dgesv(K, rhs)  # LAPACK directly: less overhead than np.linalg
+        chol, info = lapack.dpotrf(P, lower=1)
         if info != 0:
-            raise np.linalg.LinAlgError(f"WBC KKT system singular (dgesv info {info})")
-        a, B = X[:nv, 0], X[:nv, 1:]
-        H = data.P[:nf, :nf] + B.T @ (P_vv @ B)
-        g = data.q[:nf] + B.T @ (P_vv @ a + q_v)
-        T = data.M_a @ B - data.JcT[self._act]
-        t0 = data.M_a @ a + data.h_a
-        return ReducedQp(0.5 * (H + H.T), g, a, B, T, t0, data.x_lo, data.x_hi)
+            raise np.linalg.LinAlgError(f"WBC Hessian not positive definite (dpotrf {info})")
+        rhs = np.empty((nv, m + 1), order="F")  # Fortran order: LAPACK takes it without a copy
+        rhs[:, :m] = E_v.T
+        rhs[:, m] = q_v
+        X, _ = lapack.dpotrs(chol, rhs, lower=1)
+        Y, z = X[:, :m], X[:, m]
+        w = data.b_eq + E_v @ z
+        chol_S, info = lapack.dpotrf(E_v @ Y, lower=1)
+        if info != 0:
+            raise np.linalg.LinAlgError(f"WBC constraints rank deficient (dpotrf {info})")
+        rhs_S = np.empty((m, nf + 1), order="F")
+        rhs_S[:, :nf] = E_f
+        rhs_S[:, nf] = w
+        X_S, _ = lapack.dpotrs(chol_S, rhs_S, lower=1)
+        SE, Sw = X_S[:, :nf], X_S[:, nf]
+        H = data.P[:nf, :nf] + E_f.T @ SE
+        g = data.q[:nf] - E_f.T @ Sw
+        return ReducedQp(0.5 * (H + H.T), g, data.x_lo, data.x_hi, Y, z, SE, Sw)
+
+    def _torque_rows(self, data: QpData, red: ReducedQp, idx: np.ndarray):
+        """tau_idx = T f + t0 for the joints `idx` (actuator indices), in the reduced QP."""
+        MY = data.M_a[idx] @ red.Y
+        T = -MY @ red.SE - data.JcT[self._act[idx]]
+        t0 = MY @ red.Sw - data.M_a[idx] @ red.z + data.h_a[idx]
+        return T, t0
 
     def solve_data(self, data: QpData) -> tuple[np.ndarray | None, int]:
         """Screened DAQP solve of the reduced QP: (x = [f~; vdot], iterations), x None on failure.
@@ -303,27 +323,31 @@ class WbcQp:
             red = self.reduce(data)
         except np.linalg.LinAlgError:
             return None, 0
-        A_rows = np.vstack([self._A_friction[:, :self.nf], red.T])
-        limits = self.robot.effort_limits
-        nfr = len(self._A_friction)
-        lo_rows = np.concatenate([np.full(nfr, -DAQP_INF), -limits - red.t0])
-        hi_rows = np.concatenate([np.zeros(nfr), limits - red.t0])
+        nfr, limits = len(self._A_friction), self.robot.effort_limits
+        A_friction = self._A_friction[:, :self.nf]
         tol = 10.0 * self.config.primal_tol
         working = self._active.copy()
         iterations = 0
         for _ in range(_MAX_SCREENING_ROUNDS):
             rows = np.flatnonzero(working)
-            f, lam, iters = self._daqp(red, A_rows[rows], lo_rows[rows], hi_rows[rows],
-                                       self._active[rows])
+            fr, tr = rows[rows < nfr], rows[rows >= nfr] - nfr
+            A, lo, hi = A_friction[fr], np.full(len(fr), -DAQP_INF), np.zeros(len(fr))
+            if len(tr):
+                T, t0 = self._torque_rows(data, red, tr)
+                A = np.vstack([A, T])
+                lo = np.concatenate([lo, -limits[tr] - t0])
+                hi = np.concatenate([hi, limits[tr] - t0])
+            f, lam, iters = self._daqp(red, A, lo, hi, self._active[rows])
             iterations += iters
             if f is None:
                 break
-            g = A_rows @ f
-            violated = (g > hi_rows + tol) | (g < lo_rows - tol)
+            vdot = red.vdot(f)
+            tau = data.M_a @ vdot + data.h_a - data.JcT[self._act] @ f
+            violated = np.concatenate([A_friction @ f > tol, np.abs(tau) > limits + tol])
             if not violated.any():
                 self._active = np.zeros_like(working)
                 self._active[rows[lam != 0.0]] = True
-                return np.concatenate([f, red.a + red.B @ f]), iterations
+                return np.concatenate([f, vdot]), iterations
             working |= violated
         self._active[:] = False
         return None, iterations
@@ -339,7 +363,7 @@ class WbcQp:
                                       iter_limit=int(self.config.max_iter),
                                       primal_tol=self.config.primal_tol)
         f = np.asarray(f)
-        if flag != 1 or not np.all(np.isfinite(f)):
+        if flag != 1 or not math.isfinite(float(f.sum())):
             return None, None, int(info["iterations"])
         return f, np.asarray(info["lam"])[nb:], int(info["iterations"])
 
