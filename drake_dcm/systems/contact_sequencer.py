@@ -39,10 +39,15 @@ def command_at(state: ContactState, plan: FootstepPlan, t: float) -> ContactComm
                                  R=RotationMatrix.MakeZRotation(s.yaw).matrix(),
                                  w=np.array([0.0, 0.0, s.yaw_rate]),
                                  alpha=np.array([0.0, 0.0, s.yaw_acc]))
-    i = min(state.step_index + 1, plan.num_steps)
-    yaws = [plan.foot_before_step(i, side).yaw for side in SIDES]
-    heading = math.atan2(sum(math.sin(a) for a in yaws), sum(math.cos(a) for a in yaws))
-    return ContactCommand(dict(state.contact), swing, heading, state.step_index)
+    return ContactCommand(dict(state.contact), swing, heading(plan, state.step_index),
+                          state.step_index)
+
+
+def heading(plan: FootstepPlan, step_index: int) -> float:
+    """Mean yaw (rad) of where both feet are or are going once step `step_index` lands."""
+    i = min(step_index + 1, plan.num_steps)
+    a, b = (plan.foot_before_step(i, side).yaw for side in SIDES)
+    return math.atan2(math.sin(a) + math.sin(b), math.cos(a) + math.cos(b))
 
 
 class ContactSequencer(LeafSystem):

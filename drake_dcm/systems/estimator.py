@@ -15,9 +15,8 @@ def com_state(robot: RobotModel, plant_context, x: np.ndarray) -> tuple[np.ndarr
     """CoM position (m) and velocity (m/s) in W for plant state x = [q; v]."""
     plant = robot.plant
     plant.SetPositionsAndVelocities(plant_context, x)
-    com = plant.CalcCenterOfMassPositionInWorld(plant_context)
-    momentum = plant.CalcSpatialMomentumInWorldAboutPoint(plant_context, com)
-    return com, momentum.translational() / robot.mass
+    return (plant.CalcCenterOfMassPositionInWorld(plant_context),
+            plant.CalcCenterOfMassTranslationalVelocityInWorld(plant_context))
 
 
 def dcm_from_com(com: np.ndarray, com_vel: np.ndarray, omega: float) -> np.ndarray:

@@ -22,7 +22,7 @@ def planned_cop(solution: WbcSolution, corners: np.ndarray) -> np.ndarray:
     total = fz.sum()
     if total <= 1e-9:
         return np.full(3, np.nan)
-    return (corners * fz[:, None]).sum(axis=0) / total
+    return fz @ corners / total
 
 
 class WholeBodyController(LeafSystem):
@@ -82,7 +82,7 @@ class WholeBodyController(LeafSystem):
         previous = self._get(context)
         out = previous.copy()
         if solution.success:
-            corners = np.vstack([kin.feet[side].corners for side in SIDES])
+            corners = np.concatenate([kin.feet[side].corners for side in SIDES])
             out[:nu] = solution.tau
             out[nu:nu + 3] = planned_cop(solution, corners)
         else:

@@ -64,12 +64,14 @@ class Quintic:
     def __call__(self, t: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """(p, v, a) at time t, held at the end values outside the interval."""
         s = min(max(t - self.t0, 0.0), self.T)
-        c = self.coeffs
-        p = c[0] + s * (c[1] + s * (c[2] + s * (c[3] + s * (c[4] + s * c[5]))))
-        v = c[1] + s * (2 * c[2] + s * (3 * c[3] + s * (4 * c[4] + s * 5 * c[5])))
-        a = 2 * c[2] + s * (6 * c[3] + s * (12 * c[4] + s * 20 * c[5]))
-        if t > self.t0 + self.T or t < self.t0:
-            v, a = np.zeros_like(v), np.zeros_like(a)
+        s2, s3 = s * s, s * s * s
+        if t > self.t0 + self.T or t < self.t0:  # held at the end value, at rest
+            basis = np.array([[1.0, s, s2, s3, s3 * s, s3 * s2], [0.0] * 6, [0.0] * 6])
+        else:
+            basis = np.array([[1.0, s, s2, s3, s3 * s, s3 * s2],
+                              [0.0, 1.0, 2 * s, 3 * s2, 4 * s3, 5 * s3 * s],
+                              [0.0, 0.0, 2.0, 6 * s, 12 * s2, 20 * s3]])
+        p, v, a = basis @ self.coeffs
         return p, v, a
 
 
