@@ -90,6 +90,7 @@ class QpData:
     JcT: np.ndarray
     M_a: np.ndarray
     h_a: np.ndarray
+    JcT_a: np.ndarray  # the actuated rows of JcT
 
 
 @dc.dataclass
@@ -130,6 +131,8 @@ class WbcQp:
         self.f_scale = robot.mass * 9.81 / self.nc
         self._act = robot.actuated_v
         self._A_friction = self._friction_rows()
+        self._no_bound = np.full(len(self._A_friction), -DAQP_INF)
+        self._zeros = np.zeros(len(self._A_friction))
         self._active = np.zeros(len(self._A_friction) + robot.nu, dtype=bool)
         self._A_l = np.tile(np.eye(3), self.nc) * (self.f_scale / robot.mass)  # sum f / m
         self._w_posture = np.where(robot.leg_joints, config.w_posture_legs, config.w_posture)
@@ -248,7 +251,8 @@ class WbcQp:
                 x_lo[start + 2:start + k:3] = c.min_normal_force / self.f_scale
                 x_hi[start + 2:start + k:3] = c.max_normal_force / self.f_scale
             start += k
-        return QpData(P, q, A_eq, b_eq, x_lo, x_hi, JcT, kin.M[self._act], kin.h[self._act])
+        return QpData(P, q, A_eq, b_eq, x_lo, x_hi, JcT, kin.M[self._act], kin.h[self._act],
+                      JcT[self._act])
 
     def inequality_rows(self, data: QpData, rows: np.ndarray):
         """(A, l, u) of the screened rows: friction rows first (4 nc), then torque rows (nu)."""
@@ -256,7 +260,7 @@ class WbcQp:
         fr = rows[rows < nfr]
         tr = rows[rows >= nfr] - nfr
         A_tau = np.empty((len(tr), self.n))
-        A_tau[:, :self.nf] = -data.JcT[self._act[tr]]
+        A_tau[:, :self.nf] = -data.JcT_a[tr]
         A_tau[:, self.nf:] = data.M_a[tr]
         limits = self.robot.effort_limits[tr]
         A = np.vstack([self._A_friction[fr], A_tau])
@@ -307,7 +311,7 @@ class WbcQp:
     def _torque_rows(self, data: QpData, red: ReducedQp, idx: np.ndarray):
         """tau_idx = T f + t0 for the joints `idx` (actuator indices), in the reduced QP."""
         MY = data.M_a[idx] @ red.Y
-        T = -MY @ red.SE - data.JcT[self._act[idx]]
+        T = -MY @ red.SE - data.JcT_a[idx]
         t0 = MY @ red.Sw - data.M_a[idx] @ red.z + data.h_a[idx]
         return T, t0
 
@@ -331,7 +335,7 @@ class WbcQp:
         for _ in range(_MAX_SCREENING_ROUNDS):
             rows = np.flatnonzero(working)
             fr, tr = rows[rows < nfr], rows[rows >= nfr] - nfr
-            A, lo, hi = A_friction[fr], np.full(len(fr), -DAQP_INF), np.zeros(len(fr))
+            A, lo, hi = A_friction[fr], self._no_bound[:len(fr)], self._zeros[:len(fr)]
             if len(tr):
                 T, t0 = self._torque_rows(data, red, tr)
                 A = np.vstack([A, T])
@@ -342,11 +346,12 @@ class WbcQp:
             if f is None:
                 break
             vdot = red.vdot(f)
-            tau = data.M_a @ vdot + data.h_a - data.JcT[self._act] @ f
+            tau = data.M_a @ vdot + data.h_a - data.JcT_a @ f
             violated = np.concatenate([A_friction @ f > tol, np.abs(tau) > limits + tol])
             if not violated.any():
-                self._active = np.zeros_like(working)
-                self._active[rows[lam != 0.0]] = True
+                active = np.zeros_like(working)
+                active[rows[lam != 0.0]] = True
+                self._active = active
                 return np.concatenate([f, vdot]), iterations
             working |= violated
         self._active[:] = False
@@ -373,7 +378,7 @@ class WbcQp:
         robot, nf = self.robot, self.nf
         if x is not None:
             f, vdot = x[:nf], x[nf:]
-            tau = data.M_a @ vdot + data.h_a - data.JcT[self._act] @ f
+            tau = data.M_a @ vdot + data.h_a - data.JcT_a @ f
         else:
             f, vdot = np.zeros(nf), np.zeros(self.nv)
             tau = data.h_a
