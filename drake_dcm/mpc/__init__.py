@@ -1,0 +1,1 @@
+"""Mixed-integer DCM model-predictive control."""
