@@ -151,6 +151,44 @@ def compare_qp_solvers(n: int = 200) -> dict:
             "solvers": results}
 
 
+def plant_only_rtf(scenario_path: str = DEFAULT_SCENARIO, duration: float = 2.0) -> float:
+    """Real-time factor of the same plant standing under a C++ joint PD controller.
+
+    A yardstick for how fast this machine is at the moment: the closed loop
+    cannot beat it, and its ratio to the closed loop's RTF is the cost of the
+    Python controller.
+    """
+    from pydrake.systems.analysis import Simulator
+    from pydrake.systems.controllers import PidController
+    from pydrake.systems.framework import DiagramBuilder
+    from pydrake.systems.primitives import ConstantVectorSource
+
+    from drake_dcm.robot import add_robot_plant, nominal_posture
+
+    scenario = load_simulation_scenario(scenario_path)
+    builder = DiagramBuilder()
+    rp = add_robot_plant(builder, scenario.robot, scenario.plant)
+    robot, plant = rp.robot, rp.plant
+    q0 = nominal_posture(robot)
+    nu = robot.nu
+    select = np.zeros((2 * nu, robot.nq + robot.nv))
+    select[np.arange(nu), robot.actuated_q] = 1.0
+    select[nu + np.arange(nu), robot.nq + robot.actuated_v] = 1.0
+    pid = builder.AddSystem(PidController(select, np.eye(nu), np.full(nu, 2000.0),
+                                          np.zeros(nu), np.full(nu, 50.0)))
+    desired = builder.AddSystem(ConstantVectorSource(np.concatenate([q0[robot.actuated_q],
+                                                                     np.zeros(nu)])))
+    builder.Connect(plant.get_state_output_port(), pid.get_input_port_estimated_state())
+    builder.Connect(desired.get_output_port(), pid.get_input_port_desired_state())
+    builder.Connect(pid.get_output_port_control(), plant.get_actuation_input_port())
+    simulator = Simulator(builder.Build())
+    plant.SetPositions(plant.GetMyMutableContextFromRoot(simulator.get_mutable_context()), q0)
+    simulator.Initialize()
+    start = time.perf_counter()
+    simulator.AdvanceTo(duration)
+    return duration / (time.perf_counter() - start)
+
+
 def bench_sim(scenario_path: str = DEFAULT_SCENARIO) -> dict:
     """Real-time factor of a closed-loop scenario (default walk_fixed) at its control rate."""
     scenario = load_simulation_scenario(scenario_path)
@@ -160,7 +198,8 @@ def bench_sim(scenario_path: str = DEFAULT_SCENARIO) -> dict:
     return {"scenario": scenario.name, "control_period_s": scenario.control.period,
             "sim_time_s": float(result["t_end"]), "wall_time_s": float(result["wall_time"]),
             "real_time_factor": float(result["t_end"] / result["wall_time"]),
-            "fell": result["monitor"].time is not None}
+            "fell": result["fall"].time is not None,
+            "plant_only_real_time_factor": plant_only_rtf(scenario_path)}
 
 
 def cmd_bench_wbc(args: argparse.Namespace) -> int:

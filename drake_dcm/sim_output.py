@@ -46,7 +46,7 @@ def write_log(handles, result, path: Path) -> dict[str, np.ndarray]:
 
 def summarize(handles, result, log: dict[str, np.ndarray]) -> dict:
     """summary.json: outcome, touchdown errors (m, horizontal), DCM errors (m, 3-D), timing."""
-    monitor = result["monitor"]
+    fall = result["fall"]
     t = log["t"]
     error = np.linalg.norm(log["dcm"] - log["dcm_ref"], axis=1) if len(t) else np.zeros(0)
     td_err = np.linalg.norm(log["touchdown_feet"][:, :2] - log["touchdown_targets"][:, :2],
@@ -55,9 +55,9 @@ def summarize(handles, result, log: dict[str, np.ndarray]) -> dict:
     robot = handles.robot
     return {
         "scenario": handles.scenario.name,
-        "fell": monitor.time is not None,
-        "fall_time": monitor.time,
-        "fall_reason": monitor.reason,
+        "fell": fall.time is not None,
+        "fall_time": fall.time,
+        "fall_reason": fall.reason,
         "t_end": float(result["t_end"]),
         "duration": float(handles.duration),
         "steps_planned": handles.plan.num_steps,

@@ -26,18 +26,19 @@ from pathlib import Path
 import numpy as np
 from pydrake.math import RigidTransform, RotationMatrix
 from pydrake.systems.analysis import Simulator
-from pydrake.systems.framework import Diagram, DiagramBuilder, EventStatus, OutputPort
+from pydrake.systems.framework import Diagram, DiagramBuilder, OutputPort
 from pydrake.systems.primitives import LogVectorOutput, VectorLogSink
 
 from drake_dcm.footsteps import FootstepPlan
 from drake_dcm.omega import GRAVITY, OmegaTrajectory
 from drake_dcm.reference import DcmReference, plan_reference
-from drake_dcm.robot import PlantConfig, RobotConfig, RobotModel, add_robot_plant, fall_reason
+from drake_dcm.robot import PlantConfig, RobotConfig, RobotModel, add_robot_plant
 from drake_dcm.robot.posture import nominal_posture
 from drake_dcm.scenario import Scenario
 from drake_dcm.systems.contact_sequencer import ContactSequencer
 from drake_dcm.systems.dcm_tracker import DcmTracker
 from drake_dcm.systems.estimator import StateEstimator
+from drake_dcm.systems.fall_detector import FallDetector
 from drake_dcm.systems.fixed_plan import FixedPlanSource
 from drake_dcm.systems.wbc import WholeBodyController
 from drake_dcm.tracker import TrackerConfig
@@ -170,6 +171,7 @@ class DiagramHandles:
     q0: np.ndarray
     wbc: WholeBodyController
     sequencer: ContactSequencer
+    fall_detector: FallDetector
     loggers: dict[str, VectorLogSink]
 
 
@@ -212,6 +214,11 @@ def build_diagram(scenario: SimulationScenario,
     builder.Connect(sequencer.GetOutputPort("contact_command"),
                     wbc.GetInputPort("contact_command"))
     builder.Connect(wbc.GetOutputPort("actuation"), plant.get_actuation_input_port())
+    fall_detector = builder.AddNamedSystem("fall_detector", FallDetector(
+        robot, FALL_CHECK_PERIOD, scenario.run.stop_on_fall))
+    builder.Connect(state, fall_detector.GetInputPort("state"))
+    builder.Connect(plant.get_contact_results_output_port(),
+                    fall_detector.GetInputPort("contact_results"))
     if push_source is not None:
         builder.Connect(push_source(builder, robot, plan),
                         plant.get_applied_spatial_force_input_port())
@@ -231,7 +238,7 @@ def build_diagram(scenario: SimulationScenario,
     diagram = builder.Build()
     diagram.set_name(scenario.name)
     return diagram, DiagramHandles(scenario, plan, duration, robot, plant, q0, wbc, sequencer,
-                                   loggers)
+                                   fall_detector, loggers)
 
 
 def initial_posture(robot: RobotModel, plan: FootstepPlan) -> np.ndarray:
@@ -256,41 +263,12 @@ def initial_posture(robot: RobotModel, plan: FootstepPlan) -> np.ndarray:
 # -- running ------------------------------------------------------------------------------
 
 
-@dc.dataclass
-class FallMonitor:
-    """Simulator monitor: records the first fall (issue 4, section 6) and stops if asked."""
-
-    handles: DiagramHandles
-    stop: bool
-    time: float | None = None
-    reason: str = ""
-    _next_check: float = 0.0
-
-    def __call__(self, root_context) -> EventStatus:
-        t = root_context.get_time()
-        if self.time is not None or t < self._next_check:
-            return EventStatus.DidNothing()
-        self._next_check = t + FALL_CHECK_PERIOD
-        plant, robot = self.handles.plant, self.handles.robot
-        context = plant.GetMyContextFromRoot(root_context)
-        height = plant.EvalBodyPoseInWorld(context, robot.pelvis).translation()[2]
-        reason = fall_reason(robot, height, plant.get_contact_results_output_port().Eval(context))
-        if not reason:
-            return EventStatus.DidNothing()
-        self.time, self.reason = t, reason
-        if self.stop:
-            return EventStatus.ReachedTermination(None, f"fell: {reason}")
-        return EventStatus.DidNothing()
-
-
 def simulate(diagram: Diagram, handles: DiagramHandles, progress: bool = True) -> dict:
     """Run the diagram from the initial posture; returns the raw results."""
     simulator = Simulator(diagram)
     root = simulator.get_mutable_context()
     plant_context = handles.plant.GetMyMutableContextFromRoot(root)
     handles.plant.SetPositions(plant_context, handles.q0)
-    monitor = FallMonitor(handles, handles.scenario.run.stop_on_fall)
-    simulator.set_monitor(monitor)
     simulator.Initialize()
     bar = ProgressBar(handles.duration, handles.scenario.name, enabled=progress)
     wall = time.perf_counter()
@@ -303,8 +281,9 @@ def simulate(diagram: Diagram, handles: DiagramHandles, progress: bool = True) -
             break
     wall = time.perf_counter() - wall
     bar.close()
+    fall = handles.fall_detector.record(handles.fall_detector.GetMyContextFromRoot(root))
     return {"simulator": simulator, "context": root, "wall_time": wall,
-            "t_end": root.get_time(), "monitor": monitor}
+            "t_end": root.get_time(), "fall": fall}
 
 
 class ProgressBar:

@@ -174,3 +174,15 @@ def test_solver_failures_are_counted_not_fatal(tmp_path):
     assert summary["t_end"] == pytest.approx(0.3)
     # One failure per control tick, including the initialisation solve (sampled at 0.3 s).
     assert summary["wbc_failures"] == pytest.approx(300, abs=2)
+
+
+def test_fall_is_detected_and_ends_the_run(tmp_path):
+    """Without torques (every solve fails, zero torques held) the robot collapses: the run stops."""
+    scenario = load_simulation_scenario(DIAGRAMS / "stand.yaml")
+    scenario.run.duration = 3.0
+    scenario.run.figures = False
+    scenario.control.wbc.force_failure = True
+    summary = run_scenario(scenario, tmp_path, progress=False)
+    assert summary["fell"] and summary["fall_reason"]
+    assert summary["t_end"] < 3.0
+    assert summary["fall_time"] == pytest.approx(summary["t_end"], abs=0.011)

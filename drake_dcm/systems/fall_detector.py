@@ -1,0 +1,57 @@
+"""Fall detector LeafSystem: checks the fall condition periodically and can end the run."""
+
+from __future__ import annotations
+
+import dataclasses as dc
+
+from pydrake.common.value import Value
+from pydrake.multibody.plant import ContactResults
+from pydrake.systems.framework import EventStatus, LeafSystem
+
+from drake_dcm.robot.fall import fall_reason
+from drake_dcm.robot.plant import RobotModel
+
+
+@dc.dataclass(frozen=True)
+class FallRecord:
+    """The first fall seen: time (s) and reason; time None while standing."""
+
+    time: float | None = None
+    reason: str = ""
+
+
+class FallDetector(LeafSystem):
+    """Inputs "state" (plant state) and "contact_results" (the plant's).
+
+    Every `period` seconds it checks the fall condition (issue 4, section 6:
+    pelvis below the configured height or a body other than a foot on the
+    ground) and records the first fall in its abstract state (`FallRecord`).
+    With `stop` the simulation ends at the fall.
+    """
+
+    def __init__(self, robot: RobotModel, period: float, stop: bool):
+        super().__init__()
+        self._robot = robot
+        self._stop = stop
+        self._z = robot.pelvis.floating_positions_start() + 6  # quaternion (4), then x, y, z
+        self._state = self.DeclareVectorInputPort("state", robot.nq + robot.nv)
+        self._contacts = self.DeclareAbstractInputPort("contact_results",
+                                                       Value(ContactResults()))
+        self._record = self.DeclareAbstractState(Value[object](FallRecord()))
+        self.DeclarePeriodicUnrestrictedUpdateEvent(period, 0.0, self._check)
+
+    def record(self, context) -> FallRecord:
+        return context.get_abstract_state(self._record).get_value()
+
+    def _check(self, context, state) -> EventStatus:
+        if self.record(context).time is not None:
+            return EventStatus.DidNothing()
+        height = float(self._state.Eval(context)[self._z])
+        reason = fall_reason(self._robot, height, self._contacts.Eval(context))
+        if not reason:
+            return EventStatus.DidNothing()
+        state.get_mutable_abstract_state(self._record).set_value(
+            FallRecord(context.get_time(), reason))
+        if self._stop:
+            return EventStatus.ReachedTermination(self, f"fell: {reason}")
+        return EventStatus.Succeeded()
