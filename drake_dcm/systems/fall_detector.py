@@ -19,6 +19,9 @@ class FallRecord:
     time: float | None = None
     reason: str = ""
 
+    def __deepcopy__(self, memo) -> FallRecord:
+        return self  # immutable: Drake's copies of the abstract state can share it
+
 
 class FallDetector(LeafSystem):
     """Inputs "state" (plant state) and "contact_results" (the plant's).

@@ -107,6 +107,7 @@ class ReducedQp:
     g: np.ndarray
     x_lo: np.ndarray
     x_hi: np.ndarray
+    sense: np.ndarray  # DAQP sense of the force bounds (equality where x_lo == x_hi)
     Y: np.ndarray
     z: np.ndarray
     SE: np.ndarray
@@ -132,6 +133,7 @@ class WbcQp:
         self._act = robot.actuated_v
         self._A_friction = self._friction_rows()
         self._no_bound = np.full(len(self._A_friction), -DAQP_INF)
+        self._bounds: dict[tuple[bool, ...], tuple[np.ndarray, np.ndarray]] = {}
         self._zeros = np.zeros(len(self._A_friction))
         self._active = np.zeros(len(self._A_friction) + robot.nu, dtype=bool)
         self._A_l = np.tile(np.eye(3), self.nc) * (self.f_scale / robot.mass)  # sum f / m
@@ -240,19 +242,29 @@ class WbcQp:
             foot = kin.feet[side]
             A_eq[6 + 6 * j:12 + 6 * j, nf:] = foot.J
             b_eq[6 + 6 * j:12 + 6 * j] = -foot.Jdot_v - c.stance_foot_damping * foot.V
-        x_lo = np.zeros(nf)
-        x_hi = np.zeros(nf)
-        start = 0
-        for j, side in enumerate(SIDES):
-            k = 3 * self.corner_counts[j]
-            if cmd.contact[side]:
-                x_lo[start:start + k] = -DAQP_INF
-                x_hi[start:start + k] = DAQP_INF
-                x_lo[start + 2:start + k:3] = c.min_normal_force / self.f_scale
-                x_hi[start + 2:start + k:3] = c.max_normal_force / self.f_scale
-            start += k
+        x_lo, x_hi = self._force_bounds(tuple(cmd.contact[side] for side in SIDES))
         return QpData(P, q, A_eq, b_eq, x_lo, x_hi, JcT, kin.M[self._act], kin.h[self._act],
                       JcT[self._act])
+
+    def _force_bounds(self, contact: tuple[bool, ...]):
+        """(x_lo, x_hi) of the forces for a contact mode; built once per mode.
+
+        In contact: f_min <= f_z <= f_max and free tangential forces; off: all zero.
+        """
+        if contact not in self._bounds:
+            c, nf = self.config, self.nf
+            x_lo, x_hi = np.zeros(nf), np.zeros(nf)
+            start = 0
+            for j, in_contact in enumerate(contact):
+                k = 3 * self.corner_counts[j]
+                if in_contact:
+                    x_lo[start:start + k] = -DAQP_INF
+                    x_hi[start:start + k] = DAQP_INF
+                    x_lo[start + 2:start + k:3] = c.min_normal_force / self.f_scale
+                    x_hi[start + 2:start + k:3] = c.max_normal_force / self.f_scale
+                start += k
+            self._bounds[contact] = (x_lo, x_hi)
+        return self._bounds[contact]
 
     def inequality_rows(self, data: QpData, rows: np.ndarray):
         """(A, l, u) of the screened rows: friction rows first (4 nc), then torque rows (nu)."""
@@ -306,7 +318,8 @@ class WbcQp:
         SE, Sw = X_S[:, :nf], X_S[:, nf]
         H = data.P[:nf, :nf] + E_f.T @ SE
         g = data.q[:nf] - E_f.T @ Sw
-        return ReducedQp(0.5 * (H + H.T), g, data.x_lo, data.x_hi, Y, z, SE, Sw)
+        sense = np.where(data.x_lo == data.x_hi, _EQUALITY, 0).astype(np.int32)
+        return ReducedQp(0.5 * (H + H.T), g, data.x_lo, data.x_hi, sense, Y, z, SE, Sw)
 
     def _torque_rows(self, data: QpData, red: ReducedQp, idx: np.ndarray):
         """tau_idx = T f + t0 for the joints `idx` (actuator indices), in the reduced QP."""
@@ -360,9 +373,7 @@ class WbcQp:
     def _daqp(self, red: ReducedQp, A: np.ndarray, lo: np.ndarray, hi: np.ndarray,
               active: np.ndarray):
         nb = len(red.x_lo)
-        sense = np.zeros(nb + len(A), dtype=np.int32)
-        sense[:nb][red.x_lo == red.x_hi] = _EQUALITY
-        sense[nb:][active] = _ACTIVE
+        sense = np.concatenate([red.sense, np.where(active, _ACTIVE, 0).astype(np.int32)])
         f, _, flag, info = daqp.solve(red.H, red.g, A, np.concatenate([red.x_hi, hi]),
                                       np.concatenate([red.x_lo, lo]), sense,
                                       iter_limit=int(self.config.max_iter),
