@@ -91,6 +91,8 @@ class QpData:
     M_a: np.ndarray
     h_a: np.ndarray
     JcT_a: np.ndarray  # the actuated rows of JcT
+    U: np.ndarray  # task Jacobians of the acceleration block: P_vv = diag(d) + U' diag(U_w) U
+    U_w: np.ndarray
 
 
 @dc.dataclass
@@ -148,8 +150,9 @@ class WbcQp:
         self._P_vv_diag = np.diag(diag)
         # Row weights of the stacked task Jacobians: torso (3), then each swinging foot (6).
         self._task_weights = {1 + k: np.concatenate([np.full(3, config.w_torso),
-                                                     np.full(6 * k, config.w_swing_foot)])[:, None]
+                                                     np.full(6 * k, config.w_swing_foot)])
                               for k in range(len(SIDES) + 1)}
+        self._d = diag
         # Wrench map of the corner forces, blockdiag over feet of [[r_i]x ...; I ...], scaled
         # to f~; the identity blocks are constant, the cross-product blocks change each tick.
         self._G = np.zeros((6 * len(SIDES), self.nf))
@@ -188,8 +191,12 @@ class WbcQp:
         J = np.concatenate([kin.feet[side].J for side in SIDES])
         return J.T @ G
 
-    def _cost(self, kin: WbcKinematics, cmd: WbcCommand) -> tuple[np.ndarray, np.ndarray]:
-        """P (n, n) and q (n,) of 1/2 x'Px + q'x = 1/2 sum w |A x - b|^2 (+ const)."""
+    def _cost(self, kin: WbcKinematics, cmd: WbcCommand):
+        """P (n, n) and q (n,) of 1/2 x'Px + q'x = 1/2 sum w |A x - b|^2 (+ const).
+
+        Also returns the stacked task Jacobian U and its row weights w: the
+        acceleration block of P is diag(d) + U' diag(w) U, d constant.
+        """
         c, nf, n = self.config, self.nf, self.n
         P = np.zeros((n, n))
         q = np.zeros(n)
@@ -219,18 +226,19 @@ class WbcQp:
                 bs.append(cmd.foot_acc_d[side] - foot.Jdot_v)
                 ws.append(c.w_swing_foot)
         J = np.concatenate(Js)
-        WJ = self._task_weights[len(ws)] * J
+        weights = self._task_weights[len(ws)]
+        WJ = weights[:, None] * J
         P[nf:, nf:] = self._P_vv_diag + J.T @ WJ
         qv = q[nf:]
         qv -= WJ.T @ np.concatenate(bs)
         qv[:3] -= c.w_pelvis * cmd.pelvis_acc_d
         qv[self._act] -= self._w_posture * cmd.joint_acc_d
-        return P, q
+        return P, q, J, weights
 
     def assemble(self, kin: WbcKinematics, cmd: WbcCommand) -> QpData:
         """The QP's matrices (dense) and bounds for one tick."""
         c, nf = self.config, self.nf
-        P, q = self._cost(kin, cmd)
+        P, q, U, U_w = self._cost(kin, cmd)
         JcT = self._contact_jacobian_T(kin)
         stance = [side for side in SIDES if cmd.contact[side]]
         A_eq = np.zeros((6 + 6 * len(stance), self.n))
@@ -244,7 +252,7 @@ class WbcQp:
             b_eq[6 + 6 * j:12 + 6 * j] = -foot.Jdot_v - c.stance_foot_damping * foot.V
         x_lo, x_hi = self._force_bounds(tuple(cmd.contact[side] for side in SIDES))
         return QpData(P, q, A_eq, b_eq, x_lo, x_hi, JcT, kin.M[self._act], kin.h[self._act],
-                      JcT[self._act])
+                      JcT[self._act], U, U_w)
 
     def _force_bounds(self, contact: tuple[bool, ...]):
         """(x_lo, x_hi) of the forces for a contact mode; built once per mode.
@@ -291,21 +299,29 @@ class WbcQp:
     def reduce(self, data: QpData) -> ReducedQp:
         """Eliminate vdot (see `ReducedQp`); the cost has no force-acceleration terms.
 
-        Then H = P_ff + E_f' S^-1 E_f and g = q_f - E_f' S^-1 w. Two Cholesky
-        factorisations (of the positive definite acceleration Hessian and of S),
-        through LAPACK directly, which costs less than numpy's wrappers here.
+        Then H = P_ff + E_f' S^-1 E_f and g = q_f - E_f' S^-1 w. P^-1 comes from
+        the Woodbury identity (a constant diagonal plus a few task rows), S^-1
+        from a Cholesky factorisation through LAPACK directly (cheaper than
+        numpy's wrappers at this size).
         """
         nf, nv = self.nf, self.nv
-        P, q_v = data.P[nf:, nf:], data.q[nf:]
+        q_v = data.q[nf:]
         E_f, E_v = data.A_eq[:, :nf], data.A_eq[:, nf:]
         m = len(E_v)
-        chol, info = lapack.dpotrf(P, lower=1)
+        # Woodbury: P^-1 = D^-1 - D^-1 U' C^-1 U D^-1 with C = diag(1/U_w) + U D^-1 U'
+        # (D = diag(d) constant, U the 3 to 15 task rows), applied to [E_v', q_v].
+        X = np.empty((nv, m + 1))
+        X[:, :m] = E_v.T
+        X[:, m] = q_v
+        d = self._d[:, None]
+        DX = X / d
+        UD = data.U / self._d
+        C = UD @ data.U.T
+        C[np.diag_indices(len(C))] += 1.0 / data.U_w
+        _, sol, info = lapack.dposv(C, data.U @ DX)
         if info != 0:
-            raise np.linalg.LinAlgError(f"WBC Hessian not positive definite (dpotrf {info})")
-        rhs = np.empty((nv, m + 1), order="F")  # Fortran order: LAPACK takes it without a copy
-        rhs[:, :m] = E_v.T
-        rhs[:, m] = q_v
-        X, _ = lapack.dpotrs(chol, rhs, lower=1)
+            raise np.linalg.LinAlgError(f"WBC task system singular (dposv {info})")
+        X = DX - UD.T @ sol
         Y, z = X[:, :m], X[:, m]
         w = data.b_eq + E_v @ z
         chol_S, info = lapack.dpotrf(E_v @ Y, lower=1)
