@@ -13,7 +13,10 @@ Constraints:
   * torque limits           |M_a vdot + h_a - J_c,a' f| <= tau_max (nu rows)
 Cost: 1/2 sum_i w_i |A_i x - b_i|^2 over the tasks of `WbcCommand`.
 
-The friction and torque rows are screened: the QP is solved with the rows
+The cost has no force-acceleration cross terms, so the accelerations are
+eliminated exactly (`WbcQp.reduce`: for given forces the best vdot under the
+equality constraints is affine in the forces) and DAQP solves a 24-variable
+QP in the forces. The friction and torque rows are screened: the QP is solved with the rows
 that were active on the previous tick, then any violated row is added and
 the QP solved again, until none is violated. The result is the exact optimum
 of the full problem, and most ticks need one small solve. DAQP (a dual
@@ -78,7 +81,9 @@ class QpData:
 
     `JcT` is J_c' (nv, 3 nc) scaled to the force variables: the generalized
     force of the corner forces is JcT @ x[:3 nc]. The torque rows are
-    tau = M_a vdot + h_a - JcT_a f~ within the effort limits.
+    tau = M_a vdot + h_a - JcT_a f~ within the effort limits. `P` is the full
+    Hessian (the reduced solve uses its force block and the factored form of
+    its acceleration block; tests and the solver benchmark use all of it).
     """
 
     P: np.ndarray
