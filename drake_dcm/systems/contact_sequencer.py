@@ -7,7 +7,6 @@ import math
 
 import numpy as np
 from pydrake.common.value import Value
-from pydrake.math import RotationMatrix
 from pydrake.systems.framework import LeafSystem
 
 from drake_dcm.footsteps import FootstepPlan
@@ -35,8 +34,9 @@ def command_at(state: ContactState, plan: FootstepPlan, t: float) -> ContactComm
     if state.swing is not None:
         s = state.swing.sample(t)
         side = state.swing.target.side
+        c, sn = math.cos(s.yaw), math.sin(s.yaw)
         swing[side] = FootTarget(p=s.p, v=s.v, a=s.a,
-                                 R=RotationMatrix.MakeZRotation(s.yaw).matrix(),
+                                 R=np.array([[c, -sn, 0.0], [sn, c, 0.0], [0.0, 0.0, 1.0]]),
                                  w=np.array([0.0, 0.0, s.yaw_rate]),
                                  alpha=np.array([0.0, 0.0, s.yaw_acc]))
     return ContactCommand(dict(state.contact), swing, heading(plan, state.step_index),
@@ -94,9 +94,11 @@ class ContactSequencer(LeafSystem):
         return poses, vz
 
     def _update(self, context, state) -> None:
-        new = advance(self.contact_state(context), self._plan.Eval(context), context.get_time(),
+        old = self.contact_state(context)
+        new = advance(old, self._plan.Eval(context), context.get_time(),
                       lambda: self._sole_poses(context), self._config)
-        state.get_mutable_abstract_state(self._contact).set_value(new)
+        if new is not old:
+            state.get_mutable_abstract_state(self._contact).set_value(new)
 
     def _calc_command(self, context, output) -> None:
         output.set_value(command_at(self.contact_state(context), self._plan.Eval(context),
