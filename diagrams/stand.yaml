@@ -9,3 +9,5 @@ reference:
   com_height: 0.925
 run:
   duration: 10.0
+mpc:
+  enabled: false  # fixed footsteps (issue 4); the MPC scenarios are fig7-fig10

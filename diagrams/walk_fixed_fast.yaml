@@ -13,3 +13,5 @@ reference:
   com_height: 0.925
   cop:
     cop_inward_offset: 0.02
+mpc:
+  enabled: false  # fixed footsteps (issue 4); the MPC scenarios are fig7-fig10

@@ -81,6 +81,43 @@ def cmd_bench_mpc(args: argparse.Namespace) -> int:
     return 0
 
 
+def cmd_push_sweep(args: argparse.Namespace) -> int:
+    """Push magnitudes with and without the MPC: which survive."""
+    from drake_dcm.experiments import format_sweep, push_sweep
+
+    report = push_sweep(args.file, args.forces, Path(args.out), jobs=args.jobs)
+    print(format_sweep(report))
+    print(f"wrote {Path(args.out) / 'sweep.json'}")
+    return 0
+
+
+def cmd_diagram(args: argparse.Namespace) -> int:
+    """Graphviz of the wired diagram: DIR/NAME.dot, and DIR/NAME.svg if `dot` is installed."""
+    import shutil
+    import subprocess
+
+    from drake_dcm.simulation import build_diagram, load_simulation_scenario
+
+    scenario = load_simulation_scenario(args.file)
+    if args.no_mpc:
+        scenario.mpc.enabled = False
+    diagram, _ = build_diagram(scenario)
+    out = Path(args.out)
+    out.mkdir(parents=True, exist_ok=True)
+    dot = out / f"{scenario.name}.dot"
+    dot.write_text(diagram.GetGraphvizString(max_depth=args.depth))
+    written = [str(dot)]
+    if shutil.which("dot"):
+        svg = dot.with_suffix(".svg")
+        subprocess.run(["dot", "-Tsvg", str(dot), "-o", str(svg)], check=True)
+        written.append(str(svg))
+    else:
+        print("graphviz 'dot' not found: wrote the .dot only (apt-get install graphviz)",
+              file=sys.stderr)
+    print(json.dumps({"scenario": scenario.name, "written": written}))
+    return 0
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(
         prog="drake-dcm",
@@ -103,6 +140,21 @@ def build_parser() -> argparse.ArgumentParser:
 
     add_simulate_arguments(sub.add_parser(
         "simulate", help="closed-loop simulation of a scenario: log.npz, summary.json, PNGs"))
+
+    p = sub.add_parser("diagram", help="export the wired diagram as Graphviz (.dot, .svg)")
+    p.add_argument("file", help="scenario YAML file")
+    p.add_argument("--out", required=True, help="output directory")
+    p.add_argument("--depth", type=int, default=1, help="subsystem depth to draw (default 1)")
+    p.add_argument("--no-mpc", action="store_true", help="the fixed-footstep diagram")
+    p.set_defaults(func=cmd_diagram)
+
+    p = sub.add_parser("push-sweep", help="push magnitudes with and without the MPC")
+    p.add_argument("file", help="scenario YAML file with a push")
+    p.add_argument("--forces", type=float, nargs="+", required=True,
+                   help="push magnitudes (N), same direction as the scenario's")
+    p.add_argument("--out", required=True, help="output directory (sweep.json, one run each)")
+    p.add_argument("--jobs", type=int, default=2, help="parallel simulations (default 2)")
+    p.set_defaults(func=cmd_push_sweep)
 
     bench = sub.add_parser("bench", help="benchmarks: mpc, wbc, sim")
     bench_sub = bench.add_subparsers(dest="bench", required=True, metavar="BENCH")

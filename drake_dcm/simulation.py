@@ -24,10 +24,11 @@ from collections.abc import Callable
 from pathlib import Path
 
 import numpy as np
+from pydrake.common.value import Value
 from pydrake.math import RigidTransform, RotationMatrix
 from pydrake.systems.analysis import Simulator
 from pydrake.systems.framework import Diagram, DiagramBuilder, OutputPort
-from pydrake.systems.primitives import LogVectorOutput, VectorLogSink
+from pydrake.systems.primitives import ConstantValueSource, LogVectorOutput, VectorLogSink
 
 from drake_dcm.footsteps import FootstepPlan
 from drake_dcm.omega import GRAVITY, OmegaTrajectory
@@ -36,10 +37,13 @@ from drake_dcm.robot import PlantConfig, RobotConfig, RobotModel, add_robot_plan
 from drake_dcm.robot.posture import nominal_posture
 from drake_dcm.scenario import Scenario
 from drake_dcm.systems.contact_sequencer import ContactSequencer
+from drake_dcm.systems.dcm_mpc import DcmMpc
 from drake_dcm.systems.dcm_tracker import DcmTracker
 from drake_dcm.systems.estimator import StateEstimator
 from drake_dcm.systems.fall_detector import FallDetector
 from drake_dcm.systems.fixed_plan import FixedPlanSource
+from drake_dcm.systems.omega_planner import OmegaPlanner
+from drake_dcm.systems.push import PushConfig, PushSource
 from drake_dcm.systems.wbc import WholeBodyController
 from drake_dcm.tracker import TrackerConfig
 from drake_dcm.validation import ConfigError, check_range, load_yaml
@@ -92,9 +96,12 @@ class SimulationScenario(Scenario):
     plant: PlantConfig = dc.field(default_factory=PlantConfig)
     control: ControlConfig = dc.field(default_factory=ControlConfig)
     run: RunConfig = dc.field(default_factory=RunConfig)
+    push: PushConfig | None = None
 
     def validate(self) -> None:
         super().validate()
+        if self.push is not None:
+            self.push.validate("push")
         self.robot.validate("robot")
         self.plant.validate("plant")
         self.control.validate("control")
@@ -135,10 +142,14 @@ def nominal_reference(scenario: SimulationScenario, plan: FootstepPlan,
 
 @dc.dataclass
 class PlanSourcePorts:
-    """Output ports of the reference source: abstract `FootstepPlan` and `DcmReference`."""
+    """Output ports of the reference source: abstract `FootstepPlan` and `DcmReference`.
+
+    `logged` names further vector ports to log, each with its logging period (s).
+    """
 
     footstep_plan: OutputPort
     dcm_reference: OutputPort
+    logged: dict[str, tuple[OutputPort, float]] = dc.field(default_factory=dict)
 
 
 PlanSourceFactory = Callable[
@@ -159,6 +170,34 @@ def fixed_plan_source(builder: DiagramBuilder, scenario: SimulationScenario, pla
                            source.GetOutputPort("dcm_reference"))
 
 
+def mpc_plan_source(builder: DiagramBuilder, scenario: SimulationScenario, plan: FootstepPlan,
+                    duration: float, estimator: StateEstimator) -> PlanSourcePorts:
+    """The DCM-MPC source (issue 5): the planner's plan -> OmegaPlanner and DcmMpc.
+
+    Both update every `mpc.update_period` (0.05 s); the MPC reads the
+    estimated DCM and its rate and outputs the adjusted steps and the DCM
+    reference for the tracker.
+    """
+    if not plan.steps:
+        raise ConfigError("mpc.enabled = true: needs a plan with steps (set mpc.enabled: false "
+                          "to stand)")
+    period = scenario.mpc.update_period
+    nominal = plan_reference(plan, scenario.reference)
+    planner = builder.AddNamedSystem("footstep_planner", ConstantValueSource(Value[object](plan)))
+    omega = builder.AddNamedSystem("omega_planner", OmegaPlanner(
+        plan, scenario.reference.com_height, period=period, omega_dt=scenario.reference.omega_dt,
+        cop_config=scenario.reference.cop))
+    mpc = builder.AddNamedSystem("dcm_mpc", DcmMpc(scenario.mpc, nominal, scenario.reference.cop))
+    builder.Connect(planner.get_output_port(), omega.GetInputPort("footstep_plan"))
+    builder.Connect(planner.get_output_port(), mpc.GetInputPort("footstep_plan"))
+    builder.Connect(omega.GetOutputPort("omega"), mpc.GetInputPort("omega"))
+    builder.Connect(estimator.GetOutputPort("dcm"), mpc.GetInputPort("dcm"))
+    builder.Connect(estimator.GetOutputPort("dcm_rate"), mpc.GetInputPort("dcm_dot"))
+    return PlanSourcePorts(mpc.GetOutputPort("adjusted_plan"), mpc.GetOutputPort("dcm_reference"),
+                           {"steps_adjusted": (mpc.GetOutputPort("steps"), period),
+                            "mpc_stats": (mpc.GetOutputPort("mpc_stats"), period)})
+
+
 @dc.dataclass
 class DiagramHandles:
     """The parts of a built diagram that a run needs."""
@@ -173,6 +212,7 @@ class DiagramHandles:
     sequencer: ContactSequencer
     fall_detector: FallDetector
     loggers: dict[str, VectorLogSink]
+    mpc: DcmMpc | None
 
 
 def simulation_duration(scenario: SimulationScenario, plan: FootstepPlan) -> float:
@@ -180,10 +220,19 @@ def simulation_duration(scenario: SimulationScenario, plan: FootstepPlan) -> flo
 
 
 def build_diagram(scenario: SimulationScenario,
-                  plan_source: PlanSourceFactory = fixed_plan_source,
+                  plan_source: PlanSourceFactory | None = None,
                   push_source: PushSourceFactory | None = None) -> tuple[Diagram, DiagramHandles]:
-    """Wire the closed loop; the plant is driven only by the WBC's torques (and pushes)."""
+    """Wire the closed loop; the plant is driven only by the WBC's torques (and pushes).
+
+    The plan source defaults to the MPC when `mpc.enabled`, else the fixed
+    plan. A scenario's `push` adds a `PushSource` on its body; `push_source`
+    is a hook for tests that supply their own forces (not both).
+    """
     scenario.validate()
+    if plan_source is None:
+        plan_source = mpc_plan_source if scenario.mpc.enabled else fixed_plan_source
+    if push_source is not None and scenario.push is not None:
+        raise ConfigError("build_diagram: the scenario has a push; do not pass push_source too")
     plan = scenario.plan.build()
     duration = simulation_duration(scenario, plan)
     period = scenario.control.period
@@ -219,11 +268,21 @@ def build_diagram(scenario: SimulationScenario,
     builder.Connect(state, fall_detector.GetInputPort("state"))
     builder.Connect(plant.get_contact_results_output_port(),
                     fall_detector.GetInputPort("contact_results"))
-    if push_source is not None:
+    log = scenario.run.log_period
+    loggers = {name: LogVectorOutput(port, builder, period)
+               for name, (port, period) in source.logged.items()}
+    if scenario.push is not None:
+        cfg = scenario.push
+        push = builder.AddNamedSystem("push", PushSource(
+            robot.body(cfg.body).index(), np.array(cfg.force), cfg.start(plan), cfg.duration,
+            np.array(cfg.point)))
+        builder.Connect(push.GetOutputPort("spatial_forces"),
+                        plant.get_applied_spatial_force_input_port())
+        loggers["push_force"] = LogVectorOutput(push.GetOutputPort("push_force"), builder, log)
+    elif push_source is not None:
         builder.Connect(push_source(builder, robot, plan),
                         plant.get_applied_spatial_force_input_port())
-    log = scenario.run.log_period
-    loggers = {
+    loggers |= {
         "com": LogVectorOutput(estimator.GetOutputPort("com"), builder, log),
         "dcm": LogVectorOutput(estimator.GetOutputPort("dcm"), builder, log),
         "dcm_rate": LogVectorOutput(estimator.GetOutputPort("dcm_rate"), builder, log),
@@ -237,8 +296,10 @@ def build_diagram(scenario: SimulationScenario,
     }
     diagram = builder.Build()
     diagram.set_name(scenario.name)
+    mpc = source.footstep_plan.get_system()
     return diagram, DiagramHandles(scenario, plan, duration, robot, plant, q0, wbc, sequencer,
-                                   fall_detector, loggers)
+                                   fall_detector, loggers,
+                                   mpc if isinstance(mpc, DcmMpc) else None)
 
 
 def initial_posture(robot: RobotModel, plan: FootstepPlan) -> np.ndarray:
@@ -310,7 +371,7 @@ class ProgressBar:
 
 
 def run_scenario(scenario: SimulationScenario, out_dir: str | Path,
-                 plan_source: PlanSourceFactory = fixed_plan_source,
+                 plan_source: PlanSourceFactory | None = None,
                  push_source: PushSourceFactory | None = None, progress: bool = True) -> dict:
     """Build, simulate and write `log.npz`, `summary.json` and figures; returns the summary."""
     from drake_dcm.sim_output import summarize, write_figures, write_log
@@ -319,7 +380,7 @@ def run_scenario(scenario: SimulationScenario, out_dir: str | Path,
     out.mkdir(parents=True, exist_ok=True)
     diagram, handles = build_diagram(scenario, plan_source, push_source)
     result = simulate(diagram, handles, progress)
-    log = write_log(handles, result, out / "log.npz")
+    log = write_log(handles, result, out)
     summary = summarize(handles, result, log)
     (out / "summary.json").write_text(json.dumps(summary, indent=2) + "\n")
     if scenario.run.figures:
@@ -328,8 +389,10 @@ def run_scenario(scenario: SimulationScenario, out_dir: str | Path,
 
 
 def cmd_simulate(args) -> int:
-    """`drake-dcm simulate FILE.yaml --out DIR [--duration S] [--no-figures] [--quiet]`."""
+    """`drake-dcm simulate FILE.yaml --out DIR [--no-mpc] [--duration S] [--no-figures]`."""
     scenario = load_simulation_scenario(args.file)
+    if getattr(args, "no_mpc", False):
+        scenario.mpc.enabled = False
     if getattr(args, "duration", None):
         scenario.run.duration = args.duration
     if getattr(args, "no_figures", False):
@@ -343,6 +406,8 @@ def add_simulate_arguments(parser) -> None:
     """Flags of `drake-dcm simulate` (for the lead's `cli.py`)."""
     parser.add_argument("file", help="scenario YAML file")
     parser.add_argument("--out", required=True, help="output directory")
+    parser.add_argument("--no-mpc", action="store_true",
+                        help="fixed footsteps: the baseline without the MPC (mpc.enabled: false)")
     parser.add_argument("--duration", type=float, default=None,
                         help="simulated seconds (default: the scenario's)")
     parser.add_argument("--no-figures", action="store_true", help="skip the PNG figures")
