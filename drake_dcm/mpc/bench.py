@@ -44,6 +44,12 @@ def _stats(values: list[float]) -> dict[str, float]:
             "p99_ms": float(np.percentile(v, 99)), "max_ms": float(np.max(v))}
 
 
+def _constrained(ours: list[float], nodes: list[int]) -> dict:
+    """Times of the instances whose unconstrained optimum was infeasible (B&B ran)."""
+    times = [t for t, n in zip(ours, nodes, strict=True) if n > 0]
+    return {"count": len(times), **(_stats(times) if times else {})}
+
+
 def run_mpc_bench(out_dir: Path, *, horizons=(1, 2, 3, 4, 6), solves: int = 200,
                   quick: bool = False, seed: int = 0, use_gurobi: bool = True) -> dict:
     """Run the benchmark, write `out_dir/bench.json`, and return its content."""
@@ -91,6 +97,7 @@ def run_mpc_bench(out_dir: Path, *, horizons=(1, 2, 3, 4, 6), solves: int = 200,
                  "window_median_ms": float(np.median(windows)),
                  "nodes_median": float(np.median(nodes)), "nodes_max": int(np.max(nodes)),
                  "shortcut_fraction": float(np.mean(np.asarray(nodes) == 0)),
+                 "branch_and_bound": _constrained(ours, nodes),
                  "status": statuses,
                  "scip_median_ms": float(np.median(scip_ms)),
                  "speedup_vs_scip": float(np.median(scip_ms) / np.median(ours))}
@@ -129,4 +136,10 @@ def format_table(report: dict) -> str:
             f"{e['scip_median_ms']:>9.1f} {grb:>10} "
             f"{e['nodes_median']:>4.0f}/{e['nodes_max']:<4d}")
     lines.append("times in ms; nodes = median/max relaxations solved")
+    lines.append("instances that needed branch and bound (the rest: unconstrained optimum):")
+    for e in report["per_m"].values():
+        b = e["branch_and_bound"]
+        if b["count"]:
+            lines.append(f"  m={e['m']}: {b['count']} of {e['solves']}, median {b['median_ms']:.2f}"
+                         f" ms, p99 {b['p99_ms']:.2f} ms, max {b['max_ms']:.2f} ms")
     return "\n".join(lines)
