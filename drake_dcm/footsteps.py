@@ -233,6 +233,8 @@ class WalkConfig:
     The walk's midline advances `step_length` (m) per step along a heading that
     turns uniformly to `total_yaw` (rad); feet sit `step_width`/2 either side.
     The last of the `num_steps` steps closes: it lands beside the other foot.
+    `step_heights`, if given, holds one sole height (m above `ground_z`) per
+    step, for stairs and uneven terrain; empty means flat ground.
     """
 
     num_steps: int = 6
@@ -247,6 +249,7 @@ class WalkConfig:
     start_y: float = 0.0
     start_yaw: float = 0.0
     ground_z: float = 0.0
+    step_heights: list[float] = dc.field(default_factory=list)
 
     def validate(self, name: str = "walk") -> None:
         if int(self.num_steps) != self.num_steps or not 1 <= self.num_steps <= 200:
@@ -264,6 +267,11 @@ class WalkConfig:
         check_choice(f"{name}.first_side", self.first_side, SIDES)
         for field in ("start_x", "start_y", "start_yaw", "ground_z"):
             check_finite(f"{name}.{field}", getattr(self, field))
+        if self.step_heights and len(self.step_heights) != self.num_steps:
+            raise ConfigError(f"{name}.step_heights has {len(self.step_heights)} entries: must "
+                              f"be empty or have one per step ({self.num_steps})")
+        for i, h in enumerate(self.step_heights):
+            check_range(f"{name}.step_heights[{i}]", h, -1.0, 1.0, unit="m")
 
 
 def generate_walk(config: WalkConfig) -> FootstepPlan:
@@ -272,10 +280,10 @@ def generate_walk(config: WalkConfig) -> FootstepPlan:
     n = int(config.num_steps)
     half_width = 0.5 * config.step_width
 
-    def foot(side: str, mid: np.ndarray, heading: float) -> Footstep:
+    def foot(side: str, mid: np.ndarray, heading: float, height: float = 0.0) -> Footstep:
         lateral = side_sign(side) * half_width * np.array([-math.sin(heading), math.cos(heading)])
         p = mid + lateral
-        return Footstep(side, float(p[0]), float(p[1]), config.ground_z, heading)
+        return Footstep(side, float(p[0]), float(p[1]), config.ground_z + height, heading)
 
     mid = np.array([config.start_x, config.start_y])
     heading = config.start_yaw
@@ -294,7 +302,8 @@ def generate_walk(config: WalkConfig) -> FootstepPlan:
                 mid = mid + config.step_length * np.array([math.cos(mean_heading),
                                                            math.sin(mean_heading)])
             heading = new_heading
-        plan.steps.append(foot(side, mid, heading))
+        height = config.step_heights[i - 1] if config.step_heights else 0.0
+        plan.steps.append(foot(side, mid, heading, height))
         plan.step_durations.append(config.step_duration)
         plan.double_support_durations.append(config.double_support_duration)
         side = other_side(side)

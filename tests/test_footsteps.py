@@ -53,3 +53,12 @@ def test_alternation_and_list_lengths_are_checked():
     plan.step_durations.pop()
     with pytest.raises(ConfigError, match="step_durations has 2 entries"):
         plan.validate()
+
+
+def test_step_heights_set_each_sole_height():
+    plan = generate_walk(WalkConfig(num_steps=4, ground_z=0.05, step_heights=[0.1, 0.1, 0.2, 0.2]))
+    assert [s.z for s in plan.steps] == pytest.approx([0.15, 0.15, 0.25, 0.25])
+    assert plan.initial_left.z == plan.initial_right.z == 0.05
+    with pytest.raises(ConfigError, match=r"walk.step_heights has 2 entries: must be empty or "
+                                          r"have one per step \(4\)"):
+        WalkConfig(num_steps=4, step_heights=[0.1, 0.2]).validate()
