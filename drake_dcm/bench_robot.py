@@ -69,27 +69,26 @@ def compare_qp_solvers(n: int = 200) -> dict:
     problems = []
     for k in range(n):
         single = k >= n // 2
-        swing = {"right": FootTarget(np.array([0.05, -0.125, 0.05]), np.array([0.3, 0, 0.1]),
-                                     np.zeros(3), np.eye(3))} if single else {}
+        swing = {"right": FootTarget(np.array([0.05, -0.125, 0.05]), np.eye(3),
+                                     np.array([0.0, 0, 0, 0.3, 0, 0.1]))} if single else {}
         ref = WbcReference(rng.normal(size=3) * 20, {"left": True, "right": not single}, swing,
-                           np.eye(3), np.eye(3), q[robot.actuated_q])
-        kin = control.evaluator.evaluate(q, rng.normal(size=robot.nv) * 0.05)
-        data = qp.assemble(kin, make_command(kin, ref, control.config, robot.actuated_q,
-                                             robot.actuated_v))
+                           np.eye(3), np.eye(3), q[7:])
+        kin = control.evaluator.evaluate(np.concatenate([q, rng.normal(size=robot.nv) * 0.05]))
+        terms = qp.terms(kin, make_command(kin, ref, control.config))
+        data = qp.dense(terms)
         # One dense form with the same rows for every problem: l <= A x <= u; a swinging
         # foot's contact rows are kept with infinite bounds.
-        A_in, l_in, u_in = qp.inequality_rows(data, np.arange(4 * qp.nc + robot.nu))
         bounds = np.zeros((qp.nf, qp.n))
         bounds[:, :qp.nf] = np.eye(qp.nf)
         swing_rows = np.zeros((6, qp.n))
         swing_rows[:, qp.nf:] = kin.feet["right"].J
         free = np.full(6, np.inf) if single else np.zeros(0)
-        A = np.vstack([data.A_eq, swing_rows[:len(free)], bounds, A_in])
-        lo = np.concatenate([data.b_eq, -free, data.x_lo, l_in])
-        hi = np.concatenate([data.b_eq, free, data.x_hi, u_in])
+        A = np.vstack([data.A_eq, swing_rows[:len(free)], bounds, data.A_in])
+        lo = np.concatenate([data.b_eq, -free, data.x_lo, data.l_in])
+        hi = np.concatenate([data.b_eq, free, data.x_hi, data.u_in])
         lo[lo <= -DAQP_INF] = -np.inf
         hi[hi >= DAQP_INF] = np.inf
-        problems.append((data, A, lo, hi))
+        problems.append((data, A, lo, hi, terms))
 
     def cost(data, x):
         return 0.5 * x @ data.P @ x + data.q @ x
@@ -100,9 +99,9 @@ def compare_qp_solvers(n: int = 200) -> dict:
 
     results = {}
     times, xs = [], []
-    for data, *_ in problems:
+    for *_, terms in problems:
         t = time.perf_counter()
-        x, _ = qp.solve_data(data)
+        x, _ = qp.solve_terms(terms)
         times.append(time.perf_counter() - t)
         xs.append(x)
     results["daqp_screened"] = {"median_ms": 1e3 * float(np.median(times))}
@@ -121,13 +120,13 @@ def compare_qp_solvers(n: int = 200) -> dict:
     idx_P = (pattern_P.indices, np.repeat(np.arange(qp.n), np.diff(pattern_P.indptr)))
     idx_A = (pattern_A.indices, np.repeat(np.arange(qp.n), np.diff(pattern_A.indptr)))
     solver = osqp.OSQP()
-    d0, A0, lo0, hi0 = problems[0]
+    d0, A0, lo0, hi0, _ = problems[0]
     solver.setup(sp.csc_matrix((d0.P[idx_P], pattern_P.indices, pattern_P.indptr)), d0.q,
                  sp.csc_matrix((A0[idx_A], pattern_A.indices, pattern_A.indptr), shape=A0.shape),
                  lo0, hi0, verbose=False, eps_abs=1e-4, eps_rel=1e-4, polishing=False,
                  warm_starting=True)
     times, sols = [], []
-    for data, A, lo, hi in problems:
+    for data, A, lo, hi, _ in problems:
         t = time.perf_counter()
         solver.update(q=data.q, l=lo, u=hi, Px=data.P[idx_P], Ax=A[idx_A])
         sols.append(solver.solve().x.copy())
@@ -140,7 +139,7 @@ def compare_qp_solvers(n: int = 200) -> dict:
     lin = prog.AddLinearConstraint(A0, lo0, hi0, x_var)
     for name, drake_solver in (("drake_osqp", OsqpSolver()), ("drake_clarabel", ClarabelSolver())):
         times, sols = [], []
-        for data, A, lo, hi in problems:
+        for data, A, lo, hi, _ in problems:
             t = time.perf_counter()
             quad.evaluator().UpdateCoefficients(data.P, data.q)
             lin.evaluator().UpdateCoefficients(A, lo, hi)

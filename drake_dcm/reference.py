@@ -59,6 +59,7 @@ class DcmReference:
     The DCM is interpolated with cubic Hermite splines through (dcm, dcm_dot),
     which is exact for the piecewise-quadratic DCM of the MPC; the VRP
     linearly. Outside [t[0], t[-1]] the end values are held at rest.
+    `table(dt)` tabulates it once per object for every system that reads it.
     """
 
     t: np.ndarray
@@ -66,9 +67,31 @@ class DcmReference:
     dcm_dot: np.ndarray
     vrp: np.ndarray
     omega: OmegaTrajectory
+    _tables: dict = dc.field(default_factory=dict, init=False, repr=False, compare=False)
 
     def __deepcopy__(self, memo) -> DcmReference:
         return self  # immutable: Drake's copies of abstract values can share it
+
+    def sample_many(self, t: np.ndarray) -> ReferenceSample:
+        """`sample` at every time of t (K,): fields of shape (K, 3) and (K,)."""
+        t = np.asarray(t, dtype=float)
+        dcm, dcm_dot = hermite_interpolate(self.t, self.dcm, self.dcm_dot, t)
+        vrp = np.stack([np.interp(t, self.t, self.vrp[:, i]) for i in range(3)], axis=1)
+        w = self.omega.sample(t)
+        return ReferenceSample(dcm, dcm_dot, vrp, np.asarray(w.omega), np.asarray(w.omega_dot))
+
+    def table(self, dt: float):
+        """`drake_dcm.tracker.ReferenceTable` of this reference every dt (s), built once per dt.
+
+        The reference stays immutable: the table is a pure function of it,
+        shared by the tracker and the estimator.
+        """
+        table = self._tables.get(dt)
+        if table is None:
+            from drake_dcm.tracker import ReferenceTable
+
+            table = self._tables[dt] = ReferenceTable.build(self, dt)
+        return table
 
     def sample(self, t: float) -> ReferenceSample:
         dcm, dcm_dot = hermite_interpolate(self.t, self.dcm, self.dcm_dot, t)

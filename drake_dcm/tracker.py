@@ -52,15 +52,16 @@ def track(config: TrackerConfig, mass: float, com: np.ndarray, dcm: np.ndarray,
     """The PI law above; `integral` is the running integral of the DCM error (m s)."""
     b = omega - omega_dot / omega
     e = dcm - dcm_d
-    vrp_cmd = dcm - (dcm_dot_d - config.kp * e - config.ki * integral) / b
-    ldot_d = mass * (omega**2 - omega_dot) * (com - vrp_cmd)
+    vrp_cmd = dcm + (config.kp * e + config.ki * integral - dcm_dot_d) / b
+    ldot_d = (mass * (omega**2 - omega_dot)) * (com - vrp_cmd)
     return TrackerOutput(vrp_cmd, ldot_d, e)
 
 
 def integrate_error(config: TrackerConfig, integral: np.ndarray, error: np.ndarray,
                     dt: float) -> np.ndarray:
     """Forward-Euler update of the error integral, clamped to +-integral_limit per axis."""
-    return np.clip(integral + dt * error, -config.integral_limit, config.integral_limit)
+    limit = config.integral_limit
+    return np.minimum(np.maximum(integral + dt * error, -limit), limit)
 
 
 @dc.dataclass(frozen=True)
@@ -84,25 +85,10 @@ class ReferenceTable:
     @staticmethod
     def build(reference, dt: float) -> ReferenceTable:
         """Tabulate a `drake_dcm.reference.DcmReference` over its time grid, every dt (s)."""
-        from drake_dcm.interpolation import hermite_interpolate
-
         t_from, t_end = float(reference.t[0]), float(reference.t[-1])
         t = t_from + dt * np.arange(int(np.floor((t_end - t_from) / dt + 1e-9)) + 2)
-        dcm, dcm_dot = hermite_interpolate(reference.t, reference.dcm, reference.dcm_dot, t)
-        vrp = np.stack([np.interp(t, reference.t, reference.vrp[:, i]) for i in range(3)], axis=1)
-        w = reference.omega.sample(t)
-        return ReferenceTable(t_from, dt, dcm, dcm_dot, vrp, np.asarray(w.omega),
-                              np.asarray(w.omega_dot))
-
-    @staticmethod
-    def memo(cache: list, reference, dt: float) -> ReferenceTable:
-        """The table of `reference`, rebuilt only when a new reference object arrives.
-
-        `cache` is a one-slot list [(reference, table)] owned by the caller.
-        """
-        if not cache or cache[0][0] is not reference:
-            cache[:] = [(reference, ReferenceTable.build(reference, dt))]
-        return cache[0][1]
+        s = reference.sample_many(t)
+        return ReferenceTable(t_from, dt, s.dcm, s.dcm_dot, s.vrp, s.omega, s.omega_dot)
 
     def index(self, t: float) -> int:
         return min(max(round((t - self.t0) / self.dt), 0), len(self.omega) - 1)

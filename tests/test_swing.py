@@ -12,7 +12,7 @@ from hypothesis import strategies as st
 from drake_dcm.footsteps import Footstep, WalkConfig, generate_walk
 from drake_dcm.validation import ConfigError
 from drake_dcm.wbc.contact import ContactConfig, advance, initial_contact_state
-from drake_dcm.wbc.swing import Quintic, SwingConfig, SwingTrajectory
+from drake_dcm.wbc.swing import SWING_TABLE_SPAN, Quintic, SwingConfig, SwingTrajectory
 
 finite = st.floats(-2.0, 2.0)
 
@@ -68,8 +68,30 @@ def test_retarget_is_continuous_and_reaches_new_target(t_replan):
     assert new.t_end == swing.t_end
 
 
+@pytest.mark.parametrize("t_replan", [None, 1.2, 1.7])
+def test_swing_table_matches_samples(t_replan):
+    swing = _swing()
+    if t_replan is not None:
+        swing = swing.retarget(t_replan, Footstep("left", 0.25, 0.2, 0.0, -0.05))
+    dt = 1e-3
+    start = t_replan or 1.0
+    for t in start + dt * np.arange(0, 1300, 7):
+        table = swing.table(dt, t)
+        k = table.index(t)
+        s = swing.sample(table.t0 + k * dt)  # the table's grid time (at most 1e-9 s from t)
+        np.testing.assert_allclose(table.p[k], s.p, atol=1e-12)
+        np.testing.assert_allclose(table.V[k], [0, 0, s.yaw_rate, *s.v], atol=1e-12)
+        np.testing.assert_allclose(table.A[k], [0, 0, s.yaw_acc, *s.a], atol=1e-9)
+        c, sn = np.cos(s.yaw), np.sin(s.yaw)
+        np.testing.assert_allclose(table.R[k], [[c, -sn, 0], [sn, c, 0], [0, 0, 1]], atol=1e-12)
+    table = swing.table(dt, start)
+    assert swing.table(dt, start + 0.05) is table  # reused while t is on it
+    assert table.index(start + 0.5 * dt) is None  # off the grid
+    assert table.index(start + SWING_TABLE_SPAN + 0.01) is None  # past it
+
+
 def _measure(poses, vz):
-    return lambda: (poses, vz)
+    return lambda side: (*poses[side], vz[side])
 
 
 def _poses(left=(0.0, 0.125, 0.0), right=(0.0, -0.125, 0.0)):
@@ -125,12 +147,13 @@ def test_moved_target_is_replanned():
 
 
 @settings(max_examples=30)
-@given(st.sampled_from(["touchdown_height", "min_swing_fraction", "touchdown_timeout"]),
+@given(st.sampled_from(["touchdown_height", "min_swing_fraction", "touchdown_timeout",
+                        "update_period"]),
        st.floats(-1.0, 2.0))
 def test_contact_config_validation(field, value):
     config = dc.replace(ContactConfig(), **{field: value})
     bounds = {"touchdown_height": (0.0, 0.05, True), "min_swing_fraction": (0.0, 1.0, False),
-              "touchdown_timeout": (0.0, 1.0, False)}
+              "touchdown_timeout": (0.0, 1.0, False), "update_period": (0.0, 0.02, False)}
     lo, hi, lo_open = bounds[field]
     ok = (value > lo if lo_open else value >= lo) and value <= hi
     if ok:

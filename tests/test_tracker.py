@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import copy
 import math
 
 import numpy as np
@@ -93,8 +94,19 @@ def test_reference_table_matches_reference():
             assert table.omega[k] == pytest.approx(exact.omega)
         else:
             np.testing.assert_allclose(table.dcm[k], sample.dcm, atol=1e-9)
-    memo: list = []
-    assert ReferenceTable.memo(memo, ref, 1e-3) is ReferenceTable.memo(memo, ref, 1e-3)
+    # One table per reference object and dt, shared by its readers; copies share it too.
+    assert ref.table(1e-3) is ref.table(1e-3) is copy.deepcopy(ref).table(1e-3)
+    assert ref.table(2e-3).dt == 2e-3
+
+
+def test_sample_many_matches_sample():
+    ref = plan_reference(generate_walk(WalkConfig(num_steps=2))).dcm
+    t = np.array([-0.5, 0.0, 0.3, 1.2345, 2.6, ref.t[-1], ref.t[-1] + 1.0])
+    many = ref.sample_many(t)
+    for k, tk in enumerate(t):
+        one = ref.sample(tk)
+        for field in ("dcm", "dcm_dot", "vrp", "omega", "omega_dot"):
+            np.testing.assert_array_equal(getattr(many, field)[k], getattr(one, field))
 
 
 @given(st.sampled_from(["kp", "ki", "integral_limit"]), st.floats(allow_nan=True))

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import dataclasses as dc
+
 import numpy as np
 import pytest
 from hypothesis import given
@@ -15,7 +17,6 @@ from drake_dcm.validation import ConfigError
 from drake_dcm.wbc.config import WbcConfig
 from drake_dcm.wbc.controller import WholeBodyControl
 from drake_dcm.wbc.kinematics import skew
-from drake_dcm.wbc.qp import WbcCommand
 from drake_dcm.wbc.tasks import FootTarget, WbcReference, make_command
 
 
@@ -28,15 +29,19 @@ def rig():
     return diagram, rp.plant, robot, nominal_posture(robot), WholeBodyControl(robot, WbcConfig())
 
 
+def _x(q, v):
+    return np.concatenate([q, v])
+
+
 def _standing_ref(robot, q, ldot=(0.0, 0.0, 0.0)):
     return WbcReference(ldot_d=np.asarray(ldot, dtype=float),
                         contact={"left": True, "right": True}, swing={}, R_pelvis=np.eye(3),
-                        R_torso=np.eye(3), q_joints=q[robot.actuated_q])
+                        R_torso=np.eye(3), q_joints=q[7:])
 
 
 def test_standing_forces_balance_gravity(rig):
     _, _, robot, q, wbc = rig
-    solution, _ = wbc.compute(q, np.zeros(robot.nv), _standing_ref(robot, q))
+    solution, _ = wbc.compute(_x(q, np.zeros(robot.nv)), _standing_ref(robot, q))
     assert solution.success
     total = solution.forces.sum(axis=0)
     np.testing.assert_allclose(total, [0.0, 0.0, robot.mass * 9.81], atol=0.05)
@@ -52,7 +57,7 @@ def test_standing_torques_within_limits_with_velocities(rig):
     rng = np.random.default_rng(3)
     for _ in range(20):
         v = rng.normal(size=robot.nv) * 0.2
-        solution, _ = wbc.compute(q, v, _standing_ref(robot, q, rng.normal(size=3) * 30))
+        solution, _ = wbc.compute(_x(q, v), _standing_ref(robot, q, rng.normal(size=3) * 30))
         assert solution.success
         assert np.all(np.abs(solution.tau) <= robot.effort_limits + 1e-9)
         f = solution.forces
@@ -87,6 +92,7 @@ def settled():
 
     scenario = SimulationScenario(name="settle", plan=PlanConfig(
         footsteps=FootstepPlan(initial_double_support_duration=1.0)))
+    scenario.mpc.enabled = False  # standing: fixed (empty) plan
     scenario.run.duration = 0.5
     diagram, handles = build_diagram(scenario)
     result = simulate(diagram, handles, progress=False)
@@ -105,7 +111,7 @@ def test_momentum_rate_realised_by_the_plant(rig, settled):
     diagram, plant, robot, _, wbc = rig
     q, v = settled
     ldot_d = np.array([25.0, -40.0, 15.0])
-    solution, _ = wbc.compute(q, v, _standing_ref(robot, q, ldot_d))
+    solution, _ = wbc.compute(_x(q, v), _standing_ref(robot, q, ldot_d))
     assert solution.success
     before, after = _step_plant(diagram, plant, q, v, solution.tau, steps=3)
     dt = plant.time_step()
@@ -139,15 +145,14 @@ def test_swing_foot_acceleration_realised_in_one_step(rig, mid_swing):
     """
     diagram, plant, robot, q0, wbc = rig
     q, v, ldot = mid_swing
-    kin = wbc.evaluator.evaluate(q, v)
+    kin = wbc.evaluator.evaluate(_x(q, v))
     foot = kin.feet["left"]
     ref = WbcReference(ldot, {"left": False, "right": True},
-                       {"left": FootTarget(foot.p, foot.V[3:], np.zeros(3), foot.R)},
-                       np.eye(3), np.eye(3), q0[robot.actuated_q])
-    base = make_command(kin, ref, wbc.config, robot.actuated_q, robot.actuated_v)
+                       {"left": FootTarget(foot.p, foot.R, foot.V * [0, 0, 0, 1, 1, 1])},
+                       np.eye(3), np.eye(3), q0[7:])
+    base = make_command(kin, ref, wbc.config)
     a_d = np.array([0.0, 0.0, 0.0, 1.5, -0.5, 2.0])  # [angular; linear] of the left sole
-    cmd = WbcCommand(base.ldot_d, base.kdot_d, base.contact, {"left": a_d, "right": np.zeros(6)},
-                     base.pelvis_acc_d, base.torso_acc_d, base.joint_acc_d)
+    cmd = dc.replace(base, foot_acc_d={"left": a_d})
     solution = wbc.qp.solve(kin, cmd)
     assert solution.success
     before, after = _step_plant(diagram, plant, q, v, solution.tau)
@@ -169,8 +174,9 @@ def test_contact_jacobian_matches_drake(rig):
 
     q = q.copy()
     q[7:] += 0.1 * np.random.default_rng(0).normal(size=robot.nq - 7)
-    kin = wbc.evaluator.evaluate(q, np.zeros(robot.nv))
-    JcT = wbc.qp._contact_jacobian_T(kin) / wbc.qp.f_scale
+    kin = wbc.evaluator.evaluate(_x(q, np.zeros(robot.nv)))
+    cmd = make_command(kin, _standing_ref(robot, q), wbc.config)
+    JcT = wbc.qp.terms(kin, cmd).JcT / wbc.qp.f_scale
     ctx = wbc.evaluator.context
     world = plant.world_frame()
     J = np.vstack([plant.CalcJacobianTranslationalVelocity(
@@ -179,6 +185,25 @@ def test_contact_jacobian_matches_drake(rig):
     np.testing.assert_allclose(JcT, J.T, atol=1e-12)
     h = plant.CalcBiasTerm(ctx) - plant.CalcGravityGeneralizedForces(ctx)
     np.testing.assert_allclose(kin.h, h, atol=1e-9)
+
+
+def test_kinematics_match_drake(rig):
+    _, plant, robot, q, wbc = rig
+    rng = np.random.default_rng(5)
+    q = q.copy()
+    q[:4] = [0.9, 0.1, -0.2, 0.3]  # a tilted pelvis, unnormalised quaternion
+    q[7:] += 0.1 * rng.normal(size=robot.nq - 7)
+    kin = wbc.evaluator.evaluate(_x(q, rng.normal(size=robot.nv)))
+    ctx = wbc.evaluator.context
+    np.testing.assert_allclose(kin.R_pelvis, plant.EvalBodyPoseInWorld(
+        ctx, robot.pelvis).rotation().matrix(), atol=1e-12)
+    for side in ("left", "right"):
+        X = robot.sole_frame(side).CalcPoseInWorld(ctx)
+        np.testing.assert_allclose(kin.feet[side].R, X.rotation().matrix(), atol=1e-12)
+        corners = kin.corners[:4] if side == "left" else kin.corners[4:]
+        np.testing.assert_allclose(corners, (X @ robot.corners[side].T).T, atol=1e-12)
+    np.testing.assert_allclose(kin.r_corners + np.repeat([kin.feet[s].p for s in ("left", "right")],
+                                                         4, axis=0), kin.corners, atol=1e-12)
 
 
 def test_skew():
@@ -190,21 +215,19 @@ def test_solver_failure_falls_back(rig):
     _, _, robot, q, _ = rig
     wbc = WholeBodyControl(robot, WbcConfig(max_normal_force=1.0))  # cannot carry the weight
     ref = _standing_ref(robot, q)
-    solution, _ = wbc.compute(q, np.zeros(robot.nv), ref)
+    solution, _ = wbc.compute(_x(q, np.zeros(robot.nv)), ref)
     # The momentum task is soft, so the QP stays feasible; the forces are capped.
     assert solution.success
     assert np.all(solution.forces[:, 2] <= 1.0 + 1e-6)
     infeasible = WholeBodyControl(robot, WbcConfig(min_normal_force=50.0, max_normal_force=51.0))
     ref.contact = {"left": True, "right": True}
-    sol = infeasible.qp.solution(*_kin_and_data(infeasible, q, ref), None, 0)
+    kin = infeasible.evaluator.evaluate(_x(q, np.zeros(robot.nv)))
+    terms = infeasible.qp.terms(kin, make_command(kin, ref, infeasible.config))
+    sol = infeasible.qp.solution(terms, None, None, None, 0)
     assert not sol.success
     assert np.all(np.isfinite(sol.tau))
-
-
-def _kin_and_data(wbc, q, ref):
-    kin = wbc.evaluator.evaluate(q, np.zeros(wbc.robot.nv))
-    cmd = make_command(kin, ref, wbc.config, wbc.robot.actuated_q, wbc.robot.actuated_v)
-    return kin, wbc.qp.assemble(kin, cmd)
+    np.testing.assert_allclose(sol.tau, np.clip(kin.h[robot.actuated_v], -robot.effort_limits,
+                                                robot.effort_limits))
 
 
 @given(st.sampled_from(["mu", "w_linear_momentum", "max_normal_force", "primal_tol"]),
@@ -234,15 +257,14 @@ def test_reduced_qp_matches_full_qp(rig):
     qp = wbc.qp
     for contact in ({"left": True, "right": True}, {"left": True, "right": False}):
         v = rng.normal(size=robot.nv) * 0.1
-        kin = wbc.evaluator.evaluate(q, v)
+        kin = wbc.evaluator.evaluate(_x(q, v))
         foot = kin.feet["right"]
         ref = WbcReference(rng.normal(size=3) * 40, contact,
-                           {"right": FootTarget(foot.p + np.array([0.02, 0, 0.03]), np.zeros(3),
-                                                np.zeros(3), foot.R)},
-                           np.eye(3), np.eye(3), q[robot.actuated_q])
-        data = qp.assemble(kin, make_command(kin, ref, wbc.config, robot.actuated_q,
-                                             robot.actuated_v))
-        x, _ = qp.solve_data(data)
+                           {"right": FootTarget(foot.p + np.array([0.02, 0, 0.03]), foot.R)},
+                           np.eye(3), np.eye(3), q[7:])
+        terms = qp.terms(kin, make_command(kin, ref, wbc.config))
+        data = qp.dense(terms)
+        x, _ = qp.solve_terms(terms)
         prog = MathematicalProgram()
         xv = prog.NewContinuousVariables(qp.n)
         prog.AddQuadraticCost(data.P, data.q, xv, is_convex=True)
@@ -250,9 +272,9 @@ def test_reduced_qp_matches_full_qp(rig):
         lo, hi = data.x_lo.copy(), data.x_hi.copy()
         lo[lo <= -DAQP_INF], hi[hi >= DAQP_INF] = -np.inf, np.inf
         prog.AddBoundingBoxConstraint(lo, hi, xv[:qp.nf])
-        A, l_in, u_in = qp.inequality_rows(data, np.arange(4 * qp.nc + robot.nu))
+        l_in = data.l_in.copy()
         l_in[l_in <= -DAQP_INF] = -np.inf
-        prog.AddLinearConstraint(A, l_in, u_in, xv)
+        prog.AddLinearConstraint(data.A_in, l_in, data.u_in, xv)
         ref_x = ClarabelSolver().Solve(prog).GetSolution(xv)
         cost = 0.5 * x @ data.P @ x + data.q @ x
         ref_cost = 0.5 * ref_x @ data.P @ ref_x + data.q @ ref_x

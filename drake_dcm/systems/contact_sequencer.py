@@ -12,35 +12,40 @@ from pydrake.systems.framework import LeafSystem
 from drake_dcm.footsteps import FootstepPlan
 from drake_dcm.robot.plant import SIDES, RobotModel
 from drake_dcm.wbc.contact import ContactConfig, ContactState, advance, initial_contact_state
-from drake_dcm.wbc.tasks import FootTarget
+from drake_dcm.wbc.swing import SwingTrajectory
 
 
 @dc.dataclass(frozen=True)
 class ContactCommand:
-    """For the WBC at one instant: feet in contact, the swing target, and the heading (rad)."""
+    """The sequencer's state and what the WBC needs from it: the contact state, the plan it
+    follows, and the heading (rad) of that plan at the current step with R_z(heading).
 
-    contact: dict[str, bool]
-    swing: dict[str, FootTarget]
-    heading: float
-    step_index: int
+    The WBC samples the swing trajectory (`swing`, None in double support) at its own tick.
+    """
+
+    state: ContactState
+    plan: FootstepPlan | None
+    heading: float = 0.0
+    R_heading: np.ndarray = dc.field(default_factory=lambda: np.eye(3))
 
     def __deepcopy__(self, memo) -> ContactCommand:
-        return self  # immutable: Drake's copies of the output value can share it
+        return self  # immutable: Drake's copies of the abstract state can share it
 
+    @staticmethod
+    def of(state: ContactState, plan: FootstepPlan) -> ContactCommand:
+        """The command of a contact state; heading = mean yaw of the feet's targets."""
+        yaw = heading(plan, state.step_index)
+        c, s = math.cos(yaw), math.sin(yaw)
+        return ContactCommand(state, plan, yaw, np.array([[c, -s, 0.0], [s, c, 0.0],
+                                                           [0.0, 0.0, 1.0]]))
 
-def command_at(state: ContactState, plan: FootstepPlan, t: float) -> ContactCommand:
-    """Sample the current swing (if any) at time t; heading = mean yaw of the feet's targets."""
-    swing = {}
-    if state.swing is not None:
-        s = state.swing.sample(t)
-        side = state.swing.target.side
-        c, sn = math.cos(s.yaw), math.sin(s.yaw)
-        swing[side] = FootTarget(p=s.p, v=s.v, a=s.a,
-                                 R=np.array([[c, -sn, 0.0], [sn, c, 0.0], [0.0, 0.0, 1.0]]),
-                                 w=np.array([0.0, 0.0, s.yaw_rate]),
-                                 alpha=np.array([0.0, 0.0, s.yaw_acc]))
-    return ContactCommand(dict(state.contact), swing, heading(plan, state.step_index),
-                          state.step_index)
+    @property
+    def contact(self) -> dict[str, bool]:
+        return self.state.contact
+
+    @property
+    def swing(self) -> SwingTrajectory | None:
+        return self.state.swing
 
 
 def heading(plan: FootstepPlan, step_index: int) -> float:
@@ -53,10 +58,14 @@ def heading(plan: FootstepPlan, step_index: int) -> float:
 class ContactSequencer(LeafSystem):
     """Inputs "footstep_plan" (abstract `FootstepPlan`) and "state" (plant state).
 
-    Abstract state: `ContactState`, advanced every `period` seconds from the
-    plan's timing and the measured sole poses (touchdown detection). Outputs
-    "contact_command" (abstract `ContactCommand`) and "contact_flags"
-    (2: left, right in contact).
+    Abstract state: a `ContactCommand` holding the `ContactState`, advanced
+    every `config.update_period` seconds (at least `period`, the control
+    period) from the plan's timing and the measured sole pose
+    of the swing foot (touchdown detection); an initialization event builds
+    the first one from the plan. The optional input "kinematics" (the WBC's
+    `WbcKinematics` of the same state) gives the sole poses; unconnected,
+    they come from "state". Outputs "contact_command" (that abstract state)
+    and "contact_flags" (2: left, right in contact).
     """
 
     def __init__(self, robot: RobotModel, config: ContactConfig, period: float):
@@ -68,41 +77,38 @@ class ContactSequencer(LeafSystem):
         self._soles = {side: robot.sole_frame(side) for side in SIDES}
         self._plan = self.DeclareAbstractInputPort("footstep_plan", Value[object](None))
         self._state = self.DeclareVectorInputPort("state", robot.nq + robot.nv)
-        self._contact = self.DeclareAbstractState(Value[object](initial_contact_state()))
-        self.DeclareAbstractOutputPort(
-            "contact_command", lambda: Value[object](None), self._calc_command,
-            prerequisites_of_calc={self.abstract_state_ticket(self._contact),
-                                   self.input_port_ticket(self._plan.get_index()),
-                                   self.time_ticket()})
+        self._kinematics = self.DeclareAbstractInputPort("kinematics", Value[object](None))
+        self._command = self.DeclareAbstractState(
+            Value[object](ContactCommand(initial_contact_state(), None)))
+        self.DeclareStateOutputPort("contact_command", self._command)
         self.DeclareVectorOutputPort(
             "contact_flags", 2, self._calc_flags,
-            prerequisites_of_calc={self.abstract_state_ticket(self._contact)})
-        self.DeclarePeriodicUnrestrictedUpdateEvent(period, 0.0, self._update)
+            prerequisites_of_calc={self.abstract_state_ticket(self._command)})
+        self.DeclarePeriodicUnrestrictedUpdateEvent(max(period, config.update_period), 0.0,
+                                                    self._update)
+        self.DeclareInitializationUnrestrictedUpdateEvent(self._update)
 
     def contact_state(self, context) -> ContactState:
-        return context.get_abstract_state(self._contact).get_value()
+        return context.get_abstract_state(self._command).get_value().state
 
-    def _sole_poses(self, context):
-        plant, ctx = self._robot.plant, self._plant_context
+    def _measure(self, context, side: str) -> tuple[np.ndarray, float, float]:
+        """Sole position (m, W), yaw (rad) and vertical velocity (m/s) of one foot."""
+        if self._kinematics.HasValue(context):
+            foot = self._kinematics.Eval(context).feet[side]
+            return foot.p, math.atan2(foot.R[1, 0], foot.R[0, 0]), float(foot.V[5])
+        plant, ctx, frame = self._robot.plant, self._plant_context, self._soles[side]
         plant.SetPositionsAndVelocities(ctx, self._state.Eval(context))
-        poses, vz = {}, {}
-        for side, frame in self._soles.items():
-            X = frame.CalcPoseInWorld(ctx)
-            yaw = math.atan2(X.rotation().matrix()[1, 0], X.rotation().matrix()[0, 0])
-            poses[side] = (X.translation(), yaw)
-            vz[side] = frame.CalcSpatialVelocityInWorld(ctx).translational()[2]
-        return poses, vz
+        X = frame.CalcPoseInWorld(ctx).GetAsMatrix34()
+        vz = frame.CalcSpatialVelocityInWorld(ctx).get_coeffs()[5]
+        return X[:, 3], math.atan2(X[1, 0], X[0, 0]), float(vz)
 
     def _update(self, context, state) -> None:
-        old = self.contact_state(context)
-        new = advance(old, self._plan.Eval(context), context.get_time(),
-                      lambda: self._sole_poses(context), self._config)
-        if new is not old:
-            state.get_mutable_abstract_state(self._contact).set_value(new)
-
-    def _calc_command(self, context, output) -> None:
-        output.set_value(command_at(self.contact_state(context), self._plan.Eval(context),
-                                    context.get_time()))
+        old = context.get_abstract_state(self._command).get_value()
+        plan = self._plan.Eval(context)
+        new = advance(old.state, plan, context.get_time(),
+                      lambda side: self._measure(context, side), self._config)
+        if new is not old.state or plan is not old.plan:
+            state.get_mutable_abstract_state(self._command).set_value(ContactCommand.of(new, plan))
 
     def _calc_flags(self, context, output) -> None:
         contact = self.contact_state(context).contact

@@ -5,7 +5,7 @@ from __future__ import annotations
 from pydrake.common.value import Value
 from pydrake.systems.framework import LeafSystem, ValueProducer
 
-from drake_dcm.tracker import ReferenceTable, TrackerConfig, integrate_error, track
+from drake_dcm.tracker import TrackerConfig, integrate_error, track
 
 
 class DcmTracker(LeafSystem):
@@ -22,7 +22,6 @@ class DcmTracker(LeafSystem):
         self._config = config
         self._mass = mass
         self._period = period
-        self._table_memo: list = []  # [(reference, table)]: a pure function of the input
         self._com = self.DeclareVectorInputPort("com", 3)
         self._dcm = self.DeclareVectorInputPort("dcm", 3)
         self._reference = self.DeclareAbstractInputPort("dcm_reference", Value[object](None))
@@ -39,7 +38,7 @@ class DcmTracker(LeafSystem):
         self.DeclarePeriodicDiscreteUpdateEvent(period, 0.0, self._update)
 
     def _calc_law(self, context, value) -> None:
-        table = ReferenceTable.memo(self._table_memo, self._reference.Eval(context), self._period)
+        table = self._reference.Eval(context).table(self._period)
         k = table.index(context.get_time())
         out = track(self._config, self._mass, self._com.Eval(context), self._dcm.Eval(context),
                     table.dcm[k], table.dcm_dot[k], table.omega[k], table.omega_dot[k],

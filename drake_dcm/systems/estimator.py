@@ -8,15 +8,15 @@ from pydrake.multibody.plant import ContactResults
 from pydrake.systems.framework import LeafSystem, ValueProducer
 
 from drake_dcm.robot.plant import RobotModel
-from drake_dcm.tracker import ReferenceTable
 
 
 def com_state(robot: RobotModel, plant_context, x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """CoM position (m) and velocity (m/s) in W for plant state x = [q; v]."""
     plant = robot.plant
     plant.SetPositionsAndVelocities(plant_context, x)
-    return (plant.CalcCenterOfMassPositionInWorld(plant_context),
-            plant.CalcCenterOfMassTranslationalVelocityInWorld(plant_context))
+    com = plant.CalcCenterOfMassPositionInWorld(plant_context)
+    momentum = plant.CalcSpatialMomentumInWorldAboutPoint(plant_context, com).get_coeffs()
+    return com, momentum[3:] / robot.mass
 
 
 def dcm_from_com(com: np.ndarray, com_vel: np.ndarray, omega: float) -> np.ndarray:
@@ -49,7 +49,9 @@ def com_acceleration(robot: RobotModel, contact_results: ContactResults) -> np.n
 
 class StateEstimator(LeafSystem):
     """Inputs "state" (plant state), "dcm_reference" (for omega(t)) and
-    "contact_results" (the plant's, for the CoM acceleration).
+    "contact_results" (the plant's, for the CoM acceleration). The optional
+    input "kinematics" (the WBC's `WbcKinematics` of the same state) saves
+    computing the CoM here; unconnected, it comes from "state".
 
     Outputs "com", "com_vel" and "dcm" (3 each, world frame), computed
     directly from the current state, and "dcm_rate" (m/s) from the measured
@@ -62,22 +64,21 @@ class StateEstimator(LeafSystem):
         self._robot = robot
         self._plant_context = robot.plant.CreateDefaultContext()
         self._table_dt = table_dt
-        self._table_memo: list = []  # [(reference, table)]: a pure function of the input
         self._state = self.DeclareVectorInputPort("state", robot.nq + robot.nv)
         self._reference = self.DeclareAbstractInputPort("dcm_reference", Value[object](None))
         self._contacts = self.DeclareAbstractInputPort("contact_results",
                                                        Value(ContactResults()))
-        inputs = {self.input_port_ticket(self._state.get_index()),
-                  self.input_port_ticket(self._reference.get_index()), self.time_ticket()}
+        self._kinematics = self.DeclareAbstractInputPort("kinematics", Value[object](None))
+        inputs = {self.input_port_ticket(port.get_index())
+                  for port in (self._state, self._reference, self._kinematics)}
+        inputs.add(self.time_ticket())
         cache = self.DeclareCacheEntry(
             "com_state", ValueProducer(allocate=lambda: Value[object](None), calc=self._calc_all),
             prerequisites_of_calc=inputs)
         self._cache = cache
-        for name, rows in (("com", slice(0, 3)), ("com_vel", slice(3, 6)),
-                           ("dcm", slice(6, 9))):
+        for i, name in enumerate(("com", "com_vel", "dcm")):
             self.DeclareVectorOutputPort(
-                name, 3, lambda context, out, rows=rows: out.SetFromVector(
-                    cache.Eval(context)[rows]),
+                name, 3, lambda context, out, i=i: out.SetFromVector(cache.Eval(context)[i]),
                 prerequisites_of_calc={cache.ticket()})
         self.DeclareVectorOutputPort(
             "dcm_rate", 3, self._calc_rate,
@@ -86,19 +87,22 @@ class StateEstimator(LeafSystem):
 
     def omega(self, context) -> tuple[float, float]:
         """omega(t) (rad/s) and omegadot(t) (rad/s^2) of the reference."""
-        table = ReferenceTable.memo(self._table_memo, self._reference.Eval(context),
-                                    self._table_dt)
+        table = self._reference.Eval(context).table(self._table_dt)
         k = table.index(context.get_time())
         return float(table.omega[k]), float(table.omega_dot[k])
 
     def _calc_all(self, context, value) -> None:
-        com, com_vel = com_state(self._robot, self._plant_context, self._state.Eval(context))
+        """(com, com_vel, dcm, omega, omega_dot) at the current state and time."""
+        if self._kinematics.HasValue(context):
+            kin = self._kinematics.Eval(context)
+            com, com_vel = kin.com, kin.com_vel
+        else:
+            com, com_vel = com_state(self._robot, self._plant_context, self._state.Eval(context))
         omega, omega_dot = self.omega(context)
-        value.set_value(np.concatenate([com, com_vel, dcm_from_com(com, com_vel, omega),
-                                        [omega, omega_dot]]))
+        value.set_value((com, com_vel, dcm_from_com(com, com_vel, omega), omega, omega_dot))
 
     def _calc_rate(self, context, output) -> None:
-        x = self._cache.Eval(context)
+        _, com_vel, _, omega, omega_dot = self._cache.Eval(context)
         acc = com_acceleration(self._robot, self._contacts.Eval(context))
-        output.SetFromVector(dcm_rate(x[3:6], acc, x[9], x[10]))
+        output.SetFromVector(dcm_rate(com_vel, acc, omega, omega_dot))
 

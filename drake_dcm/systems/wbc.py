@@ -6,14 +6,13 @@ import time
 
 import numpy as np
 from pydrake.common.value import Value
-from pydrake.math import RotationMatrix
 from pydrake.systems.framework import LeafSystem
 
-from drake_dcm.robot.plant import SIDES, RobotModel
+from drake_dcm.robot.plant import RobotModel
 from drake_dcm.wbc.config import WbcConfig
 from drake_dcm.wbc.controller import WholeBodyControl
 from drake_dcm.wbc.qp import WbcSolution
-from drake_dcm.wbc.tasks import WbcReference
+from drake_dcm.wbc.tasks import WbcReference, swing_target
 
 
 def planned_cop(solution: WbcSolution, corners: np.ndarray) -> np.ndarray:
@@ -28,38 +27,38 @@ def planned_cop(solution: WbcSolution, corners: np.ndarray) -> np.ndarray:
 class WholeBodyController(LeafSystem):
     """Inputs "state" (plant state), "ldot_d" (3, N) and "contact_command" (`ContactCommand`).
 
-    Every `period` seconds it solves the QP and holds the joint torques in its
-    discrete state (zero-order hold; the plant sees them from the next step);
-    an initialization event solves it once at the initial state.
-    On a solver failure it keeps the previous torques and counts the failure.
-    Outputs "actuation" (nu, N m, actuator order), "cop" (3, m: centre of
-    pressure of the planned contact forces) and "solver_stats" (failures so
-    far, DAQP iterations and wall time (s) of the last tick).
+    Every `period` seconds it solves the QP, sampling the command's swing
+    trajectory at its own tick, and holds the joint torques in its discrete
+    state (zero-order hold; the plant sees them from the next step); an
+    initialization event solves it once at the initial state. On a solver
+    failure it keeps the previous torques and counts the failure. Outputs
+    (straight from the discrete state) "actuation" (nu, N m, actuator order),
+    "cop" (3, m: centre of pressure of the planned contact forces) and
+    "solver_stats" (failures so far, DAQP iterations and wall time (s) of the
+    last tick). Output "kinematics" is the `WbcKinematics` of the current
+    state, computed once per state for the QP and for any system connected to
+    it (the estimator's CoM, the sequencer's sole poses).
     """
 
     def __init__(self, robot: RobotModel, config: WbcConfig, q_nominal: np.ndarray,
                  period: float):
         super().__init__()
         self._robot = robot
+        self._period = period
         self._control = WholeBodyControl(robot, config)
-        self._q_joints = np.asarray(q_nominal)[robot.actuated_q]
-        nu = robot.nu
+        self._q_joints = np.asarray(q_nominal)[7:]  # joint positions, velocity order
         self._state = self.DeclareVectorInputPort("state", robot.nq + robot.nv)
         self._ldot = self.DeclareVectorInputPort("ldot_d", 3)
         self._command = self.DeclareAbstractInputPort("contact_command", Value[object](None))
-        # Discrete state: [tau (nu), cop (3), failures, iterations, tick time].
-        initial = np.concatenate([np.zeros(nu), np.full(3, np.nan), np.zeros(3)])
-        self._xd = self.DeclareDiscreteState(initial)
-        ticket = {self.discrete_state_ticket(self._xd)}
-        self.DeclareVectorOutputPort(
-            "actuation", nu, lambda c, o: o.SetFromVector(self._get(c)[:nu]),
-            prerequisites_of_calc=ticket)
-        self.DeclareVectorOutputPort(
-            "cop", 3, lambda c, o: o.SetFromVector(self._get(c)[nu:nu + 3]),
-            prerequisites_of_calc=ticket)
-        self.DeclareVectorOutputPort(
-            "solver_stats", 3, lambda c, o: o.SetFromVector(self._get(c)[nu + 3:]),
-            prerequisites_of_calc=ticket)
+        self._tau = self.DeclareDiscreteState(robot.nu)
+        self._cop = self.DeclareDiscreteState(np.full(3, np.nan))
+        self._stats = self.DeclareDiscreteState(3)  # failures, iterations, tick time
+        self.DeclareStateOutputPort("actuation", self._tau)
+        self.DeclareStateOutputPort("cop", self._cop)
+        self.DeclareStateOutputPort("solver_stats", self._stats)
+        self._kinematics = self.DeclareAbstractOutputPort(
+            "kinematics", lambda: Value[object](None), self._calc_kinematics,
+            prerequisites_of_calc={self.input_port_ticket(self._state.get_index())})
         self.DeclarePeriodicDiscreteUpdateEvent(period, 0.0, self._update)
         self.DeclareInitializationDiscreteUpdateEvent(self._update)  # torques before tick 1
 
@@ -67,26 +66,25 @@ class WholeBodyController(LeafSystem):
     def control(self) -> WholeBodyControl:
         return self._control
 
-    def _get(self, context) -> np.ndarray:
-        return context.get_discrete_state(self._xd).get_value()
+    def _calc_kinematics(self, context, value) -> None:
+        value.set_value(self._control.evaluator.evaluate(self._state.Eval(context)))
 
     def _update(self, context, discrete_state) -> None:
         start = time.perf_counter()
-        nu = self._robot.nu
-        x = self._state.Eval(context)
         command = self._command.Eval(context)
-        R = RotationMatrix.MakeZRotation(command.heading).matrix()
+        swing = command.swing
+        targets = {} if swing is None else {
+            swing.target.side: swing_target(swing, context.get_time(), self._period)}
+        R = command.R_heading
         ref = WbcReference(ldot_d=self._ldot.Eval(context), contact=command.contact,
-                           swing=command.swing, R_pelvis=R, R_torso=R, q_joints=self._q_joints)
-        solution, kin = self._control.compute(x[:self._robot.nq], x[self._robot.nq:], ref)
-        previous = self._get(context)
-        out = previous.copy()
+                           swing=targets, R_pelvis=R, R_torso=R, q_joints=self._q_joints)
+        kin = self._kinematics.Eval(context)
+        solution = self._control.solve(kin, ref)
+        failures = context.get_discrete_state(self._stats).GetAtIndex(0)
         if solution.success:
-            corners = np.concatenate([kin.feet[side].corners for side in SIDES])
-            out[:nu] = solution.tau
-            out[nu:nu + 3] = planned_cop(solution, corners)
+            discrete_state.set_value(self._tau, solution.tau)
+            discrete_state.set_value(self._cop, planned_cop(solution, kin.corners))
         else:
-            out[nu + 3] += 1.0
-        out[nu + 4] = solution.iterations
-        out[nu + 5] = time.perf_counter() - start
-        discrete_state.set_value(self._xd, out)
+            failures += 1.0
+        discrete_state.set_value(self._stats, [failures, solution.iterations,
+                                               time.perf_counter() - start])

@@ -27,12 +27,19 @@ from drake_dcm.wbc.swing import SwingConfig, SwingTrajectory
 
 @dc.dataclass
 class ContactConfig:
-    """Touchdown detection thresholds."""
+    """Touchdown detection thresholds and rate.
+
+    The contact sequence advances every `update_period` seconds (at least
+    the control period): a lift-off or touchdown takes effect up to that
+    much later than it would at the control rate, while the WBC still
+    samples the swing trajectory at every control tick.
+    """
 
     touchdown_height: float = 0.0015  # m above the target height
     min_swing_fraction: float = 0.6  # of single support before touchdown can be detected
     touchdown_timeout: float = 0.15  # s after the planned touchdown
     target_tolerance: float = 1e-4  # m, rad: a target that moves more is replanned
+    update_period: float = 0.002  # s
     swing: SwingConfig = dc.field(default_factory=SwingConfig)
 
     def validate(self, name: str = "contact") -> None:
@@ -41,6 +48,7 @@ class ContactConfig:
         check_range(f"{name}.min_swing_fraction", self.min_swing_fraction, 0.0, 1.0)
         check_range(f"{name}.touchdown_timeout", self.touchdown_timeout, 0.0, 1.0, unit="s")
         check_range(f"{name}.target_tolerance", self.target_tolerance, 0.0, 0.1, lo_open=True)
+        check_range(f"{name}.update_period", self.update_period, 0.0, 0.02, unit="s")
         self.swing.validate(f"{name}.swing")
 
 
@@ -81,23 +89,23 @@ def initial_contact_state() -> ContactState:
     return ContactState(contact={side: True for side in SIDES})
 
 
-SoleMeasurement = Callable[[], tuple[dict[str, tuple[np.ndarray, float]], dict[str, float]]]
+SoleMeasurement = Callable[[str], tuple[np.ndarray, float, float]]
 
 
 def advance(state: ContactState, plan: FootstepPlan, t: float, measure: SoleMeasurement,
             config: ContactConfig) -> ContactState:
     """The contact state at time t (s).
 
-    `measure()` returns the measured sole poses {side: (position, yaw)} in W
-    and their vertical velocities {side: vz} (m/s, to reject a rising foot);
-    it is only called at lift-off and when a touchdown can be detected.
+    `measure(side)` returns that sole's measured position (m, W), yaw (rad)
+    and vertical velocity (m/s, to reject a rising foot); it is only called
+    for the swing foot, at lift-off and when a touchdown can be detected.
     """
     if state.swing is not None:
         return _advance_swing(state, plan, t, measure, config)
     nxt = state.step_index + 1
     if nxt < plan.num_steps and t >= plan.liftoff_time(nxt):
         step = plan.steps[nxt]
-        p0, yaw0 = measure()[0][step.side]
+        p0, yaw0, _ = measure(step.side)
         swing = SwingTrajectory.plan(t, max(plan.touchdown_time(nxt), t + 1e-3), p0, yaw0, step,
                                      config.swing)
         contact = dict(state.contact)
@@ -117,9 +125,8 @@ def _advance_swing(state: ContactState, plan: FootstepPlan, t: float, measure: S
     timed_out = t >= swing.t_end + config.touchdown_timeout
     landed = False
     if late_enough or timed_out:
-        poses, vz = measure()
-        p, yaw = poses[side]
-        landed = p[2] <= target.z + config.touchdown_height and vz[side] <= 0.0
+        p, yaw, vz = measure(side)
+        landed = p[2] <= target.z + config.touchdown_height and vz <= 0.0
     if landed or timed_out:
         contact = dict(state.contact)
         contact[side] = True

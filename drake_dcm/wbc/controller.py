@@ -21,8 +21,11 @@ class WholeBodyControl:
         self.evaluator = KinematicsEvaluator(robot)
         self.qp = WbcQp(robot, config)
 
-    def compute(self, q: np.ndarray, v: np.ndarray,
-                ref: WbcReference) -> tuple[WbcSolution, WbcKinematics]:
-        kin = self.evaluator.evaluate(q, v)
-        cmd = make_command(kin, ref, self.config, self.robot.actuated_q, self.robot.actuated_v)
-        return self.qp.solve(kin, cmd), kin
+    def compute(self, x: np.ndarray, ref: WbcReference) -> tuple[WbcSolution, WbcKinematics]:
+        """Torques for plant state x = [q; v] (and the kinematics they were computed from)."""
+        kin = self.evaluator.evaluate(x)
+        return self.solve(kin, ref), kin
+
+    def solve(self, kin: WbcKinematics, ref: WbcReference) -> WbcSolution:
+        """Torques for the state whose kinematics are `kin`."""
+        return self.qp.solve(kin, make_command(kin, ref, self.config))

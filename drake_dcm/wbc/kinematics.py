@@ -17,7 +17,7 @@ from drake_dcm.robot.plant import SIDES, RobotModel
 _KV = JacobianWrtVariable.kV
 
 
-@dc.dataclass
+@dc.dataclass(slots=True)
 class FootKinematics:
     """Sole frame S of one foot: pose in W, spatial Jacobian (6, nv) and bias Jdot v (6,)."""
 
@@ -26,15 +26,15 @@ class FootKinematics:
     J: np.ndarray  # (6, nv) [w; v] of S in W
     Jdot_v: np.ndarray  # (6,) bias spatial acceleration
     V: np.ndarray  # (6,) spatial velocity [w; v]
-    r_corners: np.ndarray  # (k, 3) contact points relative to p, in W (m)
-    corners: np.ndarray  # (k, 3) contact points in W (m)
 
 
-@dc.dataclass
+@dc.dataclass(slots=True)
 class WbcKinematics:
     """Dynamics and kinematics at one state (q, v).
 
-    `M vdot + h = B tau + J_c' f` with h = C(q, v) v - tau_g(q).
+    `M vdot + h = B tau + J_c' f` with h = C(q, v) v - tau_g(q). `J_feet`
+    stacks the feet's Jacobians in `SIDES` order (each `feet[side].J` is a
+    view of it), likewise `Jdot_v_feet`, `V_feet`, `r_corners` and `corners`.
     """
 
     q: np.ndarray
@@ -42,6 +42,11 @@ class WbcKinematics:
     M: np.ndarray  # (nv, nv), including reflected rotor inertia
     h: np.ndarray  # (nv,)
     feet: dict[str, FootKinematics]
+    J_feet: np.ndarray  # (6 * len(SIDES), nv)
+    Jdot_v_feet: np.ndarray  # (6 * len(SIDES),)
+    V_feet: np.ndarray  # (6 * len(SIDES),)
+    r_corners: np.ndarray  # (nc, 3) contact points relative to their sole centre, in W (m)
+    corners: np.ndarray  # (nc, 3) contact points in W (m)
     R_pelvis: np.ndarray  # R_WP
     R_torso: np.ndarray  # R_WT
     w_torso: np.ndarray  # (3,) torso angular velocity in W
@@ -60,51 +65,69 @@ class KinematicsEvaluator:
         self.plant = robot.plant
         self.context = self.plant.CreateDefaultContext()
         self._world = self.plant.world_frame()
-        self._soles = {side: robot.sole_frame(side) for side in SIDES}
+        self._soles = [robot.sole_frame(side) for side in SIDES]
         self._torso = robot.torso.body_frame()
-        self._pelvis = robot.pelvis
+        if robot.pelvis.floating_positions_start() != 0:
+            raise ValueError("KinematicsEvaluator: the pelvis quaternion must lead q")
         self._zero = np.zeros(3)
         self._no_forces = MultibodyForces(self.plant)
+        counts = {len(robot.corners[side]) for side in SIDES}
+        if len(counts) != 1:
+            raise ValueError("KinematicsEvaluator: every foot needs the same number of corners")
+        self._k = counts.pop()
+        self._corners_T = np.array([robot.corners[side].T for side in SIDES])  # (feet, 3, k)
         # Uniform gravity is equivalent to accelerating the whole robot upwards at g: with the
         # base accelerating at +g z (world frame) and the joints at rest, inverse dynamics
         # returns C(q, v) v - tau_g(q) in one call.
         self._vdot_gravity = np.zeros(robot.nv)
         self._vdot_gravity[5] = -self.plant.gravity_field().gravity_vector()[2]
 
-    def evaluate(self, q: np.ndarray, v: np.ndarray) -> WbcKinematics:
-        plant, ctx, world = self.plant, self.context, self._world
-        plant.SetPositions(ctx, q)
-        plant.SetVelocities(ctx, v)
+    def evaluate(self, x: np.ndarray) -> WbcKinematics:
+        """The bundle at plant state x = [q; v] (the plant's state output)."""
+        plant, ctx, world, zero = self.plant, self.context, self._world, self._zero
+        nq, nv, nfeet = self.robot.nq, self.robot.nv, len(SIDES)
+        plant.SetPositionsAndVelocities(ctx, x)
+        v = x[nq:]
         M = plant.CalcMassMatrix(ctx)
         h = plant.CalcInverseDynamics(ctx, self._vdot_gravity, self._no_forces)
-        feet = {side: self._foot(side, v) for side in SIDES}
-        J_torso = plant.CalcJacobianAngularVelocity(ctx, _KV, self._torso, world, world)
-        Jdot_v_torso = plant.CalcBiasSpatialAcceleration(
-            ctx, _KV, self._torso, self._zero, world, world).rotational()
+        X = np.empty((nfeet, 3, 4))  # [R_WS | p_WS] of each sole
+        J_feet, Jdot_v_feet = np.empty((6 * nfeet, nv)), np.empty(6 * nfeet)
+        for j, frame in enumerate(self._soles):
+            X[j] = frame.CalcPoseInWorld(ctx).GetAsMatrix34()
+            J_feet[6 * j:6 * j + 6] = plant.CalcJacobianSpatialVelocity(ctx, _KV, frame, zero,
+                                                                         world, world)
+            Jdot_v_feet[6 * j:6 * j + 6] = plant.CalcBiasSpatialAcceleration(
+                ctx, _KV, frame, zero, world, world).get_coeffs()
+        V_feet = J_feet @ v
+        r = (X[:, :, :3] @ self._corners_T).transpose(0, 2, 1)  # (feet, k, 3) offsets in W
+        corners = r + X[:, None, :, 3]
+        feet = {side: FootKinematics(X[j, :, 3], X[j, :, :3], J_feet[6 * j:6 * j + 6],
+                                     Jdot_v_feet[6 * j:6 * j + 6], V_feet[6 * j:6 * j + 6])
+                for j, side in enumerate(SIDES)}
+        J_torso = plant.CalcJacobianSpatialVelocity(ctx, _KV, self._torso, zero, world,
+                                                    world)[:3]
         com = plant.CalcCenterOfMassPositionInWorld(ctx)
-        momentum = plant.CalcSpatialMomentumInWorldAboutPoint(ctx, com)
+        momentum = plant.CalcSpatialMomentumInWorldAboutPoint(ctx, com).get_coeffs()
         return WbcKinematics(
-            q=q, v=v, M=M, h=h, feet=feet,
-            R_pelvis=plant.EvalBodyPoseInWorld(ctx, self._pelvis).rotation().matrix(),
-            R_torso=self._torso.CalcPoseInWorld(ctx).rotation().matrix(),
-            w_torso=J_torso @ v, J_torso=J_torso, Jdot_v_torso=Jdot_v_torso,
-            com=com, com_vel=momentum.translational() / self.robot.mass,
-            k_com=momentum.rotational(),
+            q=x[:nq], v=v, M=M, h=h, feet=feet, J_feet=J_feet, Jdot_v_feet=Jdot_v_feet,
+            V_feet=V_feet, r_corners=r.reshape(-1, 3), corners=corners.reshape(-1, 3),
+            R_pelvis=quaternion_rotation(*x[:4].tolist()),
+            R_torso=self._torso.CalcPoseInWorld(ctx).GetAsMatrix34()[:, :3],
+            w_torso=J_torso @ v, J_torso=J_torso,
+            Jdot_v_torso=plant.CalcBiasSpatialAcceleration(
+                ctx, _KV, self._torso, zero, world, world).get_coeffs()[:3],
+            com=com, com_vel=momentum[3:] / self.robot.mass, k_com=momentum[:3],
         )
 
-    def _foot(self, side: str, v: np.ndarray) -> FootKinematics:
-        plant, ctx, world = self.plant, self.context, self._world
-        frame = self._soles[side]
-        X = frame.CalcPoseInWorld(ctx)
-        J = plant.CalcJacobianSpatialVelocity(ctx, _KV, frame, self._zero, world, world)
-        bias = plant.CalcBiasSpatialAcceleration(ctx, _KV, frame, self._zero, world, world)
-        Jdot_v = np.empty(6)
-        Jdot_v[:3] = bias.rotational()
-        Jdot_v[3:] = bias.translational()
-        R = X.rotation().matrix()
-        p = X.translation()
-        r = self.robot.corners[side] @ R.T  # corner offsets in W
-        return FootKinematics(p, R, J, Jdot_v, J @ v, r, r + p)
+
+def quaternion_rotation(w: float, x: float, y: float, z: float) -> np.ndarray:
+    """Rotation matrix of the quaternion (w, x, y, z), normalised first."""
+    s = 2.0 / (w * w + x * x + y * y + z * z)
+    wx, wy, wz, xx, xy, xz, yy, yz, zz = (s * w * x, s * w * y, s * w * z, s * x * x, s * x * y,
+                                          s * x * z, s * y * y, s * y * z, s * z * z)
+    return np.array([[1.0 - yy - zz, xy - wz, xz + wy],
+                     [xy + wz, 1.0 - xx - zz, yz - wx],
+                     [xz - wy, yz + wx, 1.0 - xx - yy]])
 
 
 def skew(a: np.ndarray) -> np.ndarray:

@@ -10,21 +10,26 @@ Constraints:
   * unilateral normals      f_min <= f_z <= f_max; a swinging foot's corner forces are 0
                             (simple bounds on f~)
   * friction pyramid        |f_x|, |f_y| <= mu/sqrt(2) f_z         (4 rows per corner)
-  * torque limits           |M_a vdot + h_a - J_c,a' f| <= tau_max (nu rows)
+  * torque limits           |M_j vdot + h_j - J_c,j' f| <= tau_max (one row per joint)
 Cost: 1/2 sum_i w_i |A_i x - b_i|^2 over the tasks of `WbcCommand`.
 
 The cost has no force-acceleration cross terms, so the accelerations are
 eliminated exactly (`WbcQp.reduce`: for given forces the best vdot under the
-equality constraints is affine in the forces) and DAQP solves a 24-variable
-QP in the forces. The friction and torque rows are screened: the QP is solved with the rows
-that were active on the previous tick, then any violated row is added and
-the QP solved again, until none is violated. The result is the exact optimum
-of the full problem, and most ticks need one small solve. DAQP (a dual
-active-set solver for small dense QPs) is warm-started with the previous
-active set. `drake-dcm bench wbc --compare-solvers` measures the
-alternatives on the same problems (OSQP used directly with a fixed sparsity
-pattern and warm start, and Drake's OSQP and Clarabel on a program built once
-and updated in place).
+equality constraints is affine in the forces, and so are the torques) and
+DAQP solves a 24-variable QP in the forces. The friction and torque rows are
+screened: the QP is solved with the rows that were active on the previous
+tick, then any violated row is added and the QP solved again, until none is
+violated. The result is the exact optimum of the full problem, and most
+ticks need one small solve. DAQP (a dual active-set solver for small dense
+QPs) is warm-started with the previous active set. `drake-dcm bench wbc
+--compare-solvers` measures the alternatives on the same problems (OSQP used
+directly with a fixed sparsity pattern and warm start, and Drake's OSQP and
+Clarabel on a program built once and updated in place); `WbcQp.dense` gives
+the full problem for them and for the tests.
+
+Every joint is actuated (the floating base is the only unactuated joint), so
+the torque rows are the joint rows 6.. of the dynamics in velocity order;
+`tau` is reordered to actuator order at the end.
 """
 
 from __future__ import annotations
@@ -37,34 +42,38 @@ import numpy as np
 from scipy.linalg import lapack
 
 from drake_dcm.robot.plant import SIDES, RobotModel
+from drake_dcm.validation import ConfigError
 from drake_dcm.wbc.config import WbcConfig
 from drake_dcm.wbc.kinematics import WbcKinematics
 
 GYRATION_RADIUS = 0.3  # m: angular momentum rates are normalised by m (0.3 m)^2
+GRAVITY = 9.81  # m/s^2, the force scale and the momentum task's gravity term
 DAQP_INF = 1e30  # DAQP's infinite bound
 _EQUALITY = 5  # DAQP sense: active and immutable
 _ACTIVE = 1  # DAQP sense: active inequality (warm start)
 _MAX_SCREENING_ROUNDS = 6
 
 
-@dc.dataclass
+@dc.dataclass(slots=True)
 class WbcCommand:
     """Task references for one tick (world frame).
 
     `contact[side]` says whether that foot is a stance foot. Accelerations
-    are spatial [angular; linear] for feet; angular for pelvis and torso.
+    are spatial [angular; linear] for swinging feet, angular for the torso.
+    `vdot_d` holds the targets of the tasks on single coordinates: the pelvis
+    angular acceleration (vdot[0:3]), nothing on vdot[3:6], and the posture
+    task's joint accelerations (vdot[6:]).
     """
 
     ldot_d: np.ndarray  # (3,) desired linear momentum rate (N)
     kdot_d: np.ndarray  # (3,) desired angular momentum rate about the CoM (N m)
     contact: dict[str, bool]
     foot_acc_d: dict[str, np.ndarray]  # side -> (6,) for swinging feet
-    pelvis_acc_d: np.ndarray  # (3,)
     torso_acc_d: np.ndarray  # (3,)
-    joint_acc_d: np.ndarray  # (nu,) posture regularisation target
+    vdot_d: np.ndarray  # (nv,)
 
 
-@dc.dataclass
+@dc.dataclass(slots=True)
 class WbcSolution:
     """QP result: torques (nu,) N m, accelerations (nv,), corner forces (nc, 3) N in W."""
 
@@ -75,16 +84,89 @@ class WbcSolution:
     iterations: int
 
 
+@dc.dataclass(slots=True)
+class QpTerms:
+    """One tick's QP, in the blocks the reduction uses.
+
+    Cost 1/2 x'Px + q'x without force-acceleration terms: the force block is
+    `P_ff`, `q_f`; the acceleration block is diag(d) + U' diag(U_w) U (d
+    constant, U the torso and swing-foot task rows) with linear term
+    `Eq[-1]`. Equalities E_f f~ + E_v vdot = e with E_v = `Eq[:-1]` (the
+    floating-base rows of M, then the stance feet's Jacobians) and E_f zero
+    except its first 6 rows, -JcT[:6]. `JcT` is J_c' (nv, 3 nc) in f~ units.
+    Bounds x_lo <= f~ <= x_hi with DAQP `sense` (equality where they meet).
+    """
+
+    P_ff: np.ndarray
+    q_f: np.ndarray
+    U: np.ndarray
+    U_w: np.ndarray
+    Eq: np.ndarray  # (m + 1, nv): [E_v; q_v]
+    e: np.ndarray  # (m,)
+    JcT: np.ndarray
+    M: np.ndarray
+    h: np.ndarray
+    x_lo: np.ndarray
+    x_hi: np.ndarray
+    sense: np.ndarray
+
+
+@dc.dataclass(slots=True)
+class ReducedQp:
+    """The QP in the forces alone: min 1/2 f'Hf + g'f, x_lo <= f <= x_hi (+ screened rows).
+
+    For given forces the best accelerations under the equalities are
+    vdot(f) = Y lambda - z with lambda = S^-1 (w - E_f f) = `SEw[:, -1] -
+    SEw[:, :-1] f` (see `WbcQp.reduce`); `YZ` stacks [Y'; z'] (m + 1, nv).
+    The torques follow from the joint rows of the dynamics.
+    """
+
+    H: np.ndarray
+    g: np.ndarray
+    x_lo: np.ndarray
+    x_hi: np.ndarray
+    sense: np.ndarray
+    YZ: np.ndarray
+    SEw: np.ndarray
+    terms: QpTerms
+
+    def vdot(self, f: np.ndarray) -> np.ndarray:
+        lam = self.SEw[:, -1] - self.SEw[:, :-1] @ f
+        return lam @ self.YZ[:-1] - self.YZ[-1]
+
+    def joint_torques(self, f: np.ndarray, vdot: np.ndarray) -> np.ndarray:
+        """tau (nv - 6,) N m of the joints, velocity order: M_j vdot + h_j - J_c,j' f."""
+        t = self.terms
+        return t.M[6:] @ vdot + t.h[6:] - t.JcT[6:] @ f
+
+    def torque_rows(self, joints: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """(T, t0) with tau_joints = t0 - T f for the joint rows `joints` (velocity order - 6)."""
+        t = self.terms
+        M = t.M[6:][joints]
+        Y = self.YZ[:-1].T
+        MY = M @ Y
+        T = MY @ self.SEw[:, :-1] + t.JcT[6:][joints]
+        t0 = MY @ self.SEw[:, -1] - M @ self.YZ[-1] + t.h[6:][joints]
+        return T, t0
+
+
+@dc.dataclass(frozen=True)
+class _Mode:
+    """A contact mode's force bounds (f~) and DAQP sense, stance rows of J_feet, swinging
+    feet and task-row weights."""
+
+    x_lo: np.ndarray
+    x_hi: np.ndarray
+    sense: np.ndarray
+    stance: slice
+    swing: tuple[str, ...]
+    U_w: np.ndarray
+
+
 @dc.dataclass
 class QpData:
-    """min 1/2 x'Px + q'x s.t. A_eq x = b_eq, x_lo <= x[:nf] <= x_hi, and the screened rows.
-
-    `JcT` is J_c' (nv, 3 nc) scaled to the force variables: the generalized
-    force of the corner forces is JcT @ x[:3 nc]. The torque rows are
-    tau = M_a vdot + h_a - JcT_a f~ within the effort limits. `P` is the full
-    Hessian (the reduced solve uses its force block and the factored form of
-    its acceleration block; tests and the solver benchmark use all of it).
-    """
+    """The full QP, dense: min 1/2 x'Px + q'x s.t. A_eq x = b_eq, x_lo <= x[:nf] <= x_hi,
+    l_in <= A_in x <= u_in (friction rows, then torque rows in actuator order)."""
 
     P: np.ndarray
     q: np.ndarray
@@ -92,179 +174,155 @@ class QpData:
     b_eq: np.ndarray
     x_lo: np.ndarray
     x_hi: np.ndarray
-    JcT: np.ndarray
-    M_a: np.ndarray
-    h_a: np.ndarray
-    JcT_a: np.ndarray  # the actuated rows of JcT
-    U: np.ndarray  # task Jacobians of the acceleration block: P_vv = diag(d) + U' diag(U_w) U
-    U_w: np.ndarray
-
-
-@dc.dataclass
-class ReducedQp:
-    """The QP in the forces alone: min 1/2 f'Hf + g'f, x_lo <= f <= x_hi (+ screened rows).
-
-    For given forces the best accelerations under the equality constraints
-    E_f f + E_v vdot = e are vdot(f) = Y lambda - z with Y = P^-1 E_v',
-    z = P^-1 q_v, lambda = S^-1 (w - E_f f), S = E_v Y and w = e + E_v z
-    (P, q_v: the acceleration block of the cost). `SE` = S^-1 E_f, `Sw` = S^-1 w.
-    """
-
-    H: np.ndarray
-    g: np.ndarray
-    x_lo: np.ndarray
-    x_hi: np.ndarray
-    sense: np.ndarray  # DAQP sense of the force bounds (equality where x_lo == x_hi)
-    Y: np.ndarray
-    z: np.ndarray
-    SE: np.ndarray
-    Sw: np.ndarray
-
-    def vdot(self, f: np.ndarray) -> np.ndarray:
-        return self.Y @ (self.Sw - self.SE @ f) - self.z
+    A_in: np.ndarray
+    l_in: np.ndarray
+    u_in: np.ndarray
 
 
 class WbcQp:
-    """Assembles the inverse-dynamics QP from matrices and solves it with screened rows."""
+    """Builds the inverse-dynamics QP from matrices and solves it with screened rows."""
 
     def __init__(self, robot: RobotModel, config: WbcConfig):
         config.validate()
+        nv = robot.nv
+        if (sorted(robot.actuated_v) != list(range(6, nv)) or robot.nq != nv + 1
+                or not np.array_equal(robot.actuated_q, robot.actuated_v + 1)):
+            raise ConfigError("WbcQp: needs a quaternion floating base and one actuated "
+                              "1-DoF joint per other velocity (q[7:] <-> v[6:])")
         self.robot = robot
         self.config = config
-        self.nv = robot.nv
+        self.nv = nv
         self.corner_counts = [len(robot.corners[side]) for side in SIDES]
         self.nc = sum(self.corner_counts)
         self.nf = 3 * self.nc
-        self.n = self.nf + self.nv
-        self.f_scale = robot.mass * 9.81 / self.nc
+        self.n = self.nf + nv
+        self.f_scale = robot.mass * GRAVITY / self.nc
         self._act = robot.actuated_v
+        self._to_actuators = robot.actuated_v - 6  # joint row (velocity order) of actuator k
         self._A_friction = self._friction_rows()
-        self._no_bound = np.full(len(self._A_friction), -DAQP_INF)
-        self._bounds: dict[tuple[bool, ...], tuple[np.ndarray, np.ndarray]] = {}
-        self._zeros = np.zeros(len(self._A_friction))
-        self._active = np.zeros(len(self._A_friction) + robot.nu, dtype=bool)
-        self._A_l = np.tile(np.eye(3), self.nc) * (self.f_scale / robot.mass)  # sum f / m
+        nfr = len(self._A_friction)
+        self._nfr = nfr
+        self._modes: dict[tuple[bool, ...], _Mode] = {}
+        self._no_rows = np.zeros((0, self.nf))
+        self._no_active = np.zeros(0, dtype=int)
+        self._active = self._no_active  # rows active at the last solve
+        limits = np.empty(nv - 6)
+        limits[self._to_actuators] = robot.effort_limits
+        self._limits = limits  # joint order
+        self._tol = 10.0 * config.primal_tol  # violation that adds a row
+        self._limits_tol = limits + self._tol
+        self._neg_limits = -robot.effort_limits
+        self._max_iter = int(config.max_iter)
+        self._force_reg = config.w_force * np.eye(self.nf)
+        self._warm_flags = [np.full(k, _ACTIVE, dtype=np.int32) for k in range(nfr + nv - 5)]
+        # Diagonal of the acceleration block: regularisation, pelvis orientation, posture.
         self._w_posture = np.where(robot.leg_joints, config.w_posture_legs, config.w_posture)
-        # Constant parts of the cost: linear-momentum Hessian and force regularisation, and
-        # the diagonal (regularisation, pelvis orientation, posture) of the acceleration block.
-        self._P_ff_const = (config.w_linear_momentum * (self._A_l.T @ self._A_l)
-                            + config.w_force * np.eye(self.nf))
-        diag = np.full(self.nv, config.w_vdot)
-        diag[:3] += config.w_pelvis  # the pelvis angular acceleration is vdot[0:3]
-        diag[self._act] += self._w_posture
-        self._P_vv_diag = np.diag(diag)
-        # Row weights of the stacked task Jacobians: torso (3), then each swinging foot (6).
+        d = np.full(nv, config.w_vdot)
+        d[:3] += config.w_pelvis  # the pelvis angular acceleration is vdot[0:3]
+        d[self._act] += self._w_posture
+        self._d = d
+        self._d_inv = 1.0 / d
+        self._w_coordinates = d - config.w_vdot  # weights of the targets `WbcCommand.vdot_d`
+        # Row weights of the stacked task Jacobians: torso (3), then each swinging foot (6),
+        # and diag(1/w) by row count for the Woodbury identity.
         self._task_weights = {1 + k: np.concatenate([np.full(3, config.w_torso),
                                                      np.full(6 * k, config.w_swing_foot)])
                               for k in range(len(SIDES) + 1)}
-        self._d = diag
-        # Wrench map of the corner forces, blockdiag over feet of [[r_i]x ...; I ...], scaled
-        # to f~; the identity blocks are constant, the cross-product blocks change each tick.
-        self._G = np.zeros((6 * len(SIDES), self.nf))
-        col = 0
-        for j, k in enumerate(self.corner_counts):
-            self._G[6 * j + 3:6 * j + 6, col:col + 3 * k] = np.tile(np.eye(3), k)
-            col += 3 * k
-        self._G *= self.f_scale
+        self._task_inv = {len(w): np.diag(1.0 / w) for w in self._task_weights.values()}
+        self._wrench_maps()
 
     def _friction_rows(self) -> np.ndarray:
-        """Inner friction pyramid, (4 nc, n): +-f_x - mu' f_z <= 0, +-f_y - mu' f_z <= 0."""
+        """Inner friction pyramid on f~, (4 nc, nf): +-f_x - mu' f_z <= 0, +-f_y - mu' f_z <= 0."""
         mu = self.config.mu / math.sqrt(2.0)
-        A = np.zeros((4 * self.nc, self.n))
+        A = np.zeros((4 * self.nc, self.nf))
         for i in range(self.nc):
             for k, (axis, sign) in enumerate(((0, 1.0), (0, -1.0), (1, 1.0), (1, -1.0))):
                 A[4 * i + k, 3 * i + axis] = sign
                 A[4 * i + k, 3 * i + 2] = -mu
         return A
 
-    # -- assembly ---------------------------------------------------------------------------
+    def _wrench_maps(self) -> None:
+        """Template of B = [G; A_lk] (6 per foot + 6 rows, nf) and where the lever arms go.
 
-    def _contact_jacobian_T(self, kin: WbcKinematics) -> np.ndarray:
-        """J_c' (nv, 3 nc) in f~ units: J_i' f = Jv' f + Jw' (r_i x f) for corner offset r_i,
-        i.e. [J_L' J_R'] blockdiag(G_L, G_R) with G = [[r_1]x ... [r_k]x; I ... I] per foot."""
-        G = self._G
-        row, col = 0, 0
-        for side in SIDES:
-            r = kin.feet[side].r_corners
-            k = 3 * len(r)
-            Gw = G[row:row + 3, col:col + k]  # the [r_i]x blocks
-            r = r * self.f_scale
-            Gw[0, 1::3], Gw[0, 2::3] = -r[:, 2], r[:, 1]
-            Gw[1, 0::3], Gw[1, 2::3] = r[:, 2], -r[:, 0]
-            Gw[2, 0::3], Gw[2, 1::3] = -r[:, 1], r[:, 0]
-            row, col = row + 6, col + k
-        J = np.concatenate([kin.feet[side].J for side in SIDES])
-        return J.T @ G
-
-    def _cost(self, kin: WbcKinematics, cmd: WbcCommand):
-        """P (n, n) and q (n,) of 1/2 x'Px + q'x = 1/2 sum w |A x - b|^2 (+ const).
-
-        Also returns the stacked task Jacobian U and its row weights w: the
-        acceleration block of P is diag(d) + U' diag(w) U, d constant.
+        G = blockdiag over feet of [[r_1]x ... [r_k]x; I ... I] f_scale maps the
+        corner forces to the feet's wrenches (r_i: corner offsets from the sole
+        centre), so J_c' = J_feet' G. A_lk = [sqrt(w_k) A_k; sqrt(w_l) A_l] maps
+        them to the weighted momentum rates: A_l f~ = sum f / m and A_k f~ =
+        sum (c_i - com) x f_i / (m 0.3^2). Each tick writes the lever arms
+        [r (nc, 3); c - com (nc, 3)] into the cross-product entries:
+        B.flat[_B_dest] = arms.flat[_B_src] * _B_sign.
         """
-        c, nf, n = self.config, self.nf, self.n
-        P = np.zeros((n, n))
-        q = np.zeros(n)
+        c, nf, nc = self.config, self.nf, self.nc
         m = self.robot.mass
-        # Centroidal momentum rates from the corner forces (Newton-Euler about the CoM):
-        # ldot = sum f + m g and kdot = sum (p_i - c) x f_i.
-        r = np.concatenate([kin.feet[side].corners for side in SIDES]) - kin.com
-        A_k = np.zeros((3, nf))
-        A_k[0, 1::3], A_k[0, 2::3] = -r[:, 2], r[:, 1]
-        A_k[1, 0::3], A_k[1, 2::3] = r[:, 2], -r[:, 0]
-        A_k[2, 0::3], A_k[2, 1::3] = -r[:, 1], r[:, 0]
-        inertia = m * GYRATION_RADIUS**2
-        A_k *= self.f_scale / inertia
-        b_l = cmd.ldot_d / m + np.array([0.0, 0.0, 9.81])
-        b_k = cmd.kdot_d / inertia
-        P[:nf, :nf] = self._P_ff_const + c.w_angular_momentum * (A_k.T @ A_k)
-        q[:nf] = -(c.w_linear_momentum * (self._A_l.T @ b_l)
-                   + c.w_angular_momentum * (A_k.T @ b_k))
-        # Task-space terms of the acceleration block, stacked: sum_i w_i |J_i vdot - b_i|^2.
-        Js = [kin.J_torso]
-        bs = [cmd.torso_acc_d - kin.Jdot_v_torso]
-        ws = [c.w_torso]  # only the count matters below: the weights are precomputed
-        for side in SIDES:
-            if not cmd.contact[side]:
-                foot = kin.feet[side]
-                Js.append(foot.J)
-                bs.append(cmd.foot_acc_d[side] - foot.Jdot_v)
-                ws.append(c.w_swing_foot)
-        J = np.concatenate(Js)
-        weights = self._task_weights[len(ws)]
-        WJ = weights[:, None] * J
-        P[nf:, nf:] = self._P_vv_diag + J.T @ WJ
-        qv = q[nf:]
-        qv -= WJ.T @ np.concatenate(bs)
-        qv[:3] -= c.w_pelvis * cmd.pelvis_acc_d
-        qv[self._act] -= self._w_posture * cmd.joint_acc_d
-        return P, q, J, weights
+        nfeet = len(SIDES)
+        B = np.zeros((6 * nfeet + 6, nf))
+        lin = math.sqrt(c.w_linear_momentum) * self.f_scale / m
+        ang = math.sqrt(c.w_angular_momentum) * self.f_scale / (m * GYRATION_RADIUS**2)
+        # [a]x rows as (row, column-of-f, component of a, sign): x: (-a2, a1), y: (a2, -a0), ...
+        cross = ((0, 1, 2, -1.0), (0, 2, 1, 1.0), (1, 0, 2, 1.0), (1, 2, 0, -1.0),
+                 (2, 0, 1, -1.0), (2, 1, 0, 1.0))
+        dest, src, sign = [], [], []
+        corner = 0
+        for j, k in enumerate(self.corner_counts):
+            for i in range(corner, corner + k):
+                B[6 * j + 3:6 * j + 6, 3 * i:3 * i + 3] = self.f_scale * np.eye(3)
+                B[6 * nfeet + 3:, 3 * i:3 * i + 3] = lin * np.eye(3)
+                for row, col, comp, s in cross:
+                    dest += [(6 * j + row) * nf + 3 * i + col, (6 * nfeet + row) * nf + 3 * i + col]
+                    src += [3 * i + comp, 3 * (nc + i) + comp]
+                    sign += [s * self.f_scale, s * ang]
+            corner += k
+        self._B, self._nG = B, 6 * nfeet
+        self._B_dest, self._B_src = np.array(dest), np.array(src)
+        self._B_sign = np.array(sign)
+        # The momentum task's targets b_lk = [kdot_d / (m 0.3^2); ldot_d / m + g] weighted, so
+        # that q_f = -A_lk' b_lk = ([kdot_d; ldot_d] * _b_scale + _b_offset) @ A_lk.
+        self._b_scale = -np.array([math.sqrt(c.w_angular_momentum) / (m * GYRATION_RADIUS**2)] * 3
+                                  + [math.sqrt(c.w_linear_momentum) / m] * 3)
+        self._b_offset = np.zeros(6)
+        self._b_offset[5] = -math.sqrt(c.w_linear_momentum) * GRAVITY
 
-    def assemble(self, kin: WbcKinematics, cmd: WbcCommand) -> QpData:
-        """The QP's matrices (dense) and bounds for one tick."""
-        c, nf = self.config, self.nf
-        P, q, U, U_w = self._cost(kin, cmd)
-        JcT = self._contact_jacobian_T(kin)
-        stance = [side for side in SIDES if cmd.contact[side]]
-        A_eq = np.zeros((6 + 6 * len(stance), self.n))
-        b_eq = np.empty(len(A_eq))
-        A_eq[:6, :nf] = -JcT[:6]
-        A_eq[:6, nf:] = kin.M[:6]
-        b_eq[:6] = -kin.h[:6]
-        for j, side in enumerate(stance):
-            foot = kin.feet[side]
-            A_eq[6 + 6 * j:12 + 6 * j, nf:] = foot.J
-            b_eq[6 + 6 * j:12 + 6 * j] = -foot.Jdot_v - c.stance_foot_damping * foot.V
-        x_lo, x_hi = self._force_bounds(tuple(cmd.contact[side] for side in SIDES))
-        return QpData(P, q, A_eq, b_eq, x_lo, x_hi, JcT, kin.M[self._act], kin.h[self._act],
-                      JcT[self._act], U, U_w)
+    # -- the QP of one tick -----------------------------------------------------------------
 
-    def _force_bounds(self, contact: tuple[bool, ...]):
-        """(x_lo, x_hi) of the forces for a contact mode; built once per mode.
+    def terms(self, kin: WbcKinematics, cmd: WbcCommand) -> QpTerms:
+        """The QP's blocks for one tick (see `QpTerms`)."""
+        c = self.config
+        mode = self._mode(tuple([cmd.contact[side] for side in SIDES]))
+        # Wrench maps: contact Jacobian and momentum rows from the lever arms.
+        arms = np.concatenate([kin.r_corners, kin.corners - kin.com])
+        B = self._B.copy()
+        B.flat[self._B_dest] = arms.take(self._B_src) * self._B_sign
+        JcT = kin.J_feet.T @ B[:self._nG]
+        A_lk = B[self._nG:]
+        P_ff = A_lk.T @ A_lk
+        P_ff += self._force_reg
+        q_f = (np.concatenate([cmd.kdot_d, cmd.ldot_d]) * self._b_scale + self._b_offset) @ A_lk
+        # Task rows of the acceleration block: sum_i w_i |J_i vdot - b_i|^2.
+        torso_b = cmd.torso_acc_d - kin.Jdot_v_torso
+        if mode.swing:
+            U = np.concatenate([kin.J_torso, *(kin.feet[side].J for side in mode.swing)])
+            b_U = np.concatenate([torso_b, *(cmd.foot_acc_d[side] - kin.feet[side].Jdot_v
+                                             for side in mode.swing)])
+        else:
+            U, b_U = kin.J_torso, torso_b
+        # Equalities: floating-base rows of the dynamics, stance feet at -d V; last row q_v.
+        Eq = np.concatenate([kin.M[:6], kin.J_feet[mode.stance], kin.M[:1]])
+        q_v = Eq[-1]
+        np.matmul(mode.U_w * b_U, U, out=q_v)
+        q_v += self._w_coordinates * cmd.vdot_d
+        np.negative(q_v, out=q_v)
+        e = np.concatenate([kin.h[:6], kin.Jdot_v_feet[mode.stance]
+                            + c.stance_foot_damping * kin.V_feet[mode.stance]])
+        np.negative(e, out=e)
+        return QpTerms(P_ff, q_f, U, mode.U_w, Eq, e, JcT, kin.M, kin.h, mode.x_lo, mode.x_hi,
+                       mode.sense)
+
+    def _mode(self, contact: tuple[bool, ...]) -> _Mode:
+        """What a contact mode fixes (`_Mode`); built once per mode.
 
         In contact: f_min <= f_z <= f_max and free tangential forces; off: all zero.
         """
-        if contact not in self._bounds:
+        if contact not in self._modes:
             c, nf = self.config, self.nf
             x_lo, x_hi = np.zeros(nf), np.zeros(nf)
             start = 0
@@ -276,148 +334,151 @@ class WbcQp:
                     x_lo[start + 2:start + k:3] = c.min_normal_force / self.f_scale
                     x_hi[start + 2:start + k:3] = c.max_normal_force / self.f_scale
                 start += k
-            self._bounds[contact] = (x_lo, x_hi)
-        return self._bounds[contact]
+            sense = np.where(x_lo == x_hi, _EQUALITY, 0).astype(np.int32)
+            on = [j for j, in_contact in enumerate(contact) if in_contact]
+            # Rows of J_feet: with two feet the stance feet are contiguous (a view).
+            stance = slice(6 * on[0], 6 * on[-1] + 6) if on else slice(0, 0)
+            swing = tuple(side for side, in_contact in zip(SIDES, contact, strict=True)
+                          if not in_contact)
+            self._modes[contact] = _Mode(x_lo, x_hi, sense, stance, swing,
+                                         self._task_weights[1 + len(swing)])
+        return self._modes[contact]
 
-    def inequality_rows(self, data: QpData, rows: np.ndarray):
-        """(A, l, u) of the screened rows: friction rows first (4 nc), then torque rows (nu)."""
-        nfr = len(self._A_friction)
-        fr = rows[rows < nfr]
-        tr = rows[rows >= nfr] - nfr
-        A_tau = np.empty((len(tr), self.n))
-        A_tau[:, :self.nf] = -data.JcT_a[tr]
-        A_tau[:, self.nf:] = data.M_a[tr]
-        limits = self.robot.effort_limits[tr]
-        A = np.vstack([self._A_friction[fr], A_tau])
-        lo = np.concatenate([np.full(len(fr), -DAQP_INF), -limits - data.h_a[tr]])
-        hi = np.concatenate([np.zeros(len(fr)), limits - data.h_a[tr]])
-        return A, lo, hi
+    def reduce(self, t: QpTerms) -> ReducedQp:
+        """Eliminate vdot (see `ReducedQp`); the cost has no force-acceleration terms.
+
+        With P the acceleration block, Y = P^-1 E_v', z = P^-1 q_v, S = E_v Y =
+        L L' and w = e + E_v z, the reduced cost has H = P_ff + K'K and
+        g = q_f - K' L^-1 w with K = L^-1 E_f. P^-1 comes from the Woodbury
+        identity (a constant diagonal plus a few task rows), S^-1 from a
+        Cholesky factorisation, both through LAPACK directly (cheaper than
+        numpy's wrappers at this size).
+        """
+        nf, Eq, U = self.nf, t.Eq, t.U
+        m = len(Eq) - 1
+        # Woodbury: P^-1 = D^-1 - D^-1 U' C^-1 U D^-1 with C = diag(1/U_w) + U D^-1 U', applied
+        # to [E_v' q_v]; rows of YZ are [Y'; z'].
+        Z = Eq * self._d_inv
+        UD = U * self._d_inv
+        C = UD @ U.T
+        C += self._task_inv[len(U)]
+        _, sol, info = lapack.dposv(C, (Z @ U.T).T)
+        if info != 0:
+            raise np.linalg.LinAlgError(f"WBC task system singular (dposv {info})")
+        YZ = Z - sol.T @ UD
+        ES = Eq[:m] @ YZ.T  # [S | E_v z]
+        L_S, info = lapack.dpotrf(ES[:, :m], lower=1)
+        if info != 0:
+            raise np.linalg.LinAlgError(f"WBC constraints rank deficient (dpotrf {info})")
+        rhs = np.zeros((m, nf + 1), order="F")
+        np.negative(t.JcT[:6], out=rhs[:6, :nf])
+        np.add(t.e, ES[:, m], out=rhs[:, nf])
+        K, _ = lapack.dtrtrs(L_S, rhs, lower=1)  # L^-1 [E_f | w]
+        K_f = K[:, :nf]
+        H = K_f.T @ K_f
+        H += t.P_ff
+        g = t.q_f - K[:, nf] @ K_f
+        SEw, _ = lapack.dtrtrs(L_S, K, lower=1, trans=1)  # S^-1 [E_f | w]
+        return ReducedQp(H, g, t.x_lo, t.x_hi, t.sense, YZ, SEw, t)
 
     # -- solve ------------------------------------------------------------------------------
 
     def solve(self, kin: WbcKinematics, cmd: WbcCommand) -> WbcSolution:
         """Solve one tick; on failure `success` is False and `tau` is gravity compensation."""
-        data = self.assemble(kin, cmd)
-        x, iterations = self.solve_data(data)
-        return self.solution(kin, data, x, iterations)
+        terms = self.terms(kin, cmd)
+        return self.solution(terms, *self._solve(terms))
 
-    def reduce(self, data: QpData) -> ReducedQp:
-        """Eliminate vdot (see `ReducedQp`); the cost has no force-acceleration terms.
+    def solve_terms(self, terms: QpTerms) -> tuple[np.ndarray | None, int]:
+        """x = [f~; vdot] of the full problem (None on failure) and the DAQP iterations."""
+        f, vdot, _, iterations = self._solve(terms)
+        return (None if f is None else np.concatenate([f, vdot])), iterations
 
-        Then H = P_ff + E_f' S^-1 E_f and g = q_f - E_f' S^-1 w. P^-1 comes from
-        the Woodbury identity (a constant diagonal plus a few task rows), S^-1
-        from a Cholesky factorisation through LAPACK directly (cheaper than
-        numpy's wrappers at this size).
-        """
-        nf, nv = self.nf, self.nv
-        q_v = data.q[nf:]
-        E_f, E_v = data.A_eq[:, :nf], data.A_eq[:, nf:]
-        m = len(E_v)
-        # Woodbury: P^-1 = D^-1 - D^-1 U' C^-1 U D^-1 with C = diag(1/U_w) + U D^-1 U'
-        # (D = diag(d) constant, U the 3 to 15 task rows), applied to [E_v', q_v].
-        X = np.empty((nv, m + 1))
-        X[:, :m] = E_v.T
-        X[:, m] = q_v
-        d = self._d[:, None]
-        DX = X / d
-        UD = data.U / self._d
-        C = UD @ data.U.T
-        C[np.diag_indices(len(C))] += 1.0 / data.U_w
-        _, sol, info = lapack.dposv(C, data.U @ DX)
-        if info != 0:
-            raise np.linalg.LinAlgError(f"WBC task system singular (dposv {info})")
-        X = DX - UD.T @ sol
-        Y, z = X[:, :m], X[:, m]
-        w = data.b_eq + E_v @ z
-        chol_S, info = lapack.dpotrf(E_v @ Y, lower=1)
-        if info != 0:
-            raise np.linalg.LinAlgError(f"WBC constraints rank deficient (dpotrf {info})")
-        rhs_S = np.empty((m, nf + 1), order="F")
-        rhs_S[:, :nf] = E_f
-        rhs_S[:, nf] = w
-        X_S, _ = lapack.dpotrs(chol_S, rhs_S, lower=1)
-        SE, Sw = X_S[:, :nf], X_S[:, nf]
-        H = data.P[:nf, :nf] + E_f.T @ SE
-        g = data.q[:nf] - E_f.T @ Sw
-        sense = np.where(data.x_lo == data.x_hi, _EQUALITY, 0).astype(np.int32)
-        return ReducedQp(0.5 * (H + H.T), g, data.x_lo, data.x_hi, sense, Y, z, SE, Sw)
+    def _solve(self, terms: QpTerms):
+        """(f~, vdot, joint torques (velocity order), DAQP iterations); Nones on failure."""
+        try:
+            red = self.reduce(terms)
+        except np.linalg.LinAlgError:
+            return None, None, None, 0
+        return self.solve_reduced(red)
 
-    def _torque_rows(self, data: QpData, red: ReducedQp, idx: np.ndarray):
-        """tau_idx = T f + t0 for the joints `idx` (actuator indices), in the reduced QP."""
-        MY = data.M_a[idx] @ red.Y
-        T = -MY @ red.SE - data.JcT_a[idx]
-        t0 = MY @ red.Sw - data.M_a[idx] @ red.z + data.h_a[idx]
-        return T, t0
-
-    def solve_data(self, data: QpData) -> tuple[np.ndarray | None, int]:
-        """Screened DAQP solve of the reduced QP: (x = [f~; vdot], iterations), x None on failure.
+    def solve_reduced(self, red: ReducedQp):
+        """Screened DAQP solve: (f~, vdot, joint torques, iterations), Nones on failure.
 
         The friction and torque rows that were active on the previous tick are
-        included; any other violated row is added and the QP solved again.
+        included (and warm-started); any other violated row is added and the QP
+        solved again.
         """
         if self.config.force_failure:
-            return None, 0
-        try:
-            red = self.reduce(data)
-        except np.linalg.LinAlgError:
-            return None, 0
-        nfr, limits = len(self._A_friction), self.robot.effort_limits
-        A_friction = self._A_friction[:, :self.nf]
-        tol = 10.0 * self.config.primal_tol
-        working = self._active.copy()
+            return None, None, None, 0
+        rows = warm = self._active  # row indices: friction rows, then nfr + joint
         iterations = 0
         for _ in range(_MAX_SCREENING_ROUNDS):
-            rows = np.flatnonzero(working)
-            fr, tr = rows[rows < nfr], rows[rows >= nfr] - nfr
-            A, lo, hi = A_friction[fr], self._no_bound[:len(fr)], self._zeros[:len(fr)]
-            if len(tr):
-                T, t0 = self._torque_rows(data, red, tr)
-                A = np.vstack([A, T])
-                lo = np.concatenate([lo, -limits[tr] - t0])
-                hi = np.concatenate([hi, limits[tr] - t0])
-            f, lam, iters = self._daqp(red, A, lo, hi, self._active[rows])
+            f, lam, iters = self._daqp(red, rows, warm)
             iterations += iters
             if f is None:
                 break
             vdot = red.vdot(f)
-            tau = data.M_a @ vdot + data.h_a - data.JcT_a @ f
-            violated = np.concatenate([A_friction @ f > tol, np.abs(tau) > limits + tol])
-            if not violated.any():
-                active = np.zeros_like(working)
-                active[rows[lam != 0.0]] = True
-                self._active = active
-                return np.concatenate([f, vdot]), iterations
-            working |= violated
-        self._active[:] = False
-        return None, iterations
+            tau_j = red.joint_torques(f, vdot)
+            friction = self._A_friction @ f
+            torque = np.abs(tau_j)
+            if friction.max() <= self._tol and (torque - self._limits).max() <= self._tol:
+                self._active = rows[lam != 0.0] if len(rows) else rows
+                return f, vdot, tau_j, iterations
+            rows = np.union1d(rows, np.flatnonzero(np.concatenate(
+                [friction > self._tol, torque > self._limits_tol])))
+        self._active = self._no_active
+        return None, None, None, iterations
 
-    def _daqp(self, red: ReducedQp, A: np.ndarray, lo: np.ndarray, hi: np.ndarray,
-              active: np.ndarray):
+    def _daqp(self, red: ReducedQp, rows: np.ndarray, warm: np.ndarray):
+        """DAQP on the bounds and the rows `rows`, those in `warm` starting active:
+        (f~, multipliers of the rows, iterations), f~ None on failure."""
         nb = len(red.x_lo)
-        sense = np.concatenate([red.sense, np.where(active, _ACTIVE, 0).astype(np.int32)])
-        f, _, flag, info = daqp.solve(red.H, red.g, A, np.concatenate([red.x_hi, hi]),
-                                      np.concatenate([red.x_lo, lo]), sense,
-                                      iter_limit=int(self.config.max_iter),
-                                      primal_tol=self.config.primal_tol)
-        f = np.asarray(f)
-        if flag != 1 or not math.isfinite(float(f.sum())):
-            return None, None, int(info["iterations"])
-        return f, np.asarray(info["lam"])[nb:], int(info["iterations"])
-
-    def solution(self, kin: WbcKinematics, data: QpData, x: np.ndarray | None,
-                 iterations: int) -> WbcSolution:
-        """Torques from a QP solution x, or gravity compensation when x is None (failure)."""
-        robot, nf = self.robot, self.nf
-        if x is not None:
-            f, vdot = x[:nf], x[nf:]
-            tau = data.M_a @ vdot + data.h_a - data.JcT_a @ f
+        if len(rows):
+            friction, joints = rows[rows < self._nfr], rows[rows >= self._nfr] - self._nfr
+            T, t0 = red.torque_rows(joints)
+            limits = self._limits[joints]
+            A = np.vstack([self._A_friction[friction], T])
+            upper = np.concatenate([red.x_hi, np.zeros(len(friction)), t0 + limits])
+            lower = np.concatenate([red.x_lo, np.full(len(friction), -DAQP_INF), t0 - limits])
+            warm_rows = self._warm_flags[rows.size] if rows is warm else np.where(
+                np.isin(rows, warm), _ACTIVE, 0).astype(np.int32)
+            sense = np.concatenate([red.sense, warm_rows])
         else:
-            f, vdot = np.zeros(nf), np.zeros(self.nv)
-            tau = data.h_a
-        tau = np.clip(tau, -robot.effort_limits, robot.effort_limits)
-        return WbcSolution(tau, vdot, (f * self.f_scale).reshape(-1, 3), x is not None,
-                           iterations)
+            A, upper, lower, sense = self._no_rows, red.x_hi, red.x_lo, red.sense
+        f, _, flag, info = daqp.solve(red.H, red.g, A, upper, lower, sense,
+                                      iter_limit=self._max_iter,
+                                      primal_tol=self.config.primal_tol)
+        if flag != 1 or not math.isfinite(f @ f):
+            return None, None, int(info["iterations"])
+        return f, info["lam"][nb:], int(info["iterations"])
 
+    def solution(self, terms: QpTerms, f: np.ndarray | None, vdot: np.ndarray | None,
+                 tau_j: np.ndarray | None, iterations: int) -> WbcSolution:
+        """Torques of a solve, or gravity compensation when it failed (f None)."""
+        success = f is not None
+        if not success:
+            f, vdot, tau_j = np.zeros(self.nf), np.zeros(self.nv), terms.h[6:]
+        tau = np.minimum(np.maximum(tau_j[self._to_actuators], self._neg_limits),
+                         self.robot.effort_limits)
+        return WbcSolution(tau, vdot, (f * self.f_scale).reshape(-1, 3), success, iterations)
 
-def _skew(a: np.ndarray) -> np.ndarray:
-    return np.array([[0.0, -a[2], a[1]], [a[2], 0.0, -a[0]], [-a[1], a[0], 0.0]])
+    # -- the full problem, for tests and solver comparisons --------------------------------
+
+    def dense(self, t: QpTerms) -> QpData:
+        """The full QP (dense, n = nf + nv variables) with every friction and torque row."""
+        nf, n, nv = self.nf, self.n, self.nv
+        m = len(t.Eq) - 1
+        P = np.zeros((n, n))
+        P[:nf, :nf] = t.P_ff
+        P[nf:, nf:] = np.diag(self._d) + t.U.T @ (t.U_w[:, None] * t.U)
+        q = np.concatenate([t.q_f, t.Eq[-1]])
+        A_eq = np.zeros((m, n))
+        A_eq[:6, :nf] = -t.JcT[:6]
+        A_eq[:, nf:] = t.Eq[:m]
+        A_tau = np.hstack([-t.JcT[6:], t.M[6:]])[self._to_actuators]
+        A_in = np.vstack([np.hstack([self._A_friction, np.zeros((self._nfr, nv))]), A_tau])
+        h_a = t.h[6:][self._to_actuators]
+        limits = self.robot.effort_limits
+        l_in = np.concatenate([np.full(self._nfr, -DAQP_INF), -limits - h_a])
+        u_in = np.concatenate([np.zeros(self._nfr), limits - h_a])
+        return QpData(P, q, A_eq, t.e.copy(), t.x_lo, t.x_hi, A_in, l_in, u_in)

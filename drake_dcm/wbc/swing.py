@@ -24,6 +24,10 @@ import numpy as np
 from drake_dcm.footsteps import Footstep
 from drake_dcm.validation import check_range
 
+_XYZ = [0, 1, 3]  # columns x, y, z of a sample's [x, y, yaw, z]
+_POWERS = np.arange(6.0)
+SWING_TABLE_SPAN = 0.1  # s of swing tabulated at a time by `SwingTrajectory.table`
+
 
 @dc.dataclass
 class SwingConfig:
@@ -63,21 +67,29 @@ class Quintic:
 
     def __call__(self, t: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """(p, v, a) at time t, held at the end values outside the interval."""
-        s = min(max(t - self.t0, 0.0), self.T)
-        s2, s3 = s * s, s * s * s
-        if t > self.t0 + self.T or t < self.t0:  # held at the end value, at rest
-            basis = np.array([[1.0, s, s2, s3, s3 * s, s3 * s2], [0.0] * 6, [0.0] * 6])
-        else:
-            basis = np.array([[1.0, s, s2, s3, s3 * s, s3 * s2],
-                              [0.0, 1.0, 2 * s, 3 * s2, 4 * s3, 5 * s3 * s],
-                              [0.0, 0.0, 2.0, 6 * s, 12 * s2, 20 * s3]])
-        p, v, a = basis @ self.coeffs
+        p, v, a = self.evaluate(np.array([t]))[:, 0]
         return p, v, a
+
+    def evaluate(self, t: np.ndarray) -> np.ndarray:
+        """Rows p, v, a at the times t (K,): (3, K, k), held at the end values, at rest,
+        outside the interval."""
+        powers = np.ones((len(t), 6))
+        powers[:, 1:] = np.minimum(np.maximum(t - self.t0, 0.0), self.T)[:, None]
+        np.cumprod(powers, axis=1, out=powers)  # 1, s, ..., s^5
+        basis = np.zeros((3, len(t), 6))
+        basis[0] = powers
+        basis[1, :, 1:] = powers[:, :5] * _POWERS[1:]
+        basis[2, :, 2:] = powers[:, :4] * (_POWERS[2:] * _POWERS[1:5])
+        basis[1:, (t < self.t0) | (t > self.t0 + self.T)] = 0.0
+        return basis @ self.coeffs
 
 
 @dc.dataclass(frozen=True)
 class SwingSample:
-    """Desired sole centre (m, m/s, m/s^2) and yaw (rad, rad/s, rad/s^2), world frame."""
+    """Desired sole centre (m, m/s, m/s^2) and yaw (rad, rad/s, rad/s^2), world frame.
+
+    From `SwingTrajectory.sample_many` the fields are arrays over the times.
+    """
 
     p: np.ndarray
     v: np.ndarray
@@ -98,6 +110,10 @@ class SwingTrajectory:
     up: Quintic | None  # z, first half (None once replanned past the apex)
     down: Quintic  # z, second half
     touchdown_speed: float
+    _tables: dict = dc.field(default_factory=dict, init=False, repr=False, compare=False)
+
+    def __deepcopy__(self, memo) -> SwingTrajectory:
+        return self  # immutable: its tables are a pure function of it
 
     @staticmethod
     def plan(t_start: float, t_end: float, p0: np.ndarray, yaw0: float, target: Footstep,
@@ -133,18 +149,65 @@ class SwingTrajectory:
 
     def sample(self, t: float) -> SwingSample:
         """Desired sole state at time t (after `t_end` it descends at the touchdown speed)."""
-        xy, vxy, axy = self.planar(t)
-        if self.up is not None and t < self.up.t0 + self.up.T:
-            z, vz, az = self.up(t)
-        else:
-            z, vz, az = self.down(t)
-        z, vz, az = float(z[0]), float(vz[0]), float(az[0])
-        if t > self.t_end:
-            z -= self.touchdown_speed * (t - self.t_end)
-            vz = -self.touchdown_speed
-        return SwingSample(np.array([xy[0], xy[1], z]), np.array([vxy[0], vxy[1], vz]),
-                           np.array([axy[0], axy[1], az]), float(xy[2]), float(vxy[2]),
-                           float(axy[2]))
+        s = self.sample_many(np.array([t]))
+        return SwingSample(s.p[0], s.v[0], s.a[0], float(s.yaw[0]), float(s.yaw_rate[0]),
+                           float(s.yaw_acc[0]))
+
+    def sample_many(self, t: np.ndarray) -> SwingSample:
+        """`sample` at every time of t (K,): fields of shape (K, 3) and (K,)."""
+        pva = np.empty((3, len(t), 4))  # p, v, a of x, y, yaw, z
+        pva[..., :3] = self.planar.evaluate(t)
+        z = self.down.evaluate(t)
+        if self.up is not None:
+            rising = t < self.up.t0 + self.up.T
+            z[:, rising] = self.up.evaluate(t[rising])
+        pva[..., 3:] = z
+        late = t > self.t_end
+        pva[0, late, 3] -= self.touchdown_speed * (t[late] - self.t_end)
+        pva[1, late, 3] = -self.touchdown_speed
+        xyz = pva[..., _XYZ]
+        return SwingSample(xyz[0], xyz[1], xyz[2], pva[0, :, 2], pva[1, :, 2], pva[2, :, 2])
+
+    def table(self, dt: float, t: float) -> SwingTable:
+        """A `SwingTable` every dt (s) that holds time t: the last one built if it does, else
+        `SWING_TABLE_SPAN` seconds from t."""
+        table = self._tables.get(dt)
+        if table is None or table.index(t) is None:
+            grid = t + dt * np.arange(math.ceil(SWING_TABLE_SPAN / dt - 1e-9))
+            table = self._tables[dt] = SwingTable.of(self.sample_many(grid), t, dt)
+        return table
+
+
+@dc.dataclass(frozen=True)
+class SwingTable:
+    """Desired sole poses and rates on the grid t0 + k dt (world frame): position p (K, 3),
+    R_WS (K, 3, 3), spatial velocity V and acceleration A (K, 6), [angular; linear]."""
+
+    t0: float
+    dt: float
+    p: np.ndarray
+    R: np.ndarray
+    V: np.ndarray
+    A: np.ndarray
+
+    @staticmethod
+    def of(s: SwingSample, t0: float, dt: float) -> SwingTable:
+        """The rows of the samples s (array fields), at t0 + k dt."""
+        n = len(s.p)
+        c, sn = np.cos(s.yaw), np.sin(s.yaw)
+        R = np.zeros((n, 3, 3))
+        R[:, 0, 0], R[:, 0, 1], R[:, 1, 0], R[:, 1, 1], R[:, 2, 2] = c, -sn, sn, c, 1.0
+        V, A = np.zeros((n, 6)), np.zeros((n, 6))
+        V[:, 2], V[:, 3:] = s.yaw_rate, s.v
+        A[:, 2], A[:, 3:] = s.yaw_acc, s.a
+        return SwingTable(t0, dt, s.p, R, V, A)
+
+    def index(self, t: float) -> int | None:
+        """The row at time t, or None if t is not on the grid or outside it."""
+        k = round((t - self.t0) / self.dt)
+        if 0 <= k < len(self.p) and abs(self.t0 + k * self.dt - t) < 1e-9:
+            return k
+        return None
 
 
 def _wrap(a: float) -> float:

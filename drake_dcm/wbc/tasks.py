@@ -11,22 +11,21 @@ import math
 import numpy as np
 from pydrake.math import RotationMatrix
 
-from drake_dcm.robot.plant import SIDES
 from drake_dcm.wbc.config import WbcConfig
 from drake_dcm.wbc.kinematics import WbcKinematics
 from drake_dcm.wbc.qp import WbcCommand
+from drake_dcm.wbc.swing import SwingTrajectory
 
 
-@dc.dataclass
+@dc.dataclass(slots=True)
 class FootTarget:
-    """Desired sole pose and its rates, world frame (m, m/s, m/s^2; R_WS, rad/s, rad/s^2)."""
+    """Desired sole pose and its rates, world frame: position p (m), R_WS, spatial velocity V
+    and acceleration A, [angular; linear] (rad/s, m/s; rad/s^2, m/s^2)."""
 
     p: np.ndarray
-    v: np.ndarray
-    a: np.ndarray
     R: np.ndarray
-    w: np.ndarray = dc.field(default_factory=lambda: np.zeros(3))
-    alpha: np.ndarray = dc.field(default_factory=lambda: np.zeros(3))
+    V: np.ndarray = dc.field(default_factory=lambda: np.zeros(6))
+    A: np.ndarray = dc.field(default_factory=lambda: np.zeros(6))
 
 
 @dc.dataclass
@@ -34,9 +33,10 @@ class WbcReference:
     """What the controller is asked for at one tick.
 
     `ldot_d` (N) comes from the DCM tracker; `contact[side]` from the contact
-    sequencer, which also gives `swing[side]` for feet in the air. Pelvis and
-    torso keep `R_pelvis`/`R_torso`; joints are regularised towards `q_joints`
-    (nu,) in actuator order.
+    sequencer, whose swing trajectory gives `swing[side]` for feet in the air.
+    Pelvis and torso keep `R_pelvis`/`R_torso`; joints are regularised
+    towards `q_joints`, the joint positions q[7:] (rad, in velocity order
+    v[6:]).
     """
 
     ldot_d: np.ndarray
@@ -50,42 +50,52 @@ class WbcReference:
 def rotation_error(R_d: np.ndarray, R: np.ndarray) -> np.ndarray:
     """Rotation vector (rad, world frame) taking R to R_d: log(R_d R')."""
     E = R_d @ R.T
-    v = 0.5 * np.array([E[2, 1] - E[1, 2], E[0, 2] - E[2, 0], E[1, 0] - E[0, 1]])  # sin(a) axis
-    s = math.sqrt(v @ v)
-    angle = math.atan2(s, 0.5 * (E[0, 0] + E[1, 1] + E[2, 2] - 1.0))
+    (e00, e01, e02), (e10, e11, e12), (e20, e21, e22) = E.tolist()
+    x, y, z = 0.5 * (e21 - e12), 0.5 * (e02 - e20), 0.5 * (e10 - e01)  # sin(angle) axis
+    s = math.sqrt(x * x + y * y + z * z)
+    angle = math.atan2(s, 0.5 * (e00 + e11 + e22 - 1.0))
     if s < 1e-9:
         if angle < 1.0:
-            return v  # small rotation
+            return np.array([x, y, z])  # small rotation
         aa = RotationMatrix(E).ToAngleAxis()  # a half turn: the axis is not in the skew part
         return aa.angle() * aa.axis()
-    return (angle / s) * v
+    k = angle / s
+    return np.array([k * x, k * y, k * z])
 
 
-def make_command(kin: WbcKinematics, ref: WbcReference, config: WbcConfig,
-                 actuated_q: np.ndarray, actuated_v: np.ndarray) -> WbcCommand:
+def swing_target(swing: SwingTrajectory, t: float, dt: float) -> FootTarget:
+    """The swing trajectory's desired sole pose and rates at time t (s), from its table every
+    dt (s) (the control ticks)."""
+    table = swing.table(dt, t)
+    k = table.index(t)
+    return FootTarget(table.p[k], table.R[k], table.V[k], table.A[k])
+
+
+def make_command(kin: WbcKinematics, ref: WbcReference, config: WbcConfig) -> WbcCommand:
     """PD laws for every task (note section 10) -> the QP's `WbcCommand`."""
     c = config
     foot_acc = {}
-    for side in SIDES:
+    for side, target in ref.swing.items():
         if ref.contact[side]:
-            foot_acc[side] = np.zeros(6)
             continue
-        target, foot = ref.swing[side], kin.feet[side]
-        acc = np.empty(6)
-        acc[:3] = (target.alpha + c.swing_kp * rotation_error(target.R, foot.R)
-                   + c.swing_kd * (target.w - foot.V[:3]))
-        acc[3:] = target.a + c.swing_kp * (target.p - foot.p) + c.swing_kd * (target.v - foot.V[3:])
+        foot = kin.feet[side]
+        acc = target.A + c.swing_kd * (target.V - foot.V)
+        acc[:3] += c.swing_kp * rotation_error(target.R, foot.R)
+        acc[3:] += c.swing_kp * (target.p - foot.p)
         foot_acc[side] = acc
-    pelvis = c.pelvis_kp * rotation_error(ref.R_pelvis, kin.R_pelvis) - c.pelvis_kd * kin.v[:3]
-    torso = c.torso_kp * rotation_error(ref.R_torso, kin.R_torso) - c.torso_kd * kin.w_torso
-    joints = (c.posture_kp * (ref.q_joints - kin.q[actuated_q])
-              - c.posture_kd * kin.v[actuated_v])
+    vdot_d = np.empty(len(kin.v))
+    vdot_d[:3] = c.pelvis_kp * rotation_error(ref.R_pelvis, kin.R_pelvis) - c.pelvis_kd * kin.v[:3]
+    vdot_d[3:6] = 0.0
+    joints = vdot_d[6:]
+    np.subtract(ref.q_joints, kin.q[7:], out=joints)
+    joints *= c.posture_kp
+    joints -= c.posture_kd * kin.v[6:]
     return WbcCommand(
         ldot_d=ref.ldot_d,
         kdot_d=-c.angular_momentum_damping * kin.k_com,
         contact=ref.contact,
         foot_acc_d=foot_acc,
-        pelvis_acc_d=pelvis,
-        torso_acc_d=torso,
-        joint_acc_d=joints,
+        torso_acc_d=c.torso_kp * rotation_error(ref.R_torso, kin.R_torso)
+        - c.torso_kd * kin.w_torso,
+        vdot_d=vdot_d,
     )
