@@ -188,17 +188,33 @@ def plant_only_rtf(scenario_path: str = DEFAULT_SCENARIO, duration: float = 2.0)
     return duration / (time.perf_counter() - start)
 
 
-def bench_sim(scenario_path: str = DEFAULT_SCENARIO) -> dict:
-    """Real-time factor of a closed-loop scenario (default walk_fixed) at its control rate."""
-    scenario = load_simulation_scenario(scenario_path)
-    scenario.run.figures = False
+def _sim_run(scenario) -> dict:
     diagram, handles = build_diagram(scenario)
     result = simulate(diagram, handles, progress=False)
-    return {"scenario": scenario.name, "control_period_s": scenario.control.period,
-            "sim_time_s": float(result["t_end"]), "wall_time_s": float(result["wall_time"]),
+    return {"mpc_enabled": scenario.mpc.enabled, "sim_time_s": float(result["t_end"]),
+            "wall_time_s": float(result["wall_time"]),
             "real_time_factor": float(result["t_end"] / result["wall_time"]),
-            "fell": result["fall"].time is not None,
-            "plant_only_real_time_factor": plant_only_rtf(scenario_path)}
+            "fell": result["fall"].time is not None}
+
+
+def bench_sim(scenario_path: str = DEFAULT_SCENARIO) -> dict:
+    """Real-time factor of a closed-loop scenario (default walk_fixed) at its control rate.
+
+    A scenario with the MPC enabled is also run without it (the fixed-footstep
+    baseline, as `--no-mpc`) in the same run: `runs` holds both, the top-level
+    figures are the scenario's as configured.
+    """
+    scenario = load_simulation_scenario(scenario_path)
+    scenario.run.figures = False
+    runs = [_sim_run(scenario)]
+    if scenario.mpc.enabled:
+        scenario.mpc.enabled = False
+        runs.append(_sim_run(scenario))
+    out = {"scenario": scenario.name, "control_period_s": scenario.control.period, **runs[0]}
+    if len(runs) > 1:
+        out["runs"] = runs
+    out["plant_only_real_time_factor"] = plant_only_rtf(scenario_path)
+    return out
 
 
 def cmd_bench_wbc(args: argparse.Namespace) -> int:
@@ -223,5 +239,6 @@ def add_bench_arguments(wbc: argparse.ArgumentParser, sim: argparse.ArgumentPars
     wbc.add_argument("--compare-solvers", action="store_true",
                      help="also time OSQP (direct) and Drake's OSQP/Clarabel on the same QPs")
     wbc.set_defaults(func=cmd_bench_wbc)
-    sim.add_argument("--scenario", default=DEFAULT_SCENARIO, help="scenario YAML file")
+    sim.add_argument("--scenario", default=DEFAULT_SCENARIO,
+                     help="scenario YAML file (with the MPC enabled: also run without it)")
     sim.set_defaults(func=cmd_bench_sim)

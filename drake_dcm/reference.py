@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import dataclasses as dc
 import math
+from typing import ClassVar
 
 import numpy as np
 
@@ -59,8 +60,10 @@ class DcmReference:
     The DCM is interpolated with cubic Hermite splines through (dcm, dcm_dot),
     which is exact for the piecewise-quadratic DCM of the MPC; the VRP
     linearly. Outside [t[0], t[-1]] the end values are held at rest.
-    `table(dt)` tabulates it once per object for every system that reads it.
+    `table(dt, t)` tabulates it once per object for every system that reads it.
     """
+
+    TABLE_SPAN: ClassVar[float] = 0.1  # s tabulated at a time by `table`
 
     t: np.ndarray
     dcm: np.ndarray
@@ -80,17 +83,19 @@ class DcmReference:
         w = self.omega.sample(t)
         return ReferenceSample(dcm, dcm_dot, vrp, np.asarray(w.omega), np.asarray(w.omega_dot))
 
-    def table(self, dt: float):
-        """`drake_dcm.tracker.ReferenceTable` of this reference every dt (s), built once per dt.
+    def table(self, dt: float, t: float):
+        """A `drake_dcm.tracker.ReferenceTable` every dt (s) that holds time t: the last one
+        built if it does, else `TABLE_SPAN` seconds from t.
 
-        The reference stays immutable: the table is a pure function of it,
+        The reference stays immutable: its tables are a pure function of it,
         shared by the tracker and the estimator.
         """
         table = self._tables.get(dt)
-        if table is None:
+        if table is None or table.index(t) is None:
             from drake_dcm.tracker import ReferenceTable
 
-            table = self._tables[dt] = ReferenceTable.build(self, dt)
+            n = max(math.ceil(self.TABLE_SPAN / dt - 1e-9), 1)
+            table = self._tables[dt] = ReferenceTable.build(self, t, dt, n)
         return table
 
     def sample(self, t: float) -> ReferenceSample:

@@ -21,6 +21,7 @@ import dataclasses as dc
 import numpy as np
 
 from drake_dcm.validation import check_range
+from drake_dcm.wbc.grid import grid_row
 
 
 @dc.dataclass
@@ -66,12 +67,11 @@ def integrate_error(config: TrackerConfig, integral: np.ndarray, error: np.ndarr
 
 @dc.dataclass(frozen=True)
 class ReferenceTable:
-    """A DCM reference tabulated on a regular time grid, for O(1) lookups at the control rate.
+    """A DCM reference sampled on a regular time grid, for O(1) lookups at the control rate.
 
     Rows k hold the reference at t0 + k dt: DCM (m), its rate (m/s), VRP (m),
-    omega (rad/s) and omegadot (rad/s^2). Before t0 and after the last row the
-    end rows are held (with zero DCM rate and omegadot after the end, as
-    `DcmReference` does).
+    omega (rad/s) and omegadot (rad/s^2), as `DcmReference.sample` gives them
+    (end values held outside the reference's time span).
     """
 
     t0: float
@@ -83,12 +83,11 @@ class ReferenceTable:
     omega_dot: np.ndarray
 
     @staticmethod
-    def build(reference, dt: float) -> ReferenceTable:
-        """Tabulate a `drake_dcm.reference.DcmReference` over its time grid, every dt (s)."""
-        t_from, t_end = float(reference.t[0]), float(reference.t[-1])
-        t = t_from + dt * np.arange(int(np.floor((t_end - t_from) / dt + 1e-9)) + 2)
-        s = reference.sample_many(t)
-        return ReferenceTable(t_from, dt, s.dcm, s.dcm_dot, s.vrp, s.omega, s.omega_dot)
+    def build(reference, t0: float, dt: float, n: int) -> ReferenceTable:
+        """Sample a `drake_dcm.reference.DcmReference` at t0 + k dt (s), k = 0 .. n - 1."""
+        s = reference.sample_many(t0 + dt * np.arange(n))
+        return ReferenceTable(t0, dt, s.dcm, s.dcm_dot, s.vrp, s.omega, s.omega_dot)
 
-    def index(self, t: float) -> int:
-        return min(max(round((t - self.t0) / self.dt), 0), len(self.omega) - 1)
+    def index(self, t: float) -> int | None:
+        """The row at time t, or None if t is not on the grid or outside it."""
+        return grid_row(self.t0, self.dt, len(self.omega), t)

@@ -69,6 +69,27 @@ def test_estimator_system_uses_reference_omega(robot):
                                com + np.array([0.2, 0, 0]) / omega, atol=1e-9)
 
 
+def test_estimator_takes_the_wbc_kinematics(robot):
+    """Connected to the WBC's "kinematics" output, the estimator gives the same outputs."""
+    from drake_dcm.wbc.kinematics import KinematicsEvaluator
+
+    ref = plan_reference(generate_walk(WalkConfig(num_steps=2))).dcm
+    rng = np.random.default_rng(4)
+    x = np.concatenate([nominal_posture(robot), rng.normal(size=robot.nv) * 0.2])
+    outputs = []
+    for kinematics in (None, KinematicsEvaluator(robot).evaluate(x)):
+        estimator = StateEstimator(robot, 1e-3)
+        context = estimator.CreateDefaultContext()
+        estimator.GetInputPort("state").FixValue(context, x)
+        estimator.GetInputPort("dcm_reference").FixValue(context, ref)
+        if kinematics is not None:
+            estimator.GetInputPort("kinematics").FixValue(context, kinematics)
+        context.SetTime(1.2)
+        outputs.append([estimator.GetOutputPort(name).Eval(context)
+                        for name in ("com", "com_vel", "dcm")])
+    np.testing.assert_allclose(outputs[0], outputs[1], atol=1e-12)
+
+
 def test_dcm_rate_formula():
     # xi = x + xdot / omega with omega(t): d/dt = xdot + xddot / omega - xdot omegadot / omega^2
     v, a, w, wd = np.array([0.2, -0.1, 0.0]), np.array([1.0, 0.5, 0.0]), 3.0, 0.6

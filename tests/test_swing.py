@@ -12,7 +12,7 @@ from hypothesis import strategies as st
 from drake_dcm.footsteps import Footstep, WalkConfig, generate_walk
 from drake_dcm.validation import ConfigError
 from drake_dcm.wbc.contact import ContactConfig, advance, initial_contact_state
-from drake_dcm.wbc.swing import SWING_TABLE_SPAN, Quintic, SwingConfig, SwingTrajectory
+from drake_dcm.wbc.swing import Quintic, SwingConfig, SwingTrajectory
 
 finite = st.floats(-2.0, 2.0)
 
@@ -87,7 +87,7 @@ def test_swing_table_matches_samples(t_replan):
     table = swing.table(dt, start)
     assert swing.table(dt, start + 0.05) is table  # reused while t is on it
     assert table.index(start + 0.5 * dt) is None  # off the grid
-    assert table.index(start + SWING_TABLE_SPAN + 0.01) is None  # past it
+    assert table.index(start + SwingTrajectory.TABLE_SPAN + 0.01) is None  # past it
 
 
 def _measure(poses, vz):
@@ -161,3 +161,31 @@ def test_contact_config_validation(field, value):
     else:
         with pytest.raises(ConfigError, match=field):
             config.validate()
+
+
+def test_sequencer_measures_from_the_wbc_kinematics():
+    """With the WBC's "kinematics" connected, the sequencer's lift-off pose is the same."""
+    from pydrake.systems.analysis import Simulator
+    from pydrake.systems.framework import DiagramBuilder
+
+    from drake_dcm.robot import PlantConfig, RobotConfig, add_robot_plant, nominal_posture
+    from drake_dcm.systems.contact_sequencer import ContactSequencer
+    from drake_dcm.wbc.kinematics import KinematicsEvaluator
+
+    robot = add_robot_plant(DiagramBuilder(), RobotConfig(), PlantConfig()).robot
+    x = np.concatenate([nominal_posture(robot), np.zeros(robot.nv)])
+    plan = generate_walk(WalkConfig(num_steps=2))
+    swings = []
+    for kinematics in (None, KinematicsEvaluator(robot).evaluate(x)):
+        sequencer = ContactSequencer(robot, ContactConfig(), 1e-3)
+        simulator = Simulator(sequencer)
+        context = simulator.get_mutable_context()
+        sequencer.GetInputPort("state").FixValue(context, x)
+        sequencer.GetInputPort("footstep_plan").FixValue(context, plan)
+        if kinematics is not None:
+            sequencer.GetInputPort("kinematics").FixValue(context, kinematics)
+        simulator.AdvanceTo(plan.liftoff_time(0) + 0.005)
+        command = sequencer.GetOutputPort("contact_command").Eval(context)
+        assert command.state.step_index == 0 and command.swing is not None
+        swings.append(command.swing.sample(plan.liftoff_time(0) + 0.005).p)
+    np.testing.assert_allclose(swings[0], swings[1], atol=1e-12)

@@ -11,8 +11,8 @@ from hypothesis import given
 from hypothesis import strategies as st
 
 from drake_dcm.footsteps import WalkConfig, generate_walk
-from drake_dcm.reference import plan_reference
-from drake_dcm.tracker import ReferenceTable, TrackerConfig, integrate_error, track
+from drake_dcm.reference import DcmReference, plan_reference
+from drake_dcm.tracker import TrackerConfig, integrate_error, track
 from drake_dcm.validation import ConfigError
 
 G = 9.81
@@ -82,21 +82,23 @@ def test_integral_is_clamped():
 def test_reference_table_matches_reference():
     plan = generate_walk(WalkConfig(num_steps=2))
     ref = plan_reference(plan).dcm
-    table = ReferenceTable.build(ref, 1e-3)
-    for t in (0.0, 0.5, 1.2345, 2.6, ref.t[-1], ref.t[-1] + 1.0):
-        sample = ref.sample(t)
-        k = table.index(round(t / 1e-3) * 1e-3)
-        if t <= ref.t[-1]:
-            exact = ref.sample(round(t / 1e-3) * 1e-3)
-            np.testing.assert_allclose(table.dcm[k], exact.dcm, atol=1e-12)
-            np.testing.assert_allclose(table.dcm_dot[k], exact.dcm_dot, atol=1e-12)
-            np.testing.assert_allclose(table.vrp[k], exact.vrp, atol=1e-12)
-            assert table.omega[k] == pytest.approx(exact.omega)
-        else:
-            np.testing.assert_allclose(table.dcm[k], sample.dcm, atol=1e-9)
-    # One table per reference object and dt, shared by its readers; copies share it too.
-    assert ref.table(1e-3) is ref.table(1e-3) is copy.deepcopy(ref).table(1e-3)
-    assert ref.table(2e-3).dt == 2e-3
+    dt = 1e-3
+    for t in (0.0, 0.5, 1.234, 2.6, round(ref.t[-1] / dt) * dt, ref.t[-1] + 1.0):
+        table = ref.table(dt, t)
+        k = table.index(t)
+        exact = ref.sample(table.t0 + k * dt)  # the grid time (at most 1e-9 s from t)
+        np.testing.assert_allclose(table.dcm[k], exact.dcm, atol=1e-12)
+        np.testing.assert_allclose(table.dcm_dot[k], exact.dcm_dot, atol=1e-12)
+        np.testing.assert_allclose(table.vrp[k], exact.vrp, atol=1e-12)
+        assert table.omega[k] == pytest.approx(exact.omega)
+        assert table.omega_dot[k] == pytest.approx(exact.omega_dot)
+    # One table per reference object and dt while t stays on it, shared by its readers (and
+    # by Drake's copies of the reference).
+    table = ref.table(dt, 0.5)
+    assert ref.table(dt, 0.55) is table is copy.deepcopy(ref).table(dt, 0.5)
+    assert table.index(0.5 + DcmReference.TABLE_SPAN + 0.01) is None  # past it
+    assert table.index(0.5005) is None  # off the grid
+    assert ref.table(2e-3, 0.5).dt == pytest.approx(2e-3)
 
 
 def test_sample_many_matches_sample():

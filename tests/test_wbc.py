@@ -206,6 +206,23 @@ def test_kinematics_match_drake(rig):
                                                          4, axis=0), kin.corners, atol=1e-12)
 
 
+def test_wbc_system_kinematics_output(rig):
+    """The WBC system's "kinematics" output is the bundle of its state input."""
+    from drake_dcm.systems.wbc import WholeBodyController
+
+    _, _, robot, q, wbc = rig
+    system = WholeBodyController(robot, WbcConfig(), q, 1e-3)
+    context = system.CreateDefaultContext()
+    x = _x(q, np.random.default_rng(2).normal(size=robot.nv) * 0.1)
+    system.GetInputPort("state").FixValue(context, x)
+    kin = system.GetOutputPort("kinematics").Eval(context)
+    expected = wbc.evaluator.evaluate(x)
+    np.testing.assert_allclose(kin.M, expected.M, atol=1e-12)
+    np.testing.assert_allclose(kin.J_feet, expected.J_feet, atol=1e-12)
+    np.testing.assert_allclose(kin.com_vel, expected.com_vel, atol=1e-12)
+    assert system.GetOutputPort("kinematics").Eval(context) is kin  # cached
+
+
 def test_skew():
     a, b = np.array([1.0, -2.0, 0.5]), np.array([0.3, 0.2, -1.0])
     np.testing.assert_allclose(skew(a) @ b, np.cross(a, b))

@@ -38,8 +38,9 @@ class DcmTracker(LeafSystem):
         self.DeclarePeriodicDiscreteUpdateEvent(period, 0.0, self._update)
 
     def _calc_law(self, context, value) -> None:
-        table = self._reference.Eval(context).table(self._period)
-        k = table.index(context.get_time())
+        t = context.get_time()
+        table = self._reference.Eval(context).table(self._period, t)
+        k = table.index(t)
         out = track(self._config, self._mass, self._com.Eval(context), self._dcm.Eval(context),
                     table.dcm[k], table.dcm_dot[k], table.omega[k], table.omega_dot[k],
                     context.get_discrete_state(self._integral).get_value())

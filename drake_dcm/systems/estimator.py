@@ -87,8 +87,9 @@ class StateEstimator(LeafSystem):
 
     def omega(self, context) -> tuple[float, float]:
         """omega(t) (rad/s) and omegadot(t) (rad/s^2) of the reference."""
-        table = self._reference.Eval(context).table(self._table_dt)
-        k = table.index(context.get_time())
+        t = context.get_time()
+        table = self._reference.Eval(context).table(self._table_dt, t)
+        k = table.index(t)
         return float(table.omega[k]), float(table.omega_dot[k])
 
     def _calc_all(self, context, value) -> None:

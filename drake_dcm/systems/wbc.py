@@ -35,9 +35,10 @@ class WholeBodyController(LeafSystem):
     (straight from the discrete state) "actuation" (nu, N m, actuator order),
     "cop" (3, m: centre of pressure of the planned contact forces) and
     "solver_stats" (failures so far, DAQP iterations and wall time (s) of the
-    last tick). Output "kinematics" is the `WbcKinematics` of the current
-    state, computed once per state for the QP and for any system connected to
-    it (the estimator's CoM, the sequencer's sole poses).
+    last tick, including the kinematics wherever they were evaluated first).
+    Output "kinematics" is the `WbcKinematics` of the current state, computed
+    once per state for the QP and for any system connected to it (the
+    estimator's CoM, the sequencer's sole poses).
     """
 
     def __init__(self, robot: RobotModel, config: WbcConfig, q_nominal: np.ndarray,
@@ -45,6 +46,7 @@ class WholeBodyController(LeafSystem):
         super().__init__()
         self._robot = robot
         self._period = period
+        self._kinematics_timing = (0.0, 0.0)  # perf_counter start and duration of the last calc
         self._control = WholeBodyControl(robot, config)
         self._q_joints = np.asarray(q_nominal)[7:]  # joint positions, velocity order
         self._state = self.DeclareVectorInputPort("state", robot.nq + robot.nv)
@@ -67,7 +69,9 @@ class WholeBodyController(LeafSystem):
         return self._control
 
     def _calc_kinematics(self, context, value) -> None:
+        start = time.perf_counter()
         value.set_value(self._control.evaluator.evaluate(self._state.Eval(context)))
+        self._kinematics_timing = (start, time.perf_counter() - start)  # for "solver_stats"
 
     def _update(self, context, discrete_state) -> None:
         start = time.perf_counter()
@@ -86,5 +90,6 @@ class WholeBodyController(LeafSystem):
             discrete_state.set_value(self._cop, planned_cop(solution, kin.corners))
         else:
             failures += 1.0
-        discrete_state.set_value(self._stats, [failures, solution.iterations,
-                                               time.perf_counter() - start])
+        kin_start, kin_time = self._kinematics_timing
+        tick = time.perf_counter() - start + (kin_time if kin_start < start else 0.0)
+        discrete_state.set_value(self._stats, [failures, solution.iterations, tick])

@@ -17,11 +17,13 @@ The cost has no force-acceleration cross terms, so the accelerations are
 eliminated exactly (`WbcQp.reduce`: for given forces the best vdot under the
 equality constraints is affine in the forces, and so are the torques) and
 DAQP solves a 24-variable QP in the forces. The friction and torque rows are
-screened: the QP is solved with the rows that were active on the previous
+screened: when nothing was active on the previous tick the unconstrained
+minimiser is tried first (on most ticks it is feasible, hence optimal);
+otherwise the QP is solved with the rows that were active on the previous
 tick, then any violated row is added and the QP solved again, until none is
-violated. The result is the exact optimum of the full problem, and most
-ticks need one small solve. DAQP (a dual active-set solver for small dense
-QPs) is warm-started with the previous active set. `drake-dcm bench wbc
+violated. The result is the exact optimum of the full problem. DAQP (a dual
+active-set solver for small dense QPs) is warm-started with the previous
+active set. `drake-dcm bench wbc
 --compare-solvers` measures the alternatives on the same problems (OSQP used
 directly with a fixed sparsity pattern and warm start, and Drake's OSQP and
 Clarabel on a program built once and updated in place); `WbcQp.dense` gives
@@ -89,26 +91,30 @@ class QpTerms:
     """One tick's QP, in the blocks the reduction uses.
 
     Cost 1/2 x'Px + q'x without force-acceleration terms: the force block is
-    `P_ff`, `q_f`; the acceleration block is diag(d) + U' diag(U_w) U (d
-    constant, U the torso and swing-foot task rows) with linear term
-    `Eq[-1]`. Equalities E_f f~ + E_v vdot = e with E_v = `Eq[:-1]` (the
-    floating-base rows of M, then the stance feet's Jacobians) and E_f zero
-    except its first 6 rows, -JcT[:6]. `JcT` is J_c' (nv, 3 nc) in f~ units.
+    `P_ff`, `q_f`; the acceleration block is 1/2 vdot' diag(d) vdot +
+    `q_d`' vdot + 1/2 |U vdot - b_U|^2_W (d constant, U the torso and
+    swing-foot task rows, W = diag(1 / `W_inv`)). Equalities E_f f~ + E_v
+    vdot = e with E_v the floating-base rows of M, then the stance feet's
+    Jacobians (m rows), and E_f zero except its first 6 rows, -JcT[:6]. `E`
+    stacks [E_v; U] and `eb` [e; b_U]. `JcT` is J_c' (nv, 3 nc) in f~ units.
     Bounds x_lo <= f~ <= x_hi with DAQP `sense` (equality where they meet).
     """
 
     P_ff: np.ndarray
     q_f: np.ndarray
-    U: np.ndarray
-    U_w: np.ndarray
-    Eq: np.ndarray  # (m + 1, nv): [E_v; q_v]
-    e: np.ndarray  # (m,)
+    E: np.ndarray  # (m + k, nv)
+    m: int
+    eb: np.ndarray  # (m + k,)
+    q_d: np.ndarray  # (nv,)
+    W_inv: np.ndarray  # (k,)
     JcT: np.ndarray
     M: np.ndarray
     h: np.ndarray
     x_lo: np.ndarray
     x_hi: np.ndarray
     sense: np.ndarray
+    free: slice  # the f~ not fixed by their bounds (the stance feet's)
+    S_reg: np.ndarray  # (m + k, m + k): W_inv on the task rows' diagonal, zero elsewhere
 
 
 @dc.dataclass(slots=True)
@@ -116,9 +122,9 @@ class ReducedQp:
     """The QP in the forces alone: min 1/2 f'Hf + g'f, x_lo <= f <= x_hi (+ screened rows).
 
     For given forces the best accelerations under the equalities are
-    vdot(f) = Y lambda - z with lambda = S^-1 (w - E_f f) = `SEw[:, -1] -
-    SEw[:, :-1] f` (see `WbcQp.reduce`); `YZ` stacks [Y'; z'] (m + 1, nv).
-    The torques follow from the joint rows of the dynamics.
+    vdot(f) = D^-1 (E' lambda - q_d) with lambda = `SEw[:, -1] - SEw[:, :-1] f`
+    (see `WbcQp.reduce`); `ED` = E D^-1 and `zd` = D^-1 q_d. The torques
+    follow from the joint rows of the dynamics.
     """
 
     H: np.ndarray
@@ -126,13 +132,13 @@ class ReducedQp:
     x_lo: np.ndarray
     x_hi: np.ndarray
     sense: np.ndarray
-    YZ: np.ndarray
+    ED: np.ndarray
+    zd: np.ndarray
     SEw: np.ndarray
     terms: QpTerms
 
     def vdot(self, f: np.ndarray) -> np.ndarray:
-        lam = self.SEw[:, -1] - self.SEw[:, :-1] @ f
-        return lam @ self.YZ[:-1] - self.YZ[-1]
+        return (self.SEw[:, -1] - self.SEw[:, :-1] @ f) @ self.ED - self.zd
 
     def joint_torques(self, f: np.ndarray, vdot: np.ndarray) -> np.ndarray:
         """tau (nv - 6,) N m of the joints, velocity order: M_j vdot + h_j - J_c,j' f."""
@@ -143,10 +149,9 @@ class ReducedQp:
         """(T, t0) with tau_joints = t0 - T f for the joint rows `joints` (velocity order - 6)."""
         t = self.terms
         M = t.M[6:][joints]
-        Y = self.YZ[:-1].T
-        MY = M @ Y
-        T = MY @ self.SEw[:, :-1] + t.JcT[6:][joints]
-        t0 = MY @ self.SEw[:, -1] - M @ self.YZ[-1] + t.h[6:][joints]
+        MD = M @ self.ED.T
+        T = MD @ self.SEw[:, :-1] + t.JcT[6:][joints]
+        t0 = MD @ self.SEw[:, -1] - M @ self.zd + t.h[6:][joints]
         return T, t0
 
 
@@ -159,8 +164,10 @@ class _Mode:
     x_hi: np.ndarray
     sense: np.ndarray
     stance: slice
+    free: slice  # the f~ of the stance feet (the others are fixed at 0)
     swing: tuple[str, ...]
-    U_w: np.ndarray
+    W_inv: np.ndarray  # 1 / weight of each task row
+    S_reg: np.ndarray
 
 
 @dc.dataclass
@@ -223,12 +230,10 @@ class WbcQp:
         self._d = d
         self._d_inv = 1.0 / d
         self._w_coordinates = d - config.w_vdot  # weights of the targets `WbcCommand.vdot_d`
-        # Row weights of the stacked task Jacobians: torso (3), then each swinging foot (6),
-        # and diag(1/w) by row count for the Woodbury identity.
+        # Row weights of the stacked task Jacobians: torso (3), then each swinging foot (6).
         self._task_weights = {1 + k: np.concatenate([np.full(3, config.w_torso),
                                                      np.full(6 * k, config.w_swing_foot)])
                               for k in range(len(SIDES) + 1)}
-        self._task_inv = {len(w): np.diag(1.0 / w) for w in self._task_weights.values()}
         self._wrench_maps()
 
     def _friction_rows(self) -> np.ndarray:
@@ -297,25 +302,22 @@ class WbcQp:
         P_ff = A_lk.T @ A_lk
         P_ff += self._force_reg
         q_f = (np.concatenate([cmd.kdot_d, cmd.ldot_d]) * self._b_scale + self._b_offset) @ A_lk
-        # Task rows of the acceleration block: sum_i w_i |J_i vdot - b_i|^2.
-        torso_b = cmd.torso_acc_d - kin.Jdot_v_torso
-        if mode.swing:
-            U = np.concatenate([kin.J_torso, *(kin.feet[side].J for side in mode.swing)])
-            b_U = np.concatenate([torso_b, *(cmd.foot_acc_d[side] - kin.feet[side].Jdot_v
-                                             for side in mode.swing)])
-        else:
-            U, b_U = kin.J_torso, torso_b
-        # Equalities: floating-base rows of the dynamics, stance feet at -d V; last row q_v.
-        Eq = np.concatenate([kin.M[:6], kin.J_feet[mode.stance], kin.M[:1]])
-        q_v = Eq[-1]
-        np.matmul(mode.U_w * b_U, U, out=q_v)
-        q_v += self._w_coordinates * cmd.vdot_d
-        np.negative(q_v, out=q_v)
-        e = np.concatenate([kin.h[:6], kin.Jdot_v_feet[mode.stance]
-                            + c.stance_foot_damping * kin.V_feet[mode.stance]])
-        np.negative(e, out=e)
-        return QpTerms(P_ff, q_f, U, mode.U_w, Eq, e, JcT, kin.M, kin.h, mode.x_lo, mode.x_hi,
-                       mode.sense)
+        # Equality rows (floating-base rows of the dynamics, stance feet at -d V), then the
+        # task rows (torso, swinging feet): E = [E_v; U], eb = [e; b_U].
+        swing = [kin.feet[side] for side in mode.swing]
+        E = np.concatenate([kin.M[:6], kin.J_feet[mode.stance], kin.J_torso,
+                            *(foot.J for foot in swing)])
+        eb = np.concatenate([kin.h[:6], kin.Jdot_v_feet[mode.stance]
+                             + c.stance_foot_damping * kin.V_feet[mode.stance],
+                             kin.Jdot_v_torso - cmd.torso_acc_d,
+                             *(foot.Jdot_v - cmd.foot_acc_d[side]
+                               for foot, side in zip(swing, mode.swing, strict=True))])
+        np.negative(eb, out=eb)
+        q_d = self._w_coordinates * cmd.vdot_d
+        np.negative(q_d, out=q_d)
+        m = len(E) - len(mode.W_inv)
+        return QpTerms(P_ff, q_f, E, m, eb, q_d, mode.W_inv, JcT, kin.M, kin.h, mode.x_lo,
+                       mode.x_hi, mode.sense, mode.free, mode.S_reg)
 
     def _mode(self, contact: tuple[bool, ...]) -> _Mode:
         """What a contact mode fixes (`_Mode`); built once per mode.
@@ -336,50 +338,49 @@ class WbcQp:
                 start += k
             sense = np.where(x_lo == x_hi, _EQUALITY, 0).astype(np.int32)
             on = [j for j, in_contact in enumerate(contact) if in_contact]
-            # Rows of J_feet: with two feet the stance feet are contiguous (a view).
+            # Rows of J_feet and forces of the stance feet: with two feet they are contiguous.
             stance = slice(6 * on[0], 6 * on[-1] + 6) if on else slice(0, 0)
+            starts = np.cumsum([0] + [3 * k for k in self.corner_counts])
+            free = slice(int(starts[on[0]]), int(starts[on[-1] + 1])) if on else slice(0, 0)
             swing = tuple(side for side, in_contact in zip(SIDES, contact, strict=True)
                           if not in_contact)
-            self._modes[contact] = _Mode(x_lo, x_hi, sense, stance, swing,
-                                         self._task_weights[1 + len(swing)])
+            W_inv = 1.0 / self._task_weights[1 + len(swing)]
+            m = 6 + (stance.stop - stance.start)
+            S_reg = np.zeros((m + len(W_inv), m + len(W_inv)))
+            S_reg[m:, m:] = np.diag(W_inv)
+            self._modes[contact] = _Mode(x_lo, x_hi, sense, stance, free, swing, W_inv, S_reg)
         return self._modes[contact]
 
     def reduce(self, t: QpTerms) -> ReducedQp:
         """Eliminate vdot (see `ReducedQp`); the cost has no force-acceleration terms.
 
-        With P the acceleration block, Y = P^-1 E_v', z = P^-1 q_v, S = E_v Y =
-        L L' and w = e + E_v z, the reduced cost has H = P_ff + K'K and
-        g = q_f - K' L^-1 w with K = L^-1 E_f. P^-1 comes from the Woodbury
-        identity (a constant diagonal plus a few task rows), S^-1 from a
-        Cholesky factorisation, both through LAPACK directly (cheaper than
-        numpy's wrappers at this size).
+        The task rows become variables s = U vdot with cost 1/2 |s - b_U|^2_W,
+        so the acceleration block is diagonal, diag(d, W), and the equalities
+        [E_v 0; U -I] [vdot; s] = [e - E_f f; 0] have the Schur complement
+        S = E D^-1 E' + blockdiag(0, W^-1) = L L'. With w = eb + E D^-1 q_d,
+        lambda = S^-1 (w - [E_f; 0] f) and the reduced cost has H = P_ff + K'K
+        and g = q_f - K' L^-1 w with K = L^-1 [E_f; 0]. Cholesky factorisation
+        and triangular solves through LAPACK directly (cheaper than numpy's
+        wrappers at this size).
         """
-        nf, Eq, U = self.nf, t.Eq, t.U
-        m = len(Eq) - 1
-        # Woodbury: P^-1 = D^-1 - D^-1 U' C^-1 U D^-1 with C = diag(1/U_w) + U D^-1 U', applied
-        # to [E_v' q_v]; rows of YZ are [Y'; z'].
-        Z = Eq * self._d_inv
-        UD = U * self._d_inv
-        C = UD @ U.T
-        C += self._task_inv[len(U)]
-        _, sol, info = lapack.dposv(C, (Z @ U.T).T)
-        if info != 0:
-            raise np.linalg.LinAlgError(f"WBC task system singular (dposv {info})")
-        YZ = Z - sol.T @ UD
-        ES = Eq[:m] @ YZ.T  # [S | E_v z]
-        L_S, info = lapack.dpotrf(ES[:, :m], lower=1)
+        nf, E = self.nf, t.E
+        ED = E * self._d_inv
+        S = ED @ E.T
+        S += t.S_reg
+        L, info = lapack.dpotrf(S, lower=1, overwrite_a=1)
         if info != 0:
             raise np.linalg.LinAlgError(f"WBC constraints rank deficient (dpotrf {info})")
-        rhs = np.zeros((m, nf + 1), order="F")
+        rhs = np.zeros((len(E), nf + 1), order="F")
         np.negative(t.JcT[:6], out=rhs[:6, :nf])
-        np.add(t.e, ES[:, m], out=rhs[:, nf])
-        K, _ = lapack.dtrtrs(L_S, rhs, lower=1)  # L^-1 [E_f | w]
+        rhs[:, nf] = ED @ t.q_d
+        rhs[:, nf] += t.eb
+        K, _ = lapack.dtrtrs(L, rhs, lower=1)  # L^-1 [E_f; 0 | w]
         K_f = K[:, :nf]
         H = K_f.T @ K_f
         H += t.P_ff
         g = t.q_f - K[:, nf] @ K_f
-        SEw, _ = lapack.dtrtrs(L_S, K, lower=1, trans=1)  # S^-1 [E_f | w]
-        return ReducedQp(H, g, t.x_lo, t.x_hi, t.sense, YZ, SEw, t)
+        SEw, _ = lapack.dtrtrs(L, K, lower=1, trans=1)  # S^-1 [E_f; 0 | w]
+        return ReducedQp(H, g, t.x_lo, t.x_hi, t.sense, ED, t.q_d * self._d_inv, SEw, t)
 
     # -- solve ------------------------------------------------------------------------------
 
@@ -402,15 +403,24 @@ class WbcQp:
         return self.solve_reduced(red)
 
     def solve_reduced(self, red: ReducedQp):
-        """Screened DAQP solve: (f~, vdot, joint torques, iterations), Nones on failure.
+        """Screened solve: (f~, vdot, joint torques, DAQP iterations), Nones on failure.
 
-        The friction and torque rows that were active on the previous tick are
-        included (and warm-started); any other violated row is added and the QP
-        solved again.
+        If nothing was active on the previous tick, the unconstrained minimiser
+        is tried first: when it satisfies every bound and row it is the optimum
+        (most ticks). Otherwise DAQP solves with the rows that were active on
+        the previous tick (warm-started); any other violated row is added and
+        the QP solved again.
         """
         if self.config.force_failure:
             return None, None, None, 0
         rows = warm = self._active  # row indices: friction rows, then nfr + joint
+        if not len(rows):
+            f = self._unconstrained(red)
+            if f is not None:
+                vdot = red.vdot(f)
+                tau_j = red.joint_torques(f, vdot)
+                if self._feasible(f, tau_j):
+                    return f, vdot, tau_j, 0
         iterations = 0
         for _ in range(_MAX_SCREENING_ROUNDS):
             f, lam, iters = self._daqp(red, rows, warm)
@@ -419,15 +429,31 @@ class WbcQp:
                 break
             vdot = red.vdot(f)
             tau_j = red.joint_torques(f, vdot)
-            friction = self._A_friction @ f
-            torque = np.abs(tau_j)
-            if friction.max() <= self._tol and (torque - self._limits).max() <= self._tol:
+            if self._feasible(f, tau_j):
                 self._active = rows[lam != 0.0] if len(rows) else rows
                 return f, vdot, tau_j, iterations
             rows = np.union1d(rows, np.flatnonzero(np.concatenate(
-                [friction > self._tol, torque > self._limits_tol])))
+                [self._A_friction @ f > self._tol, np.abs(tau_j) > self._limits_tol])))
         self._active = self._no_active
         return None, None, None, iterations
+
+    def _unconstrained(self, red: ReducedQp) -> np.ndarray | None:
+        """The minimiser of the reduced cost with the swing foot's forces at 0, if it is
+        within the force bounds (else None)."""
+        free = red.terms.free
+        _, f_free, info = lapack.dposv(red.H[free, free], red.g[free])
+        if info != 0:
+            return None
+        f = np.zeros(self.nf)
+        np.negative(f_free, out=f[free])
+        if (f < red.x_lo - self._tol).any() or (f > red.x_hi + self._tol).any():
+            return None
+        return f
+
+    def _feasible(self, f: np.ndarray, tau_j: np.ndarray) -> bool:
+        """Whether the friction rows and the torque limits hold (within the tolerance)."""
+        return ((self._A_friction @ f).max() <= self._tol
+                and (np.abs(tau_j) - self._limits).max() <= self._tol)
 
     def _daqp(self, red: ReducedQp, rows: np.ndarray, warm: np.ndarray):
         """DAQP on the bounds and the rows `rows`, those in `warm` starting active:
@@ -466,19 +492,19 @@ class WbcQp:
 
     def dense(self, t: QpTerms) -> QpData:
         """The full QP (dense, n = nf + nv variables) with every friction and torque row."""
-        nf, n, nv = self.nf, self.n, self.nv
-        m = len(t.Eq) - 1
+        nf, n, nv, m = self.nf, self.n, self.nv, t.m
+        U, b_U, W = t.E[m:], t.eb[m:], 1.0 / t.W_inv
         P = np.zeros((n, n))
         P[:nf, :nf] = t.P_ff
-        P[nf:, nf:] = np.diag(self._d) + t.U.T @ (t.U_w[:, None] * t.U)
-        q = np.concatenate([t.q_f, t.Eq[-1]])
+        P[nf:, nf:] = np.diag(self._d) + U.T @ (W[:, None] * U)
+        q = np.concatenate([t.q_f, t.q_d - (W * b_U) @ U])
         A_eq = np.zeros((m, n))
         A_eq[:6, :nf] = -t.JcT[:6]
-        A_eq[:, nf:] = t.Eq[:m]
+        A_eq[:, nf:] = t.E[:m]
         A_tau = np.hstack([-t.JcT[6:], t.M[6:]])[self._to_actuators]
         A_in = np.vstack([np.hstack([self._A_friction, np.zeros((self._nfr, nv))]), A_tau])
         h_a = t.h[6:][self._to_actuators]
         limits = self.robot.effort_limits
         l_in = np.concatenate([np.full(self._nfr, -DAQP_INF), -limits - h_a])
         u_in = np.concatenate([np.zeros(self._nfr), limits - h_a])
-        return QpData(P, q, A_eq, t.e.copy(), t.x_lo, t.x_hi, A_in, l_in, u_in)
+        return QpData(P, q, A_eq, t.eb[:m].copy(), t.x_lo, t.x_hi, A_in, l_in, u_in)

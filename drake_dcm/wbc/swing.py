@@ -12,21 +12,24 @@ conditions. The swing foot moves its sole centre (world frame, m) and yaw
 
 Replanning (`SwingTrajectory.retarget`) starts new quintics from the current
 desired state, so position, velocity and acceleration stay continuous.
+`SwingTrajectory.table` samples a trajectory on the control ticks, a tenth
+of a second at a time, for the WBC.
 """
 
 from __future__ import annotations
 
 import dataclasses as dc
 import math
+from typing import ClassVar
 
 import numpy as np
 
 from drake_dcm.footsteps import Footstep
 from drake_dcm.validation import check_range
+from drake_dcm.wbc.grid import grid_row
 
 _XYZ = [0, 1, 3]  # columns x, y, z of a sample's [x, y, yaw, z]
 _POWERS = np.arange(6.0)
-SWING_TABLE_SPAN = 0.1  # s of swing tabulated at a time by `SwingTrajectory.table`
 
 
 @dc.dataclass
@@ -112,6 +115,8 @@ class SwingTrajectory:
     touchdown_speed: float
     _tables: dict = dc.field(default_factory=dict, init=False, repr=False, compare=False)
 
+    TABLE_SPAN: ClassVar[float] = 0.1  # s tabulated at a time by `table`
+
     def __deepcopy__(self, memo) -> SwingTrajectory:
         return self  # immutable: its tables are a pure function of it
 
@@ -170,10 +175,10 @@ class SwingTrajectory:
 
     def table(self, dt: float, t: float) -> SwingTable:
         """A `SwingTable` every dt (s) that holds time t: the last one built if it does, else
-        `SWING_TABLE_SPAN` seconds from t."""
+        `TABLE_SPAN` seconds from t."""
         table = self._tables.get(dt)
         if table is None or table.index(t) is None:
-            grid = t + dt * np.arange(math.ceil(SWING_TABLE_SPAN / dt - 1e-9))
+            grid = t + dt * np.arange(max(math.ceil(self.TABLE_SPAN / dt - 1e-9), 1))
             table = self._tables[dt] = SwingTable.of(self.sample_many(grid), t, dt)
         return table
 
@@ -204,10 +209,7 @@ class SwingTable:
 
     def index(self, t: float) -> int | None:
         """The row at time t, or None if t is not on the grid or outside it."""
-        k = round((t - self.t0) / self.dt)
-        if 0 <= k < len(self.p) and abs(self.t0 + k * self.dt - t) < 1e-9:
-            return k
-        return None
+        return grid_row(self.t0, self.dt, len(self.p), t)
 
 
 def _wrap(a: float) -> float:
