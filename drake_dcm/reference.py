@@ -84,19 +84,21 @@ class DcmReference:
         return ReferenceSample(dcm, dcm_dot, vrp, np.asarray(w.omega), np.asarray(w.omega_dot))
 
     def table(self, dt: float, t: float):
-        """A `drake_dcm.tracker.ReferenceTable` every dt (s) that holds time t: the last one
-        built if it does, else `TABLE_SPAN` seconds from t.
+        """(table, row): a `drake_dcm.tracker.ReferenceTable` every dt (s) and the row of
+        time t in it; the last table built if it holds t, else `TABLE_SPAN` seconds from t.
 
         The reference stays immutable: its tables are a pure function of it,
         shared by the tracker and the estimator.
         """
         table = self._tables.get(dt)
-        if table is None or table.index(t) is None:
+        k = None if table is None else table.index(t)
+        if k is None:
             from drake_dcm.tracker import ReferenceTable
 
             n = max(math.ceil(self.TABLE_SPAN / dt - 1e-9), 1)
-            table = self._tables[dt] = ReferenceTable.build(self, t, dt, n)
-        return table
+            table, k = ReferenceTable.build(self, t, dt, n), 0
+            self._tables[dt] = table
+        return table, k
 
     def sample(self, t: float) -> ReferenceSample:
         dcm, dcm_dot = hermite_interpolate(self.t, self.dcm, self.dcm_dot, t)

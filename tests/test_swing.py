@@ -76,16 +76,15 @@ def test_swing_table_matches_samples(t_replan):
     dt = 1e-3
     start = t_replan or 1.0
     for t in start + dt * np.arange(0, 1300, 7):
-        table = swing.table(dt, t)
-        k = table.index(t)
+        table, k = swing.table(dt, t)
         s = swing.sample(table.t0 + k * dt)  # the table's grid time (at most 1e-9 s from t)
         np.testing.assert_allclose(table.p[k], s.p, atol=1e-12)
         np.testing.assert_allclose(table.V[k], [0, 0, s.yaw_rate, *s.v], atol=1e-12)
         np.testing.assert_allclose(table.A[k], [0, 0, s.yaw_acc, *s.a], atol=1e-9)
         c, sn = np.cos(s.yaw), np.sin(s.yaw)
         np.testing.assert_allclose(table.R[k], [[c, -sn, 0], [sn, c, 0], [0, 0, 1]], atol=1e-12)
-    table = swing.table(dt, start)
-    assert swing.table(dt, start + 0.05) is table  # reused while t is on it
+    table, k = swing.table(dt, start)
+    assert swing.table(dt, start + 0.05) == (table, k + 50)  # reused while t is on it
     assert table.index(start + 0.5 * dt) is None  # off the grid
     assert table.index(start + SwingTrajectory.TABLE_SPAN + 0.01) is None  # past it
 

@@ -84,8 +84,7 @@ def test_reference_table_matches_reference():
     ref = plan_reference(plan).dcm
     dt = 1e-3
     for t in (0.0, 0.5, 1.234, 2.6, round(ref.t[-1] / dt) * dt, ref.t[-1] + 1.0):
-        table = ref.table(dt, t)
-        k = table.index(t)
+        table, k = ref.table(dt, t)
         exact = ref.sample(table.t0 + k * dt)  # the grid time (at most 1e-9 s from t)
         np.testing.assert_allclose(table.dcm[k], exact.dcm, atol=1e-12)
         np.testing.assert_allclose(table.dcm_dot[k], exact.dcm_dot, atol=1e-12)
@@ -94,11 +93,12 @@ def test_reference_table_matches_reference():
         assert table.omega_dot[k] == pytest.approx(exact.omega_dot)
     # One table per reference object and dt while t stays on it, shared by its readers (and
     # by Drake's copies of the reference).
-    table = ref.table(dt, 0.5)
-    assert ref.table(dt, 0.55) is table is copy.deepcopy(ref).table(dt, 0.5)
+    table, k = ref.table(dt, 0.5)
+    assert ref.table(dt, 0.55) == (table, k + 50)
+    assert copy.deepcopy(ref).table(dt, 0.5)[0] is table
     assert table.index(0.5 + DcmReference.TABLE_SPAN + 0.01) is None  # past it
     assert table.index(0.5005) is None  # off the grid
-    assert ref.table(2e-3, 0.5).dt == pytest.approx(2e-3)
+    assert ref.table(2e-3, 0.5)[0].dt == pytest.approx(2e-3)
 
 
 def test_sample_many_matches_sample():

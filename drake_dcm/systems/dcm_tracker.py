@@ -39,8 +39,7 @@ class DcmTracker(LeafSystem):
 
     def _calc_law(self, context, value) -> None:
         t = context.get_time()
-        table = self._reference.Eval(context).table(self._period, t)
-        k = table.index(t)
+        table, k = self._reference.Eval(context).table(self._period, t)
         out = track(self._config, self._mass, self._com.Eval(context), self._dcm.Eval(context),
                     table.dcm[k], table.dcm_dot[k], table.omega[k], table.omega_dot[k],
                     context.get_discrete_state(self._integral).get_value())

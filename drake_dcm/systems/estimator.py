@@ -88,8 +88,7 @@ class StateEstimator(LeafSystem):
     def omega(self, context) -> tuple[float, float]:
         """omega(t) (rad/s) and omegadot(t) (rad/s^2) of the reference."""
         t = context.get_time()
-        table = self._reference.Eval(context).table(self._table_dt, t)
-        k = table.index(t)
+        table, k = self._reference.Eval(context).table(self._table_dt, t)
         return float(table.omega[k]), float(table.omega_dot[k])
 
     def _calc_all(self, context, value) -> None:

@@ -173,14 +173,16 @@ class SwingTrajectory:
         xyz = pva[..., _XYZ]
         return SwingSample(xyz[0], xyz[1], xyz[2], pva[0, :, 2], pva[1, :, 2], pva[2, :, 2])
 
-    def table(self, dt: float, t: float) -> SwingTable:
-        """A `SwingTable` every dt (s) that holds time t: the last one built if it does, else
-        `TABLE_SPAN` seconds from t."""
+    def table(self, dt: float, t: float) -> tuple[SwingTable, int]:
+        """(table, row): a `SwingTable` every dt (s) and the row of time t in it; the last
+        table built if it holds t, else `TABLE_SPAN` seconds from t."""
         table = self._tables.get(dt)
-        if table is None or table.index(t) is None:
+        k = None if table is None else table.index(t)
+        if k is None:
             grid = t + dt * np.arange(max(math.ceil(self.TABLE_SPAN / dt - 1e-9), 1))
-            table = self._tables[dt] = SwingTable.of(self.sample_many(grid), t, dt)
-        return table
+            table, k = SwingTable.of(self.sample_many(grid), t, dt), 0
+            self._tables[dt] = table
+        return table, k
 
 
 @dc.dataclass(frozen=True)

@@ -66,8 +66,7 @@ def rotation_error(R_d: np.ndarray, R: np.ndarray) -> np.ndarray:
 def swing_target(swing: SwingTrajectory, t: float, dt: float) -> FootTarget:
     """The swing trajectory's desired sole pose and rates at time t (s), from its table every
     dt (s) (the control ticks)."""
-    table = swing.table(dt, t)
-    k = table.index(t)
+    table, k = swing.table(dt, t)
     return FootTarget(table.p[k], table.R[k], table.V[k], table.A[k])
 
 
