@@ -263,6 +263,9 @@ def build_diagram(scenario: SimulationScenario,
     builder.Connect(sequencer.GetOutputPort("contact_command"),
                     wbc.GetInputPort("contact_command"))
     builder.Connect(wbc.GetOutputPort("actuation"), plant.get_actuation_input_port())
+    # one kinematics evaluation per state, shared (the WBC's output depends only on the state)
+    builder.Connect(wbc.GetOutputPort("kinematics"), estimator.GetInputPort("kinematics"))
+    builder.Connect(wbc.GetOutputPort("kinematics"), sequencer.GetInputPort("kinematics"))
     fall_detector = builder.AddNamedSystem("fall_detector", FallDetector(
         robot, FALL_CHECK_PERIOD, scenario.run.stop_on_fall))
     builder.Connect(state, fall_detector.GetInputPort("state"))
