@@ -8,12 +8,16 @@ from __future__ import annotations
 import argparse
 import json
 import time
+from pathlib import Path
 
 import numpy as np
 
+from drake_dcm.robot.config import REPO_ROOT
 from drake_dcm.simulation import build_diagram, load_simulation_scenario, simulate
 
-DEFAULT_SCENARIO = "diagrams/walk_fixed.yaml"
+DEFAULT_SCENARIO = str(REPO_ROOT / "diagrams" / "walk_fixed.yaml")
+#: `bench sim` by default: issue 4's fixed-footstep walk and issue 5's push scenario.
+DEFAULT_SIM_SCENARIOS = (DEFAULT_SCENARIO, str(REPO_ROOT / "diagrams" / "fig9_lateral_push.yaml"))
 
 
 def _stats_ms(seconds: np.ndarray) -> dict:
@@ -227,8 +231,13 @@ def cmd_bench_wbc(args: argparse.Namespace) -> int:
 
 
 def cmd_bench_sim(args: argparse.Namespace) -> int:
-    """`drake-dcm bench sim [--scenario FILE]`."""
-    print(json.dumps(bench_sim(args.scenario), indent=2))
+    """`drake-dcm bench sim [--scenario FILE...] [--out DIR]`: every scenario in one run."""
+    report = {"benchmark": "sim", "scenarios": [bench_sim(path) for path in args.scenario]}
+    text = json.dumps(report, indent=2)
+    print(text)
+    if args.out:
+        Path(args.out).mkdir(parents=True, exist_ok=True)
+        (Path(args.out) / "bench.json").write_text(text + "\n")
     return 0
 
 
@@ -239,6 +248,8 @@ def add_bench_arguments(wbc: argparse.ArgumentParser, sim: argparse.ArgumentPars
     wbc.add_argument("--compare-solvers", action="store_true",
                      help="also time OSQP (direct) and Drake's OSQP/Clarabel on the same QPs")
     wbc.set_defaults(func=cmd_bench_wbc)
-    sim.add_argument("--scenario", default=DEFAULT_SCENARIO,
-                     help="scenario YAML file (with the MPC enabled: also run without it)")
+    sim.add_argument("--scenario", nargs="+", default=list(DEFAULT_SIM_SCENARIOS),
+                     help="scenario YAML files (one with the MPC enabled also runs without it); "
+                          "default: walk_fixed and fig9_lateral_push")
+    sim.add_argument("--out", default=None, help="also write DIR/bench.json")
     sim.set_defaults(func=cmd_bench_sim)
