@@ -131,3 +131,25 @@ def test_diagram_command_writes_graphviz(tmp_path):
     dot = (tmp_path / "fig9_lateral_push.dot").read_text()
     for name in ("dcm_mpc", "omega_planner", "dcm_tracker", "wbc", "estimator", "push", "plant"):
         assert f"name={name}" in dot
+
+
+def test_mpc_runs_are_deterministic():
+    """Same scenario, same logs: all but the wall-clock timings (WBC tick, MPC solve)."""
+    from drake_dcm.sim_output import collect_log
+    from drake_dcm.simulation import simulate
+    from drake_dcm.systems.dcm_mpc import STATS
+
+    scenario = load_simulation_scenario(DIAGRAMS / "fig9_lateral_push.yaml")
+    scenario.run.duration = 4.8  # through the push at 4.525 s
+    logs = []
+    for _ in range(2):
+        diagram, handles = build_diagram(scenario)
+        logs.append(collect_log(handles, simulate(diagram, handles, progress=False)))
+    timing = STATS.index("solve_ms")
+    for key in logs[0]:
+        a, b = logs[0][key], logs[1][key]
+        if key in ("wbc_tick_s", "mpc_solve_ms"):
+            continue
+        if key == "mpc_stats":
+            a, b = np.delete(a, timing, axis=1), np.delete(b, timing, axis=1)
+        np.testing.assert_array_equal(a, b, err_msg=key)
