@@ -41,7 +41,9 @@ def built():
 
 def test_committed_files_match_generator():
     gen = _generator()
-    assert (REPO_ROOT / "models" / "humanoid.sdf").read_text() == gen.sdf_text()
+    assert [v.name for v in gen.VARIANTS] == ["humanoid", "small_humanoid"]
+    for variant in gen.VARIANTS:
+        assert (REPO_ROOT / "models" / f"{variant.name}.sdf").read_text() == gen.sdf_text(variant)
     assert (REPO_ROOT / "models" / "README.md").read_text() == gen.readme_text()
 
 
