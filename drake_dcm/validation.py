@@ -97,7 +97,9 @@ def load_yaml(schema: type[T], path: str | Path | None = None, *, text: str | No
     """Load a dataclass config with `yaml_load_typed`, then run its `validate()`.
 
     Unknown keys, wrong types and out-of-range values raise `ConfigError` that
-    names the file and the field.
+    names the file and the field. A mapping in the YAML replaces the default
+    mapping rather than merging into it (a robot's joint seeds must not inherit
+    another robot's).
     """
     if (path is None) == (text is None):
         raise ValueError("load_yaml needs exactly one of path or text")
@@ -105,7 +107,7 @@ def load_yaml(schema: type[T], path: str | Path | None = None, *, text: str | No
     data = Path(path).read_text() if path is not None else text
     _resolve_field_types(schema)
     try:
-        config = yaml_load_typed(schema=schema, data=data)
+        config = yaml_load_typed(schema=schema, data=data, retain_map_defaults=False)
     except (RuntimeError, ValueError, TypeError) as err:
         raise ConfigError(f"{where}: {err}") from err
     validate = getattr(config, "validate", None)

@@ -5,9 +5,10 @@ from __future__ import annotations
 import numpy as np
 from pydrake.math import RigidTransform, RotationMatrix
 from pydrake.multibody.inverse_kinematics import ComPositionConstraint, InverseKinematics
-from pydrake.solvers import Solve
+from pydrake.solvers import SolutionResult, Solve
 
 from drake_dcm.robot.plant import RobotModel
+from drake_dcm.validation import ConfigError
 
 COM_TOLERANCE = 1e-6  # m
 
@@ -18,8 +19,10 @@ def nominal_posture(robot: RobotModel) -> np.ndarray:
     Solved by inverse kinematics: soles flat at (0, +-w/2, 0) with w the
     configured step width, pelvis and torso upright, CoM at
     (0, 0, nominal_com_height) (world frame, m), and the joints as close as
-    possible to the configured seed (knees bent). Raises RuntimeError if the
-    IK fails.
+    possible to the configured seed (knees bent). Raises `ConfigError`
+    naming the robot's nominal values if the IK fails (the posture is out of
+    the legs' reach or the joint limits) or if the pelvis stands below the
+    fall height.
     """
     plant = robot.plant
     config = robot.config
@@ -46,13 +49,25 @@ def nominal_posture(robot: RobotModel) -> np.ndarray:
     prog.SetInitialGuess(q, seed)
     prog.SetInitialGuess(com, target)
     result = Solve(prog)
+    if result.get_solution_result() == SolutionResult.kIterationLimit:
+        # SNOPT can stop at its iteration limit next to the solution: go on from there.
+        prog.SetInitialGuess(q, result.GetSolution(q))
+        prog.SetInitialGuess(com, result.GetSolution(com))
+        result = Solve(prog)
     q_sol = result.GetSolution(q)
     q_sol[0:4] /= np.linalg.norm(q_sol[0:4])
     plant.SetPositions(context, q_sol)
     error = np.linalg.norm(plant.CalcCenterOfMassPositionInWorld(context) - target)
     if not result.is_success() or error > COM_TOLERANCE:
-        raise RuntimeError(f"nominal posture IK failed ({result.get_solution_result()}, "
-                           f"CoM error {error:.2e} m)")
+        raise ConfigError(
+            f"robot: no nominal posture with the CoM {config.nominal_com_height:g} m above feet "
+            f"{config.nominal_step_width:g} m apart in {config.model_path} (IK "
+            f"{result.get_solution_result()}, CoM error {error:.2e} m): change "
+            "robot.nominal_com_height, robot.nominal_step_width or robot.nominal_joints")
+    pelvis_height = plant.EvalBodyPoseInWorld(context, robot.pelvis).translation()[2]
+    if pelvis_height <= config.fall_pelvis_height:
+        raise ConfigError(f"robot.fall_pelvis_height = {config.fall_pelvis_height} m: must be "
+                          f"below the pelvis height of the nominal posture ({pelvis_height:.3f} m)")
     return q_sol
 
 

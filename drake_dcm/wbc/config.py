@@ -13,8 +13,9 @@ class WbcConfig:
 
     Weights multiply squared task errors in acceleration units: the linear
     momentum rate is divided by m (CoM acceleration, m/s^2) and the angular one
-    by m (0.3 m)^2 (about the centroidal inertia, rad/s^2); the rest are in
-    m/s^2 and rad/s^2. Gains are PD gains (1/s^2, 1/s) on pose errors. The
+    by m rho^2 with rho the robot's `gyration_radius` (about the centroidal
+    inertia, rad/s^2); the rest are in m/s^2 and rad/s^2, so the defaults
+    suit robots of any mass. Gains are PD gains (1/s^2, 1/s) on pose errors. The
     posture task pulls every joint towards the nominal posture, with a much
     smaller weight on the leg joints (those between the pelvis and a foot),
     whose motion the feet, pelvis and momentum tasks already determine.

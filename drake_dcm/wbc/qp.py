@@ -48,7 +48,6 @@ from drake_dcm.validation import ConfigError
 from drake_dcm.wbc.config import WbcConfig
 from drake_dcm.wbc.kinematics import WbcKinematics
 
-GYRATION_RADIUS = 0.3  # m: angular momentum rates are normalised by m (0.3 m)^2
 GRAVITY = 9.81  # m/s^2, the force scale and the momentum task's gravity term
 DAQP_INF = 1e30  # DAQP's infinite bound
 _EQUALITY = 5  # DAQP sense: active and immutable
@@ -253,16 +252,18 @@ class WbcQp:
         corner forces to the feet's wrenches (r_i: corner offsets from the sole
         centre), so J_c' = J_feet' G. A_lk = [sqrt(w_k) A_k; sqrt(w_l) A_l] maps
         them to the weighted momentum rates: A_l f~ = sum f / m and A_k f~ =
-        sum (c_i - com) x f_i / (m 0.3^2). Each tick writes the lever arms
-        [r (nc, 3); c - com (nc, 3)] into the cross-product entries:
+        sum (c_i - com) x f_i / (m rho^2), rho the robot's `gyration_radius`. Each
+        tick writes the lever arms [r (nc, 3); c - com (nc, 3)] into the
+        cross-product entries:
         B.flat[_B_dest] = arms.flat[_B_src] * _B_sign.
         """
         c, nf, nc = self.config, self.nf, self.nc
         m = self.robot.mass
+        r2 = self.robot.config.gyration_radius**2  # rho^2: angular momentum rates / (m rho^2)
         nfeet = len(SIDES)
         B = np.zeros((6 * nfeet + 6, nf))
         lin = math.sqrt(c.w_linear_momentum) * self.f_scale / m
-        ang = math.sqrt(c.w_angular_momentum) * self.f_scale / (m * GYRATION_RADIUS**2)
+        ang = math.sqrt(c.w_angular_momentum) * self.f_scale / (m * r2)
         # [a]x rows as (row, column-of-f, component of a, sign): x: (-a2, a1), y: (a2, -a0), ...
         cross = ((0, 1, 2, -1.0), (0, 2, 1, 1.0), (1, 0, 2, 1.0), (1, 2, 0, -1.0),
                  (2, 0, 1, -1.0), (2, 1, 0, 1.0))
@@ -280,9 +281,9 @@ class WbcQp:
         self._B, self._nG = B, 6 * nfeet
         self._B_dest, self._B_src = np.array(dest), np.array(src)
         self._B_sign = np.array(sign)
-        # The momentum task's targets b_lk = [kdot_d / (m 0.3^2); ldot_d / m + g] weighted, so
+        # The momentum task's targets b_lk = [kdot_d / (m rho^2); ldot_d / m + g] weighted, so
         # that q_f = -A_lk' b_lk = ([kdot_d; ldot_d] * _b_scale + _b_offset) @ A_lk.
-        self._b_scale = -np.array([math.sqrt(c.w_angular_momentum) / (m * GYRATION_RADIUS**2)] * 3
+        self._b_scale = -np.array([math.sqrt(c.w_angular_momentum) / (m * r2)] * 3
                                   + [math.sqrt(c.w_linear_momentum) / m] * 3)
         self._b_offset = np.zeros(6)
         self._b_offset[5] = -math.sqrt(c.w_linear_momentum) * GRAVITY
