@@ -5,12 +5,15 @@ from __future__ import annotations
 import numpy as np
 from pydrake.math import RigidTransform, RotationMatrix
 from pydrake.multibody.inverse_kinematics import ComPositionConstraint, InverseKinematics
-from pydrake.solvers import SolutionResult, Solve
+from pydrake.solvers import SnoptSolver, SolutionResult, Solve
 
 from drake_dcm.robot.plant import RobotModel
 from drake_dcm.validation import ConfigError
 
 COM_TOLERANCE = 1e-6  # m
+#: SNOPT's feasibility tolerance: the orientation constraints are quadratic in the angle, so
+#: this keeps the soles flat and the pelvis and torso upright within about 1e-5 rad
+FEASIBILITY_TOLERANCE = 1e-10
 
 
 def nominal_posture(robot: RobotModel) -> np.ndarray:
@@ -48,6 +51,7 @@ def nominal_posture(robot: RobotModel) -> np.ndarray:
     prog.AddQuadraticErrorCost(np.eye(robot.nq), seed, q)
     prog.SetInitialGuess(q, seed)
     prog.SetInitialGuess(com, target)
+    prog.SetSolverOption(SnoptSolver.id(), "Major feasibility tolerance", FEASIBILITY_TOLERANCE)
     result = Solve(prog)
     if result.get_solution_result() == SolutionResult.kIterationLimit:
         # SNOPT can stop at its iteration limit next to the solution: go on from there.
