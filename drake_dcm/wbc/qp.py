@@ -21,7 +21,8 @@ screened: when nothing was active on the previous tick the unconstrained
 minimiser is tried first (on most ticks it is feasible, hence optimal);
 otherwise the QP is solved with the rows that were active on the previous
 tick, then any violated row is added and the QP solved again, until none is
-violated. The result is the exact optimum of the full problem. DAQP (a dual
+violated (after a few rounds, every row at once). The result is the exact
+optimum of the full problem. DAQP (a dual
 active-set solver for small dense QPs) is warm-started with the previous
 active set. `drake-dcm bench wbc
 --compare-solvers` measures the alternatives on the same problems (OSQP used
@@ -208,6 +209,7 @@ class WbcQp:
         self._A_friction = self._friction_rows()
         nfr = len(self._A_friction)
         self._nfr = nfr
+        self._all_rows = np.arange(nfr + nv - 6)  # friction rows, then the joints' torque rows
         self._modes: dict[tuple[bool, ...], _Mode] = {}
         self._no_rows = np.zeros((0, self.nf))
         self._no_active = np.zeros(0, dtype=int)
@@ -410,7 +412,8 @@ class WbcQp:
         is tried first: when it satisfies every bound and row it is the optimum
         (most ticks). Otherwise DAQP solves with the rows that were active on
         the previous tick (warm-started); any other violated row is added and
-        the QP solved again.
+        the QP solved again. If that has not settled after
+        `_MAX_SCREENING_ROUNDS`, DAQP solves once with every row.
         """
         if self.config.force_failure:
             return None, None, None, 0
@@ -435,6 +438,13 @@ class WbcQp:
                 return f, vdot, tau_j, iterations
             rows = np.union1d(rows, np.flatnonzero(np.concatenate(
                 [self._A_friction @ f > self._tol, np.abs(tau_j) > self._limits_tol])))
+        else:  # the screening did not settle: every row at once gives the exact optimum
+            f, lam, iters = self._daqp(red, self._all_rows, warm)
+            iterations += iters
+            if f is not None:
+                vdot = red.vdot(f)
+                self._active = self._all_rows[lam != 0.0]
+                return f, vdot, red.joint_torques(f, vdot), iterations
         self._active = self._no_active
         return None, None, None, iterations
 
