@@ -170,7 +170,7 @@ def plant_only_rtf(scenario_path: str = DEFAULT_SCENARIO, duration: float = 2.0)
 
     scenario = load_simulation_scenario(scenario_path)
     builder = DiagramBuilder()
-    rp = add_robot_plant(builder, scenario.robot, scenario.plant)
+    rp = add_robot_plant(builder, scenario.robot_config(), scenario.plant)
     robot, plant = rp.robot, rp.plant
     q0 = nominal_posture(robot)
     nu = robot.nu

@@ -165,6 +165,7 @@ def summarize(handles, result, log: dict[str, np.ndarray]) -> dict:
             "impulse_Ns": push.impulse},
         "real_time_factor": float(result["t_end"] / result["wall_time"]),
         "wall_time_s": float(result["wall_time"]),
+        "robot_model": robot.config.model_path,
         "robot_mass_kg": float(robot.mass),
         "nq": robot.nq,
         "nv": robot.nv,

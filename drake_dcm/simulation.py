@@ -30,10 +30,11 @@ from pydrake.systems.analysis import Simulator
 from pydrake.systems.framework import Diagram, DiagramBuilder, OutputPort
 from pydrake.systems.primitives import ConstantValueSource, LogVectorOutput, VectorLogSink
 
-from drake_dcm.footsteps import FootstepPlan
+from drake_dcm.footsteps import Footstep, FootstepPlan, rot2, side_sign, wrap_angle
 from drake_dcm.omega import GRAVITY, OmegaTrajectory
 from drake_dcm.reference import DcmReference, plan_reference
 from drake_dcm.robot import PlantConfig, RobotConfig, RobotModel, add_robot_plant
+from drake_dcm.robot.config import load_robot_config, model_contents
 from drake_dcm.robot.posture import nominal_posture
 from drake_dcm.scenario import Scenario
 from drake_dcm.systems.contact_sequencer import ContactSequencer
@@ -90,25 +91,99 @@ class RunConfig:
 
 @dc.dataclass
 class SimulationScenario(Scenario):
-    """A scenario (plan, reference, reachability) plus the robot, plant, control and run."""
+    """A scenario (plan, reference, reachability) plus the robot, plant, control and run.
 
-    robot: RobotConfig = dc.field(default_factory=RobotConfig)
+    `robot` is a `RobotConfig` section or the path of a `RobotConfig` YAML
+    file (absolute or relative to the repository root, as
+    `models/small_humanoid.yaml`). The scenario must fit the robot
+    (`check_fits_robot`).
+    """
+
+    robot: RobotConfig | str = dc.field(default_factory=RobotConfig)
     plant: PlantConfig = dc.field(default_factory=PlantConfig)
     control: ControlConfig = dc.field(default_factory=ControlConfig)
     run: RunConfig = dc.field(default_factory=RunConfig)
     push: PushConfig | None = None
 
+    def robot_config(self) -> RobotConfig:
+        """The robot section, or the file it names (loaded and validated)."""
+        return load_robot_config(self.robot) if isinstance(self.robot, str) else self.robot
+
     def validate(self) -> None:
         super().validate()
         if self.push is not None:
             self.push.validate("push")
-        self.robot.validate("robot")
+        robot = self.robot_config()
+        robot.validate("robot")
         self.plant.validate("plant")
         self.control.validate("control")
         self.run.validate("run")
         if self.control.period < self.plant.time_step - 1e-12:
             raise ConfigError(f"control.period = {self.control.period} s: must be >= "
                               f"plant.time_step ({self.plant.time_step} s)")
+        check_fits_robot(self, robot)
+
+
+#: m: how far the reference's CoM height may be from the robot's nominal posture
+COM_HEIGHT_TOLERANCE = 1e-3
+#: m: how far the plan's initial feet may be from the robot's nominal step width
+STEP_WIDTH_TOLERANCE = 1e-3
+
+
+def check_fits_robot(scenario: SimulationScenario, robot: RobotConfig) -> None:
+    """Raise `ConfigError` where the scenario does not fit the robot.
+
+    The reference's CoM height and the plan's initial stance must be those of
+    the robot's nominal posture (the run starts there); every nominal step,
+    relative to the foot it steps from, and the MPC's reachability box (when
+    the MPC is on) must lie within `robot.reachability`; a push must name a
+    body of the robot.
+    """
+    where = f"robot ({scenario.robot})" if isinstance(scenario.robot, str) else "robot"
+    if abs(scenario.reference.com_height - robot.nominal_com_height) > COM_HEIGHT_TOLERANCE:
+        raise ConfigError(f"reference.com_height = {scenario.reference.com_height} m: must equal "
+                          f"{where}.nominal_com_height ({robot.nominal_com_height} m), the height "
+                          "of the robot's nominal posture")
+    plan = scenario.plan.build()
+    left, right = plan.initial_left, plan.initial_right
+    width = math.hypot(left.x - right.x, left.y - right.y)
+    if abs(width - robot.nominal_step_width) > STEP_WIDTH_TOLERANCE:
+        field = "plan.walk.step_width" if scenario.plan.walk is not None else \
+            "plan.footsteps.initial_left/initial_right"
+        raise ConfigError(f"{field}: the initial feet are {width:.3f} m apart: must match "
+                          f"{where}.nominal_step_width ({robot.nominal_step_width} m)")
+    reach = robot.reachability
+    if scenario.mpc.enabled:
+        box = scenario.mpc.reachability
+        for field in ("x_min", "y_min", "yaw_min", "x_max", "y_max", "yaw_max"):
+            value, limit = getattr(box, field), getattr(reach, field)
+            if (value < limit - 1e-9) if field.endswith("min") else (value > limit + 1e-9):
+                bound = ">=" if field.endswith("min") else "<="
+                raise ConfigError(f"mpc.reachability.{field} = {value:g}: must be {bound} "
+                                  f"{where}.reachability.{field} ({limit:g}), the robot's reach")
+    for i, step in enumerate(plan.steps):
+        x, y, yaw = step_from_stance(plan.stance_foot(i), step)
+        if not (reach.x_min - 1e-9 <= x <= reach.x_max + 1e-9
+                and reach.y_min - 1e-9 <= y <= reach.y_max + 1e-9
+                and reach.yaw_min - 1e-9 <= yaw <= reach.yaw_max + 1e-9):
+            raise ConfigError(
+                f"plan step {i + 1} ({step.side}) lands at x = {x:.3f} m, y = {y:.3f} m, yaw = "
+                f"{yaw:.3f} rad from the foot it steps from: must be within {where}.reachability "
+                f"(x [{reach.x_min:g}, {reach.x_max:g}] m, y [{reach.y_min:g}, {reach.y_max:g}] "
+                f"m, yaw [{reach.yaw_min:g}, {reach.yaw_max:g}] rad)")
+    if scenario.push is not None:
+        bodies = model_contents(robot.resolved_model_path()).bodies
+        if scenario.push.body not in bodies:
+            raise ConfigError(f"push.body = {scenario.push.body!r}: no body of that name in "
+                              f"{robot.model_path} (bodies: {', '.join(sorted(bodies))})")
+
+
+def step_from_stance(stance: Footstep, step: Footstep) -> tuple[float, float, float]:
+    """A step's x, y (m) and yaw (rad) in the frame of the foot it steps from, mirrored for a
+    right step as the reachability region is (y > 0 away from the stance foot)."""
+    xy = rot2(stance.yaw).T @ (step.xy - stance.xy)
+    sign = side_sign(step.side)
+    return float(xy[0]), float(sign * xy[1]), sign * wrap_angle(step.yaw - stance.yaw)
 
 
 def load_simulation_scenario(path: str | Path) -> SimulationScenario:
@@ -237,7 +312,7 @@ def build_diagram(scenario: SimulationScenario,
     duration = simulation_duration(scenario, plan)
     period = scenario.control.period
     builder = DiagramBuilder()
-    robot_plant = add_robot_plant(builder, scenario.robot, scenario.plant)
+    robot_plant = add_robot_plant(builder, scenario.robot_config(), scenario.plant)
     robot, plant = robot_plant.robot, robot_plant.plant
     q0 = initial_posture(robot, plan)
     estimator = builder.AddNamedSystem("estimator", StateEstimator(robot, period))
@@ -306,12 +381,9 @@ def build_diagram(scenario: SimulationScenario,
 
 
 def initial_posture(robot: RobotModel, plan: FootstepPlan) -> np.ndarray:
-    """The nominal posture moved onto the plan's initial feet (their midpoint and mean yaw)."""
+    """The nominal posture moved onto the plan's initial feet (their midpoint and mean yaw);
+    `check_fits_robot` makes sure they stand the robot's nominal step width apart."""
     left, right = plan.initial_left, plan.initial_right
-    width = math.hypot(left.x - right.x, left.y - right.y)
-    if abs(width - robot.config.nominal_step_width) > 1e-3:
-        raise ConfigError(f"plan initial feet are {width:.3f} m apart: must match "
-                          f"robot.nominal_step_width ({robot.config.nominal_step_width} m)")
     q = nominal_posture(robot).copy()
     yaw = math.atan2(math.sin(left.yaw) + math.sin(right.yaw),
                      math.cos(left.yaw) + math.cos(right.yaw))
