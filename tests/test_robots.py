@@ -162,7 +162,7 @@ def test_robot_config_file_and_inline_section_are_the_same_robot():
 
 def test_scenario_without_robot_walks_the_big_humanoid():
     scenario = load_simulation_scenario(DIAGRAMS / "walk_fixed.yaml")
-    assert scenario.robot_config() == RobotConfig()
+    assert scenario.robot_config() == RobotConfig() == load_robot_config("models/humanoid.yaml")
     assert RobotConfig().model_path == "models/humanoid.sdf"
 
 
