@@ -5,8 +5,8 @@ from __future__ import annotations
 import dataclasses as dc
 
 import numpy as np
-from pydrake.geometry import HalfSpace, SceneGraph, Sphere
-from pydrake.math import RigidTransform
+from pydrake.geometry import Box, HalfSpace, SceneGraph, Sphere
+from pydrake.math import RigidTransform, RotationMatrix
 from pydrake.multibody.parsing import Parser
 from pydrake.multibody.plant import (
     AddMultibodyPlant,
@@ -18,6 +18,7 @@ from pydrake.multibody.tree import JointActuatorIndex, ModelInstanceIndex
 from pydrake.systems.framework import DiagramBuilder
 
 from drake_dcm.robot.config import RobotConfig
+from drake_dcm.terrain import TerrainBox, validate_terrain
 from drake_dcm.validation import ConfigError, check_choice, check_range
 
 SIDES = ("left", "right")
@@ -25,12 +26,15 @@ SIDES = ("left", "right")
 
 @dc.dataclass
 class PlantConfig:
-    """Discrete MultibodyPlant settings (issue 4, section 2) and the ground's friction."""
+    """Discrete MultibodyPlant settings (issue 4, section 2), the ground's friction, and the
+    terrain: rigid boxes on the world body next to the ground half-space (stairs, platforms;
+    see `drake_dcm.terrain`)."""
 
     time_step: float = 1e-3
     discrete_contact_approximation: str = "sap"
     contact_model: str = "point"
     ground_friction: float = 1.0
+    terrain: list[TerrainBox] = dc.field(default_factory=list)
 
     def validate(self, name: str = "plant") -> None:
         check_range(f"{name}.time_step", self.time_step, 0.0, 0.01, lo_open=True, unit="s")
@@ -38,6 +42,7 @@ class PlantConfig:
                      self.discrete_contact_approximation, ("sap", "lagged", "similar"))
         check_choice(f"{name}.contact_model", self.contact_model, ("point",))
         check_range(f"{name}.ground_friction", self.ground_friction, 0.0, 3.0, lo_open=True)
+        validate_terrain(self.terrain, f"{name}.terrain")
 
     def to_drake(self) -> MultibodyPlantConfig:
         return MultibodyPlantConfig(
@@ -114,7 +119,8 @@ class RobotPlant:
 
 def add_robot_plant(builder: DiagramBuilder, robot_config: RobotConfig,
                     plant_config: PlantConfig) -> RobotPlant:
-    """Add the plant (discrete, SAP/point by default), the humanoid and a ground half-space.
+    """Add the plant (discrete, SAP/point by default), the humanoid, a ground half-space and
+    the terrain boxes, all collision geometry of the world body.
 
     The base is free (no weld); the plant is finalized.
     """
@@ -125,6 +131,10 @@ def add_robot_plant(builder: DiagramBuilder, robot_config: RobotConfig,
     mu = plant_config.ground_friction
     plant.RegisterCollisionGeometry(plant.world_body(), RigidTransform(), HalfSpace(), "ground",
                                     CoulombFriction(mu, mu))
+    for i, box in enumerate(plant_config.terrain):
+        X_WB = RigidTransform(RotationMatrix.MakeZRotation(box.yaw), np.asarray(box.center))
+        plant.RegisterCollisionGeometry(plant.world_body(), X_WB, Box(*box.size), f"terrain_{i}",
+                                        CoulombFriction(box.friction, box.friction))
     plant.Finalize()
     return RobotPlant(plant, scene_graph,
                       make_robot_model(plant, scene_graph, instance, robot_config))

@@ -8,8 +8,8 @@ from pydrake.common.value import Value
 from pydrake.multibody.plant import ContactResults
 from pydrake.systems.framework import EventStatus, LeafSystem
 
-from drake_dcm.robot.fall import fall_reason
-from drake_dcm.robot.plant import RobotModel
+from drake_dcm.robot.fall import fall_reason, pelvis_height_above_feet
+from drake_dcm.robot.plant import SIDES, RobotModel
 
 
 @dc.dataclass(frozen=True)
@@ -27,16 +27,18 @@ class FallDetector(LeafSystem):
     """Inputs "state" (plant state) and "contact_results" (the plant's).
 
     Every `period` seconds it checks the fall condition (issue 4, section 6:
-    pelvis below the configured height or a body other than a foot on the
-    ground) and records the first fall in its abstract state (`FallRecord`).
-    With `stop` the simulation ends at the fall.
+    pelvis less than the configured height above the lower sole, or a body
+    other than a foot on the ground or the terrain) and records the first
+    fall in its abstract state (`FallRecord`). With `stop` the simulation
+    ends at the fall.
     """
 
     def __init__(self, robot: RobotModel, period: float, stop: bool):
         super().__init__()
         self._robot = robot
         self._stop = stop
-        self._z = robot.pelvis.floating_positions_start() + 6  # quaternion (4), then x, y, z
+        self._plant_context = robot.plant.CreateDefaultContext()
+        self._soles = [robot.sole_frame(side) for side in SIDES]
         self._state = self.DeclareVectorInputPort("state", robot.nq + robot.nv)
         self._contacts = self.DeclareAbstractInputPort("contact_results",
                                                        Value(ContactResults()))
@@ -49,7 +51,11 @@ class FallDetector(LeafSystem):
     def _check(self, context, state) -> EventStatus:
         if self.record(context).time is not None:
             return EventStatus.DidNothing()
-        height = float(self._state.Eval(context)[self._z])
+        plant, plant_context = self._robot.plant, self._plant_context
+        plant.SetPositions(plant_context, self._state.Eval(context)[:self._robot.nq])
+        pelvis_z = plant.EvalBodyPoseInWorld(plant_context, self._robot.pelvis).translation()[2]
+        sole_z = [frame.CalcPoseInWorld(plant_context).translation()[2] for frame in self._soles]
+        height = pelvis_height_above_feet(pelvis_z, sole_z)
         reason = fall_reason(self._robot, height, self._contacts.Eval(context))
         if not reason:
             return EventStatus.DidNothing()
