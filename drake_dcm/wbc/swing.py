@@ -5,13 +5,22 @@ acceleration) is the quintic polynomial that meets all six boundary
 conditions. The swing foot moves its sole centre (world frame, m) and yaw
 (rad) from the lift-off pose to the target footstep:
 
-* x, y and yaw: one quintic over the whole single support, ending at rest;
 * z: up to `lift_height` above the higher of the two ends at mid-swing, then
   down, each half a quintic that ends at rest, then after the planned
-  touchdown time it keeps descending at `touchdown_speed` until contact.
+  touchdown time it keeps descending at `touchdown_speed` until contact;
+* x, y and yaw: one quintic from rest to rest. On level ground it spans the
+  whole single support. Between ends more than `LEVEL_TOLERANCE` apart in
+  height (a stair, a platform edge) it spans only the part of the swing in
+  which the sole is at least `edge_clearance` above the higher end: the foot
+  lifts before it moves and stops before it lowers, so neither the toe nor
+  the heel meets a tread edge that lies between the two ends.
 
-Replanning (`SwingTrajectory.retarget`) starts new quintics from the current
-desired state, so position, velocity and acceleration stay continuous.
+Replanning (`SwingTrajectory.retarget`) keeps that quintic and adds a
+correction quintic (from the current correction state to the moved target,
+ending at rest at the planned touchdown, starting no earlier than the x-y
+motion does), and replans z from the current desired state, so position,
+velocity and acceleration stay continuous. A late correction moves the foot
+sideways while it lowers: the MPC's adjustments are small by then.
 `SwingTrajectory.table` samples a trajectory on the control ticks, a tenth
 of a second at a time, for the WBC.
 """
@@ -29,18 +38,24 @@ from drake_dcm.validation import check_range
 from drake_dcm.wbc.grid import grid_row
 
 _XYZ = [0, 1, 3]  # columns x, y, z of a sample's [x, y, yaw, z]
+LEVEL_TOLERANCE = 0.005  # m: swing ends closer in height than this count as level
 _POWERS = np.arange(6.0)
 
 
 @dc.dataclass
 class SwingConfig:
-    """Swing apex above the higher end (m) and descent speed after the planned touchdown (m/s)."""
+    """Swing apex above the higher end (m), the clearance (m) above the higher end during the
+    x-y motion between ends of different heights, and the descent speed after the planned
+    touchdown (m/s)."""
 
     lift_height: float = 0.08
+    edge_clearance: float = 0.02
     touchdown_speed: float = 0.1
 
     def validate(self, name: str = "swing") -> None:
         check_range(f"{name}.lift_height", self.lift_height, 0.0, 0.5, lo_open=True, unit="m")
+        check_range(f"{name}.edge_clearance", self.edge_clearance, 0.0, self.lift_height,
+                    hi_open=True, unit="m")
         check_range(f"{name}.touchdown_speed", self.touchdown_speed, 0.0, 1.0, unit="m/s")
 
 
@@ -109,7 +124,8 @@ class SwingTrajectory:
     t_start: float
     t_end: float
     target: Footstep
-    planar: Quintic  # x, y, yaw
+    planar: Quintic  # x, y, yaw: rest to rest, within the swing (see the module docstring)
+    correction: Quintic | None  # x, y, yaw added by `retarget`, ending at t_end
     up: Quintic | None  # z, first half (None once replanned past the apex)
     down: Quintic  # z, second half
     touchdown_speed: float
@@ -125,22 +141,35 @@ class SwingTrajectory:
              config: SwingConfig) -> SwingTrajectory:
         """Swing from rest at (p0, yaw0) to `target`, lifting `lift_height` at mid-swing."""
         yaw1 = yaw0 + _wrap(target.yaw - yaw0)
-        planar = Quintic.fit(t_start, t_end - t_start, [p0[0], p0[1], yaw0], np.zeros(3),
-                             np.zeros(3), [target.x, target.y, yaw1], np.zeros(3), np.zeros(3))
         t_mid = 0.5 * (t_start + t_end)
-        apex = max(p0[2], target.z) + config.lift_height
-        up = Quintic.fit(t_start, t_mid - t_start, p0[2], 0.0, 0.0, apex, 0.0, 0.0)
-        down = Quintic.fit(t_mid, t_end - t_mid, apex, 0.0, 0.0, target.z, 0.0, 0.0)
-        return SwingTrajectory(t_start, t_end, target, planar, up, down, config.touchdown_speed)
+        z0, z1 = float(p0[2]), target.z
+        high = max(z0, z1)
+        apex = high + config.lift_height
+        up = Quintic.fit(t_start, t_mid - t_start, z0, 0.0, 0.0, apex, 0.0, 0.0)
+        down = Quintic.fit(t_mid, t_end - t_mid, apex, 0.0, 0.0, z1, 0.0, 0.0)
+        t_a, t_b = t_start, t_end
+        if abs(z1 - z0) > LEVEL_TOLERANCE:  # x-y while z >= clear: between the two crossings
+            clear = high + config.edge_clearance
+            t_a += up.T * _min_jerk_inverse((clear - z0) / (apex - z0))
+            t_b = t_mid + down.T * _min_jerk_inverse((apex - clear) / (apex - z1))
+        planar = Quintic.fit(t_a, t_b - t_a, [p0[0], p0[1], yaw0], np.zeros(3), np.zeros(3),
+                             [target.x, target.y, yaw1], np.zeros(3), np.zeros(3))
+        return SwingTrajectory(t_start, t_end, target, planar, None, up, down,
+                               config.touchdown_speed)
 
     def retarget(self, t: float, target: Footstep) -> SwingTrajectory:
         """Replan from the desired state at t to a moved `target`, same touchdown time."""
         now = self.sample(t)
         t_rest = max(self.t_end - t, 1e-3)
-        yaw1 = now.yaw + _wrap(target.yaw - now.yaw)
-        planar = Quintic.fit(t, t_rest, [now.p[0], now.p[1], now.yaw],
-                             [now.v[0], now.v[1], now.yaw_rate], [now.a[0], now.a[1], now.yaw_acc],
-                             [target.x, target.y, yaw1], np.zeros(3), np.zeros(3))
+        end = self.planar(self.t_end)[0]  # where the planar quintic ends: x, y, yaw
+        goal = np.array([target.x, target.y, now.yaw + _wrap(target.yaw - now.yaw)])
+        t_c = max(t, self.planar.t0)
+        if self.correction is None:
+            c0 = np.zeros((3, 3))
+        else:
+            c0 = np.stack(self.correction(t_c))
+        correction = Quintic.fit(t_c, max(self.t_end - t_c, 1e-3), *c0, goal - end, np.zeros(3),
+                                 np.zeros(3))
         if self.up is not None and t < self.up.t0 + self.up.T:
             apex = self.up(self.up.t0 + self.up.T)[0][0]
             up = Quintic.fit(t, self.up.t0 + self.up.T - t, now.p[2], now.v[2], now.a[2],
@@ -149,8 +178,8 @@ class SwingTrajectory:
         else:
             up = None
             down = Quintic.fit(t, t_rest, now.p[2], now.v[2], now.a[2], target.z, 0.0, 0.0)
-        return SwingTrajectory(self.t_start, self.t_end, target, planar, up, down,
-                               self.touchdown_speed)
+        return SwingTrajectory(self.t_start, self.t_end, target, self.planar, correction, up,
+                               down, self.touchdown_speed)
 
     def sample(self, t: float) -> SwingSample:
         """Desired sole state at time t (after `t_end` it descends at the touchdown speed)."""
@@ -162,6 +191,8 @@ class SwingTrajectory:
         """`sample` at every time of t (K,): fields of shape (K, 3) and (K,)."""
         pva = np.empty((3, len(t), 4))  # p, v, a of x, y, yaw, z
         pva[..., :3] = self.planar.evaluate(t)
+        if self.correction is not None:
+            pva[..., :3] += self.correction.evaluate(t)
         z = self.down.evaluate(t)
         if self.up is not None:
             rising = t < self.up.t0 + self.up.T
@@ -212,6 +243,17 @@ class SwingTable:
     def index(self, t: float) -> int | None:
         """The row at time t, or None if t is not on the grid or outside it."""
         return grid_row(self.t0, self.dt, len(self.p), t)
+
+
+def _min_jerk_inverse(y: float) -> float:
+    """The s in [0, 1] with 10 s^3 - 15 s^4 + 6 s^5 = y (clamped to [0, 1]), by bisection."""
+    lo, hi = 0.0, 1.0
+    if y <= 0.0 or y >= 1.0:
+        return lo if y <= 0.0 else hi
+    for _ in range(60):
+        mid = 0.5 * (lo + hi)
+        lo, hi = (mid, hi) if mid**3 * (10.0 - 15.0 * mid + 6.0 * mid * mid) < y else (lo, mid)
+    return 0.5 * (lo + hi)
 
 
 def _wrap(a: float) -> float:
