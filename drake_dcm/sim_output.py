@@ -111,10 +111,20 @@ def _final_yaw(log: dict[str, np.ndarray]) -> float | None:
     return float(math.atan2(np.mean(np.sin(yaws)), np.mean(np.cos(yaws))))
 
 
+def reference_omega(handles, t: np.ndarray) -> np.ndarray:
+    """omega(t) (rad/s) of the run's reference at the times t: the nominal plan's, which the
+    MPC keeps (it moves steps in x, y and yaw, never their heights or timing)."""
+    from drake_dcm.simulation import nominal_reference
+
+    omega = nominal_reference(handles.scenario, handles.plan, handles.duration).omega
+    return np.atleast_1d(omega.sample(t).omega)
+
+
 def summarize(handles, result, log: dict[str, np.ndarray]) -> dict:
-    """summary.json: outcome, touchdown and DCM errors (m), MPC record and timing."""
+    """summary.json: outcome, touchdown and DCM errors (m), omega range, MPC record, timing."""
     fall = result["fall"]
     t = log["t"]
+    omega = reference_omega(handles, t) if len(t) else np.zeros(0)
     error = np.linalg.norm(log["dcm"] - log["dcm_ref"], axis=1) if len(t) else np.zeros(0)
     td_xy = log["touchdown_feet"][:, :2]
     td_err = np.linalg.norm(td_xy - log["touchdown_targets"][:, :2], axis=1)
@@ -141,6 +151,7 @@ def summarize(handles, result, log: dict[str, np.ndarray]) -> dict:
         "touchdown_errors_vs_nominal_m": [float(e) for e in vs_nominal],
         "max_dcm_error_m": float(error.max()) if len(error) else 0.0,
         "rms_dcm_error_m": float(np.sqrt(np.mean(error**2))) if len(error) else 0.0,
+        "omega_range_rad_s": [float(omega.min()), float(omega.max())] if len(omega) else None,
         "com_xy_drift_m": float(np.linalg.norm(com_xy - com_xy[0], axis=1).max())
         if len(com_xy) else 0.0,
         "wbc_failures": int(log["wbc_failures"][-1]) if len(t) else 0,
@@ -175,7 +186,7 @@ def summarize(handles, result, log: dict[str, np.ndarray]) -> dict:
 
 def write_figures(handles, log: dict[str, np.ndarray], out: Path) -> list[Path]:
     """dcm.png (Figs. 7-10 style: DCM estimated vs desired, VRP, CoP, the push interval),
-    footsteps.png (nominal vs adjusted vs touched-down feet) and com.png."""
+    footsteps.png (nominal vs adjusted vs touched-down feet) and com.png (CoM and omega)."""
     import matplotlib
 
     matplotlib.use("Agg")
@@ -203,19 +214,27 @@ def write_figures(handles, log: dict[str, np.ndarray], out: Path) -> list[Path]:
     fig.suptitle(f"{name}: DCM tracking" + (" with the MPC" if handles.mpc else ""))
     paths.append(_save(fig, out / "dcm.png"))
 
-    fig, axes = plt.subplots(3, 1, figsize=(9, 7), sharex=True)
-    for k, ax in enumerate(axes):
+    fig, axes = plt.subplots(4, 1, figsize=(9, 9), sharex=True)
+    for k, ax in enumerate(axes[:3]):
         ax.plot(t, log["com"][:, k], "b")
         ax.set_ylabel(f"CoM {'xyz'[k]} (m)")
+    axes[3].plot(t, reference_omega(handles, t), "k")
+    axes[3].set_ylabel("omega (rad/s)")
+    for ax in axes:
         ax.grid(True, alpha=0.3)
     axes[-1].set_xlabel("t (s)")
-    fig.suptitle(f"{name}: centre of mass")
+    fig.suptitle(f"{name}: centre of mass and the reference's omega(t)")
     paths.append(_save(fig, out / "com.png"))
 
     fig, ax = plt.subplots(figsize=(10, 5))
     length, width = _sole_size(handles.robot)
     plan = handles.plan
     size = {"length": length, "width": width}
+    for k, box in enumerate(handles.scenario.plant.terrain):
+        ax.fill(*_footprint(box).T, color="0.5", alpha=0.15,
+                label="terrain boxes" if k == 0 else None)
+        ax.annotate(f"{box.top:g} m", _footprint(box)[1], fontsize=7, color="0.4",
+                    va="top", ha="right")
     draw_footsteps(ax, [plan.initial_left, plan.initial_right], color="0.5", **size)
     draw_footsteps(ax, plan.steps, color="r", linestyle="--", label="nominal", **size)
     final = [s.moved(*row) for s, row in zip(plan.steps, log["steps_final"], strict=True)]
@@ -241,6 +260,13 @@ def write_figures(handles, log: dict[str, np.ndarray], out: Path) -> list[Path]:
     ax.set_title(f"{name}: footsteps")
     paths.append(_save(fig, out / "footsteps.png"))
     return paths
+
+
+def _footprint(box) -> np.ndarray:
+    """Corners (4, 2) of a terrain box's footprint (m, world)."""
+    half = 0.5 * np.array(box.size[:2])
+    local = half * np.array([[-1.0, -1.0], [1.0, -1.0], [1.0, 1.0], [-1.0, 1.0]])
+    return np.asarray(box.center[:2]) + local @ rot2(box.yaw).T
 
 
 def _sole_size(robot) -> tuple[float, float]:
