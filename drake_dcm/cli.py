@@ -16,9 +16,9 @@ def cmd_reference(args: argparse.Namespace) -> int:
     """Plan omega, DCM and VRP for a scenario's footstep plan; write npz + png."""
     from drake_dcm.plotting import plot_reference
     from drake_dcm.reference import plan_reference
-    from drake_dcm.scenario import load_scenario
+    from drake_dcm.simulation import load_simulation_scenario
 
-    scenario = load_scenario(args.file)
+    scenario = load_simulation_scenario(args.file)
     plan = scenario.plan.build()
     ref = plan_reference(plan, scenario.reference)
     out = Path(args.out)
@@ -42,9 +42,9 @@ def cmd_plan(args: argparse.Namespace) -> int:
     """One MPC solve from standing: adjusted vs nominal steps, DCM and VRP (Figs. 4-6)."""
     from drake_dcm.mpc.planning import plan_from_rest
     from drake_dcm.plotting import plot_mpc_plan
-    from drake_dcm.scenario import load_scenario
+    from drake_dcm.simulation import load_simulation_scenario
 
-    scenario = load_scenario(args.file)
+    scenario = load_simulation_scenario(args.file)
     result = plan_from_rest(scenario)
     sol = result.adjusted
     out = Path(args.out)

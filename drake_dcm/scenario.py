@@ -1,17 +1,19 @@
-"""Scenario files: one YAML schema for every command (`reference`, `plan`, `simulate`, ...).
+"""The planning sections of a scenario file: footstep plan, reference and MPC.
 
-Each command reads the sections it needs; unknown keys are errors.
+`drake_dcm.simulation.SimulationScenario` adds the robot, plant, control, run
+and push sections; every command (`reference`, `plan`, `simulate`, ...) loads
+that one schema with `load_simulation_scenario` and reads the sections it
+needs. Unknown keys are errors.
 """
 
 from __future__ import annotations
 
 import dataclasses as dc
-from pathlib import Path
 
 from drake_dcm.footsteps import PlanConfig, WalkConfig
 from drake_dcm.mpc.config import MpcConfig
 from drake_dcm.reference import ReferenceConfig
-from drake_dcm.validation import ConfigError, load_yaml
+from drake_dcm.validation import ConfigError
 
 
 @dc.dataclass
@@ -29,8 +31,3 @@ class Scenario:
         self.plan.validate("plan")
         self.reference.validate("reference")
         self.mpc.validate("mpc")
-
-
-def load_scenario(path: str | Path) -> Scenario:
-    """Load and validate a scenario YAML file."""
-    return load_yaml(Scenario, path)

@@ -38,3 +38,13 @@ def test_bad_scenario_is_a_clear_error(tmp_path):
 def test_help_lists_subcommands():
     proc = run_cli("--help")
     assert proc.returncode == 0 and "reference" in proc.stdout
+
+
+def test_reference_and_plan_read_simulation_scenarios(tmp_path):
+    """One schema: a closed-loop scenario (robot, push, run sections) plans too."""
+    proc = run_cli("reference", "diagrams/fig9_lateral_push.yaml", "--out", str(tmp_path))
+    assert proc.returncode == 0, proc.stderr
+    assert json.loads(proc.stdout)["scenario"] == "fig9_lateral_push"
+    proc = run_cli("plan", "diagrams/small_walk.yaml", "--out", str(tmp_path))
+    assert proc.returncode == 0, proc.stderr
+    assert json.loads((tmp_path / "plan.json").read_text())["status"] == "optimal"
