@@ -27,7 +27,7 @@ import numpy as np
 from pydrake.common.value import Value
 from pydrake.math import RigidTransform, RotationMatrix
 from pydrake.systems.analysis import Simulator
-from pydrake.systems.framework import Diagram, DiagramBuilder, InputPort, OutputPort
+from pydrake.systems.framework import Diagram, DiagramBuilder, OutputPort
 from pydrake.systems.primitives import ConstantValueSource, LogVectorOutput, VectorLogSink
 
 from drake_dcm.footsteps import Footstep, FootstepPlan, rot2, side_sign, wrap_angle
@@ -39,7 +39,6 @@ from drake_dcm.robot.posture import nominal_posture
 from drake_dcm.scenario import Scenario
 from drake_dcm.systems.contact_sequencer import ContactSequencer
 from drake_dcm.systems.dcm_mpc import DcmMpc
-from drake_dcm.systems.dcm_rate import DcmRateFromCop
 from drake_dcm.systems.dcm_tracker import DcmTracker
 from drake_dcm.systems.estimator import StateEstimator
 from drake_dcm.systems.fall_detector import FallDetector
@@ -220,14 +219,12 @@ def nominal_reference(scenario: SimulationScenario, plan: FootstepPlan,
 class PlanSourcePorts:
     """Output ports of the reference source: abstract `FootstepPlan` and `DcmReference`.
 
-    `logged` names further vector ports to log, each with its logging period (s);
-    `cop_input`, if any, receives the WBC's centre of pressure.
+    `logged` names further vector ports to log, each with its logging period (s).
     """
 
     footstep_plan: OutputPort
     dcm_reference: OutputPort
     logged: dict[str, tuple[OutputPort, float]] = dc.field(default_factory=dict)
-    cop_input: InputPort | None = None
 
 
 PlanSourceFactory = Callable[
@@ -253,8 +250,8 @@ def mpc_plan_source(builder: DiagramBuilder, scenario: SimulationScenario, plan:
     """The DCM-MPC source (issue 5): the planner's plan -> OmegaPlanner and DcmMpc.
 
     Both update every `mpc.update_period` (0.05 s); the MPC reads the
-    estimated DCM and its rate, from the DCM dynamics at the WBC's centre of
-    pressure (`DcmRateFromCop`), and outputs the adjusted steps and the DCM
+    estimated DCM and its rate (from the WBC's planned contact force) and
+    outputs the adjusted steps and the DCM
     reference for the tracker.
     """
     if not plan.steps:
@@ -271,14 +268,10 @@ def mpc_plan_source(builder: DiagramBuilder, scenario: SimulationScenario, plan:
     builder.Connect(planner.get_output_port(), mpc.GetInputPort("footstep_plan"))
     builder.Connect(omega.GetOutputPort("omega"), mpc.GetInputPort("omega"))
     builder.Connect(estimator.GetOutputPort("dcm"), mpc.GetInputPort("dcm"))
-    rate = builder.AddNamedSystem("dcm_rate", DcmRateFromCop())
-    builder.Connect(estimator.GetOutputPort("dcm"), rate.GetInputPort("dcm"))
-    builder.Connect(omega.GetOutputPort("omega"), rate.GetInputPort("omega"))
-    builder.Connect(rate.GetOutputPort("dcm_rate"), mpc.GetInputPort("dcm_dot"))
+    builder.Connect(estimator.GetOutputPort("dcm_rate"), mpc.GetInputPort("dcm_dot"))
     return PlanSourcePorts(mpc.GetOutputPort("adjusted_plan"), mpc.GetOutputPort("dcm_reference"),
                            {"steps_adjusted": (mpc.GetOutputPort("steps"), period),
-                            "mpc_stats": (mpc.GetOutputPort("mpc_stats"), period)},
-                           rate.GetInputPort("cop"))
+                            "mpc_stats": (mpc.GetOutputPort("mpc_stats"), period)})
 
 
 @dc.dataclass
@@ -346,8 +339,7 @@ def build_diagram(scenario: SimulationScenario,
     builder.Connect(sequencer.GetOutputPort("contact_command"),
                     wbc.GetInputPort("contact_command"))
     builder.Connect(wbc.GetOutputPort("actuation"), plant.get_actuation_input_port())
-    if source.cop_input is not None:
-        builder.Connect(wbc.GetOutputPort("cop"), source.cop_input)
+    builder.Connect(wbc.GetOutputPort("contact_force"), estimator.GetInputPort("contact_force"))
     # one kinematics evaluation per state, shared (the WBC's output depends only on the state)
     builder.Connect(wbc.GetOutputPort("kinematics"), estimator.GetInputPort("kinematics"))
     builder.Connect(wbc.GetOutputPort("kinematics"), sequencer.GetInputPort("kinematics"))

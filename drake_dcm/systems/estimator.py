@@ -30,13 +30,12 @@ def dcm_rate(com_vel: np.ndarray, com_acc: np.ndarray, omega: float,
     return com_vel + com_acc / omega - com_vel * omega_dot / omega**2
 
 
-def com_acceleration(robot: RobotModel, contact_results: ContactResults) -> np.ndarray:
-    """CoM acceleration (m/s^2, W) from the measured contact forces: sum f / m + g.
+def measured_contact_force(robot: RobotModel, contact_results: ContactResults) -> np.ndarray:
+    """Total contact force on the robot (N, W) from the plant's contact results.
 
     Like foot force sensors, this sees the ground reaction only, not a push.
     """
-    plant = robot.plant
-    world = plant.world_body().index()
+    world = robot.plant.world_body().index()
     total = np.zeros(3)
     for i in range(contact_results.num_point_pair_contacts()):
         info = contact_results.point_pair_contact_info(i)
@@ -44,19 +43,22 @@ def com_acceleration(robot: RobotModel, contact_results: ContactResults) -> np.n
             total += info.contact_force()  # the force on body B
         if info.bodyA_index() != world:
             total -= info.contact_force()
-    return total / robot.mass + plant.gravity_field().gravity_vector()
+    return total
 
 
 class StateEstimator(LeafSystem):
     """Inputs "state" (plant state), "dcm_reference" (for omega(t)) and
     "contact_results" (the plant's, for the CoM acceleration). The optional
     input "kinematics" (the WBC's `WbcKinematics` of the same state) saves
-    computing the CoM here; unconnected, it comes from "state".
+    computing the CoM here; unconnected, it comes from "state". The optional
+    input "contact_force" (3, N, W: e.g. the WBC's planned total contact
+    force) replaces the measured one in the CoM acceleration: it has none of
+    the touchdown-impact spikes of the compliant contact.
 
     Outputs "com", "com_vel" and "dcm" (3 each, world frame), computed
-    directly from the current state, and "dcm_rate" (m/s) from the measured
-    contact forces; omega is the reference's omega(t). Each output is
-    computed only when something evaluates it.
+    directly from the current state, and "dcm_rate" (m/s) from the contact
+    force, xddot = f / m + g; omega is the reference's omega(t). Each output
+    is computed only when something evaluates it.
     """
 
     def __init__(self, robot: RobotModel, table_dt: float):
@@ -69,6 +71,7 @@ class StateEstimator(LeafSystem):
         self._contacts = self.DeclareAbstractInputPort("contact_results",
                                                        Value(ContactResults()))
         self._kinematics = self.DeclareAbstractInputPort("kinematics", Value[object](None))
+        self._force = self.DeclareVectorInputPort("contact_force", 3)
         inputs = {self.input_port_ticket(port.get_index())
                   for port in (self._state, self._reference, self._kinematics)}
         inputs.add(self.time_ticket())
@@ -83,7 +86,8 @@ class StateEstimator(LeafSystem):
         self.DeclareVectorOutputPort(
             "dcm_rate", 3, self._calc_rate,
             prerequisites_of_calc={cache.ticket(),
-                                   self.input_port_ticket(self._contacts.get_index())})
+                                   self.input_port_ticket(self._contacts.get_index()),
+                                   self.input_port_ticket(self._force.get_index())})
 
     def omega(self, context) -> tuple[float, float]:
         """omega(t) (rad/s) and omegadot(t) (rad/s^2) of the reference."""
@@ -103,6 +107,10 @@ class StateEstimator(LeafSystem):
 
     def _calc_rate(self, context, output) -> None:
         _, com_vel, _, omega, omega_dot = self._cache.Eval(context)
-        acc = com_acceleration(self._robot, self._contacts.Eval(context))
+        if self._force.HasValue(context):
+            force = self._force.Eval(context)
+        else:
+            force = measured_contact_force(self._robot, self._contacts.Eval(context))
+        acc = force / self._robot.mass + self._robot.plant.gravity_field().gravity_vector()
         output.SetFromVector(dcm_rate(com_vel, acc, omega, omega_dot))
 

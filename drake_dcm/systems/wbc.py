@@ -33,7 +33,8 @@ class WholeBodyController(LeafSystem):
     initialization event solves it once at the initial state. On a solver
     failure it keeps the previous torques and counts the failure. Outputs
     (straight from the discrete state) "actuation" (nu, N m, actuator order),
-    "cop" (3, m: centre of pressure of the planned contact forces) and
+    "cop" (3, m: centre of pressure of the planned contact forces),
+    "contact_force" (3, N: total planned contact force on the robot) and
     "solver_stats" (failures so far, DAQP iterations and wall time (s) of the
     last tick, including the kinematics wherever they were evaluated first).
     Output "kinematics" is the `WbcKinematics` of the current state, computed
@@ -54,9 +55,11 @@ class WholeBodyController(LeafSystem):
         self._command = self.DeclareAbstractInputPort("contact_command", Value[object](None))
         self._tau = self.DeclareDiscreteState(robot.nu)
         self._cop = self.DeclareDiscreteState(np.full(3, np.nan))
+        self._force = self.DeclareDiscreteState(3)
         self._stats = self.DeclareDiscreteState(3)  # failures, iterations, tick time
         self.DeclareStateOutputPort("actuation", self._tau)
         self.DeclareStateOutputPort("cop", self._cop)
+        self.DeclareStateOutputPort("contact_force", self._force)
         self.DeclareStateOutputPort("solver_stats", self._stats)
         self._kinematics = self.DeclareAbstractOutputPort(
             "kinematics", lambda: Value[object](None), self._calc_kinematics,
@@ -88,6 +91,7 @@ class WholeBodyController(LeafSystem):
         if solution.success:
             discrete_state.set_value(self._tau, solution.tau)
             discrete_state.set_value(self._cop, planned_cop(solution, kin.corners))
+            discrete_state.set_value(self._force, solution.forces.sum(axis=0))
         else:
             failures += 1.0
         kin_start, kin_time = self._kinematics_timing
