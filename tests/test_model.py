@@ -2,9 +2,6 @@
 
 from __future__ import annotations
 
-import importlib.util
-import sys
-
 import numpy as np
 import pytest
 from pydrake.math import RigidTransform, RollPitchYaw
@@ -22,15 +19,6 @@ from drake_dcm.robot.config import REPO_ROOT
 from drake_dcm.validation import ConfigError
 
 
-def _generator():
-    spec = importlib.util.spec_from_file_location(
-        "generate_humanoid", REPO_ROOT / "models" / "generate_humanoid.py")
-    module = importlib.util.module_from_spec(spec)
-    sys.modules[spec.name] = module  # dataclasses need the module registered
-    spec.loader.exec_module(module)
-    return module
-
-
 @pytest.fixture(scope="module")
 def built():
     builder = DiagramBuilder()
@@ -39,15 +27,15 @@ def built():
     return diagram, robot_plant
 
 
-def test_committed_files_match_generator():
-    gen = _generator()
-    assert [v.name for v in gen.VARIANTS] == ["humanoid", "small_humanoid"]
-    for variant in gen.VARIANTS:
-        assert (REPO_ROOT / "models" / f"{variant.name}.sdf").read_text() == gen.sdf_text(variant)
-    assert (REPO_ROOT / "models" / "README.md").read_text() == gen.readme_text()
+def test_committed_files_match_generator(generator):
+    assert [v.name for v in generator.VARIANTS] == ["humanoid", "small_humanoid"]
+    for variant in generator.VARIANTS:
+        sdf = (REPO_ROOT / "models" / f"{variant.name}.sdf").read_text()
+        assert sdf == generator.sdf_text(variant)
+    assert (REPO_ROOT / "models" / "README.md").read_text() == generator.readme_text()
 
 
-def test_size_and_dofs(built):
+def test_size_and_dofs(built, generator):
     _, rp = built
     robot = rp.robot
     assert abs(robot.mass - 77.5) <= 0.5
@@ -60,13 +48,13 @@ def test_size_and_dofs(built):
     p_top = rp.plant.EvalBodyPoseInWorld(context, head).translation()
     height = p_top[2] - (sole[2] - 0.08) + 0.19 + 0.11
     assert 1.70 <= height <= 1.85
-    assert height == pytest.approx(_generator().standing_height())
+    assert height == pytest.approx(generator.standing_height())
 
 
-def test_limits_match_generator(built):
+def test_limits_match_generator(built, generator):
     _, rp = built
     robot = rp.robot
-    by_joint = {link.joint: link for link in _generator().links() if link.parent}
+    by_joint = {link.joint: link for link in generator.links() if link.parent}
     assert sorted(by_joint) == sorted(robot.joint_names)
     for k, name in enumerate(robot.joint_names):
         link = by_joint[name]

@@ -3,9 +3,7 @@
 from __future__ import annotations
 
 import dataclasses as dc
-import importlib.util
 import json
-import sys
 
 import numpy as np
 import pytest
@@ -25,15 +23,6 @@ SMALL = "models/small_humanoid.yaml"
 DIAGRAMS = REPO_ROOT / "diagrams"
 
 
-def _generator():
-    spec = importlib.util.spec_from_file_location(
-        "generate_humanoid", REPO_ROOT / "models" / "generate_humanoid.py")
-    module = importlib.util.module_from_spec(spec)
-    sys.modules[spec.name] = module  # dataclasses need the module registered
-    spec.loader.exec_module(module)
-    return module
-
-
 @pytest.fixture(scope="module")
 def small():
     return add_robot_plant(DiagramBuilder(), load_robot_config(SMALL), PlantConfig())
@@ -47,7 +36,7 @@ def big():
 # -- the second model -----------------------------------------------------------------------
 
 
-def test_small_model_size_and_dofs(small, big):
+def test_small_model_size_and_dofs(small, big, generator):
     robot, plant = small.robot, small.plant
     assert robot.mass == pytest.approx(40.0)
     assert (robot.nq, robot.nv, robot.nu) == (28, 27, 21)
@@ -64,16 +53,15 @@ def test_small_model_size_and_dofs(small, big):
     context = plant.CreateDefaultContext()
     head = plant.EvalBodyPoseInWorld(context, plant.GetBodyByName("head")).translation()
     sole = robot.sole_frame("left").CalcPoseInWorld(context).translation()
-    gen = _generator()
     top = head[2] + 0.75 * (0.19 + 0.11) - sole[2]
-    assert top == pytest.approx(gen.standing_height(gen.SMALL_HUMANOID))
+    assert top == pytest.approx(generator.standing_height(generator.SMALL_HUMANOID))
     assert 1.3 <= top <= 1.5
 
 
-def test_small_model_limits_match_generator(small):
+def test_small_model_limits_match_generator(small, generator):
     robot = small.robot
-    gen = _generator()
-    by_joint = {link.joint: link for link in gen.links(gen.SMALL_HUMANOID) if link.revolute}
+    links = generator.links(generator.SMALL_HUMANOID)
+    by_joint = {link.joint: link for link in links if link.revolute}
     assert sorted(by_joint) == sorted(robot.joint_names)
     for k, name in enumerate(robot.joint_names):
         link = by_joint[name]
