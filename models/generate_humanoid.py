@@ -157,14 +157,18 @@ def _link(v: Variant, name: str, parent: str | None, axis: str | None, origin, m
                 reflected * v.inertia_scale, gear, joint, sole)
 
 
+def _mirror(s: float, lo: float, hi: float) -> tuple[float, float]:
+    """Joint limits (lo, hi) of a roll or yaw joint on side s (+1 left, -1 right).
+
+    Positive roll on the left limbs is abduction, so the right's limits are mirrored.
+    """
+    return (lo, hi) if s > 0 else (-hi, -lo)
+
+
 def _leg(v: Variant, side: str) -> list[Link]:
     s = 1.0 if side == "left" else -1.0
     p = v.prefix(side)
     y = s * HIP_Y
-    # Mirror the roll and yaw limits: positive roll on the left leg is abduction.
-    def mirror(lo: float, hi: float) -> tuple[float, float]:
-        return (lo, hi) if s > 0 else (-hi, -lo)
-
     hip = (0.0, y, HIP_Z)
     knee = (0.0, y, HIP_Z - THIGH)
     ankle = (0.0, y, ANKLE_Z)
@@ -178,9 +182,9 @@ def _leg(v: Variant, side: str) -> list[Link]:
                                 f"{'left' if cy > 0 else 'right'}"))
     return [
         _link(v, f"{p}_hip_yaw_link", v.pelvis, "z", hip, 1.2, (0, 0, 0.04), (0.1, 0.1, 0.1),
-              [], *mirror(-0.5, 0.7), 150, 8, 0.08, 100),
+              [], *_mirror(s, -0.5, 0.7), 150, 8, 0.08, 100),
         _link(v, f"{p}_hip_roll_link", f"{p}_hip_yaw_link", "x", hip, 1.8, (0, 0, 0),
-              (0.12, 0.1, 0.1), [], *mirror(-0.4, 0.8), 250, 8, 0.12, 100),
+              (0.12, 0.1, 0.1), [], *_mirror(s, -0.4, 0.8), 250, 8, 0.12, 100),
         _link(v, f"{p}_hip_pitch_link", f"{p}_hip_roll_link", "y", hip, 7.5, (0, 0, -0.17),
               (0.14, 0.14, THIGH), [Geom("capsule", (0.065, 0.26), (0, 0, -0.21))],
               -1.8, 0.6, 300, 8, 0.12, 100),
@@ -199,10 +203,6 @@ def _arm(v: Variant, side: str) -> list[Link]:
     s = 1.0 if side == "left" else -1.0
     p = v.prefix(side)
     y = s * SHOULDER_Y
-
-    def mirror(lo: float, hi: float) -> tuple[float, float]:
-        return (lo, hi) if s > 0 else (-hi, -lo)
-
     shoulder = (0.0, y, SHOULDER_Z)
     elbow = (0.0, y, SHOULDER_Z - UPPER_ARM)
     wrist = (0.0, y, SHOULDER_Z - UPPER_ARM - FOREARM)
@@ -210,11 +210,11 @@ def _arm(v: Variant, side: str) -> list[Link]:
         _link(v, f"{p}_shoulder_pitch_link", v.torso, "y", shoulder, 1.2, (0, 0, 0),
               (0.1, 0.1, 0.1), [], -3.0, 1.5, 100, 6, 0.04, 100),
         _link(v, f"{p}_shoulder_roll_link", f"{p}_shoulder_pitch_link", "x", shoulder, 1.0,
-              (0, 0, -0.03), (0.09, 0.09, 0.1), [], *mirror(-0.3, 2.5), 100, 6, 0.04, 100),
+              (0, 0, -0.03), (0.09, 0.09, 0.1), [], *_mirror(s, -0.3, 2.5), 100, 6, 0.04, 100),
         _link(v, f"{p}_shoulder_yaw_link", f"{p}_shoulder_roll_link", "z", shoulder, 2.2,
               (0, 0, -0.13), (0.09, 0.09, UPPER_ARM),
               [Geom("capsule", (0.045, 0.18), (0, 0, -0.15))],
-              *mirror(-1.5, 1.5), 80, 6, 0.03, 100),
+              *_mirror(s, -1.5, 1.5), 80, 6, 0.03, 100),
         _link(v, f"{p}_elbow_link", f"{p}_shoulder_yaw_link", "y", elbow, 1.4, (0, 0, -0.12),
               (0.08, 0.08, FOREARM), [Geom("capsule", (0.04, 0.16), (0, 0, -0.13))],
               -2.4, 0.0, 80, 6, 0.03, 100),
