@@ -251,8 +251,7 @@ def mpc_plan_source(builder: DiagramBuilder, scenario: SimulationScenario, plan:
 
     Both update every `mpc.update_period` (0.05 s); the MPC reads the
     estimated DCM and its rate (from the WBC's planned contact force) and
-    outputs the adjusted steps and the DCM
-    reference for the tracker.
+    outputs the adjusted steps and the DCM reference for the tracker.
     """
     if not plan.steps:
         raise ConfigError("mpc.enabled = true: needs a plan with steps (set mpc.enabled: false "

@@ -69,6 +69,37 @@ def test_estimator_system_uses_reference_omega(robot):
                                com + np.array([0.2, 0, 0]) / omega, atol=1e-9)
 
 
+def test_dcm_rate_from_a_given_contact_force(robot):
+    """With "contact_force" connected, xddot = f / m + g; unconnected, the measured (here: none,
+    a robot in the air) force gives free fall."""
+    from pydrake.multibody.plant import ContactResults
+
+    ref = plan_reference(generate_walk(WalkConfig(num_steps=2))).dcm
+    v = np.zeros(robot.nv)
+    v[3:6] = [0.2, -0.1, 0.0]
+    t = 1.5
+    w = ref.sample(t)
+    omega, omega_dot = float(w.omega), float(w.omega_dot)
+    force = np.array([30.0, -20.0, robot.mass * 9.81])
+    rates = []
+    for given in (force, None):
+        estimator = StateEstimator(robot, 1e-3)
+        context = estimator.CreateDefaultContext()
+        estimator.GetInputPort("state").FixValue(context, np.concatenate([nominal_posture(robot),
+                                                                          v]))
+        estimator.GetInputPort("dcm_reference").FixValue(context, ref)
+        estimator.GetInputPort("contact_results").FixValue(context, ContactResults())
+        if given is not None:
+            estimator.GetInputPort("contact_force").FixValue(context, given)
+        context.SetTime(t)
+        rates.append(estimator.GetOutputPort("dcm_rate").Eval(context))
+    com_vel = v[3:6]
+    acc = force / robot.mass + [0.0, 0.0, -9.81]
+    np.testing.assert_allclose(rates[0], dcm_rate(com_vel, acc, omega, omega_dot), atol=1e-9)
+    np.testing.assert_allclose(rates[1], dcm_rate(com_vel, np.array([0.0, 0.0, -9.81]), omega,
+                                                  omega_dot), atol=1e-9)
+
+
 def test_estimator_takes_the_wbc_kinematics(robot):
     """Connected to the WBC's "kinematics" output, the estimator gives the same outputs."""
     from drake_dcm.wbc.kinematics import KinematicsEvaluator
