@@ -1,0 +1,7 @@
+"""`python -m drake_dcm ...` runs the `drake-dcm` command line."""
+
+import sys
+
+from drake_dcm.cli import main
+
+sys.exit(main())
