@@ -118,6 +118,15 @@ def cmd_diagram(args: argparse.Namespace) -> int:
     return 0
 
 
+def cmd_render(args: argparse.Namespace) -> int:
+    """Replay RUN_DIR/log.npz offscreen to an .mp4 or .gif."""
+    from drake_dcm.render import RenderOptions, render_run
+
+    options = RenderOptions(fps=args.fps, width=args.width, height=args.height, speed=args.speed)
+    print(json.dumps(render_run(args.run_dir, args.out, options)))
+    return 0
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(
         prog="drake-dcm",
@@ -155,6 +164,16 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--out", required=True, help="output directory (sweep.json, one run each)")
     p.add_argument("--jobs", type=int, default=2, help="parallel simulations (default 2)")
     p.set_defaults(func=cmd_push_sweep)
+
+    p = sub.add_parser("render", help="replay a run's log.npz offscreen to an .mp4 or .gif")
+    p.add_argument("run_dir", help="output directory of `drake-dcm simulate` (its log.npz)")
+    p.add_argument("--out", required=True, help="video file: .mp4 or .gif")
+    p.add_argument("--fps", type=float, default=30.0, help="frames per second (default 30)")
+    p.add_argument("--width", type=int, default=640, help="pixels, even (default 640)")
+    p.add_argument("--height", type=int, default=480, help="pixels, even (default 480)")
+    p.add_argument("--speed", type=float, default=1.0,
+                   help="playback speed, simulated seconds per video second (default 1)")
+    p.set_defaults(func=cmd_render)
 
     bench = sub.add_parser("bench", help="benchmarks: mpc, wbc, sim")
     bench_sub = bench.add_subparsers(dest="bench", required=True, metavar="BENCH")

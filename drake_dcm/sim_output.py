@@ -15,6 +15,7 @@ from drake_dcm.footsteps import Footstep, FootstepPlan, rot2, side_sign
 from drake_dcm.systems.dcm_mpc import STATS, STATUS_CODES
 
 MPC_LOGS = ("steps_adjusted", "mpc_stats")  # logged once per MPC update, on their own clock
+VIDEO_LOGS = ("q_video",)  # logged at run.video_period, on their own clock
 CSV_SIGNALS = ("com", "dcm", "dcm_ref", "vrp_cmd", "cop", "ldot_d", "push_force")
 
 
@@ -31,6 +32,8 @@ def collect_log(handles, result) -> dict[str, np.ndarray]:
     root = result["context"]
     log: dict[str, np.ndarray] = {}
     for name, logger in handles.loggers.items():
+        if name in VIDEO_LOGS:
+            continue
         data = logger.FindLog(root)
         log["mpc_t" if name in MPC_LOGS else "t"] = data.sample_times().copy()
         log[name] = data.data().T.copy()
@@ -51,6 +54,21 @@ def collect_log(handles, result) -> dict[str, np.ndarray]:
     log["actuator_names"] = np.array(handles.robot.actuator_names)
     log["steps_nominal"] = _poses(plan)
     log.setdefault("push_force", np.zeros((len(log["t"]), 3)))
+    # what `drake-dcm render` replays: q at the video rate, the robot, terrain and push body
+    # (m, rad; terrain rows: centre xyz, size xyz, yaw)
+    video = handles.loggers["q_video"].FindLog(root)
+    log["q_video_t"] = video.sample_times().copy()
+    log["q_video"] = video.data()[:handles.robot.nq].T.copy()
+    robot = handles.robot
+    log["robot_model"] = np.array(robot.config.model_path)
+    log["robot_pelvis_body"] = np.array(robot.config.pelvis_body)
+    log["robot_com_height"] = np.array(robot.config.nominal_com_height)
+    log["sole_size"] = np.array(_sole_size(robot))
+    log["terrain_boxes"] = np.array([[*b.center, *b.size, b.yaw] for b in
+                                     handles.scenario.plant.terrain]).reshape(-1, 7)
+    push = handles.scenario.push
+    log["push_body"] = np.array("" if push is None else push.body)
+    log["push_point"] = np.array([0.0, 0.0, 0.0] if push is None else push.point, dtype=float)
     if handles.mpc is None:
         log["steps_adjusted"] = log["steps_nominal"][None]
         log["steps_final"] = log["steps_nominal"]

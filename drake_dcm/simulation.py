@@ -74,12 +74,14 @@ class ControlConfig:
 class RunConfig:
     """How long to simulate and log.
 
-    `duration` 0 means the plan's duration plus `settle_time`.
+    `duration` 0 means the plan's duration plus `settle_time`. `video_period` (s) is the
+    period of the logged generalised positions that `drake-dcm render` replays.
     """
 
     duration: float = 0.0
     settle_time: float = 1.0
     log_period: float = 0.01
+    video_period: float = 1.0 / 30.0
     stop_on_fall: bool = True
     figures: bool = True
 
@@ -87,6 +89,7 @@ class RunConfig:
         check_range(f"{name}.duration", self.duration, 0.0, 600.0, unit="s")
         check_range(f"{name}.settle_time", self.settle_time, 0.0, 60.0, unit="s")
         check_range(f"{name}.log_period", self.log_period, 1e-3, 1.0, unit="s")
+        check_range(f"{name}.video_period", self.video_period, 1e-3, 1.0, unit="s")
 
 
 @dc.dataclass
@@ -372,6 +375,8 @@ def build_diagram(scenario: SimulationScenario,
         "tau": LogVectorOutput(wbc.GetOutputPort("actuation"), builder, log),
         "solver_stats": LogVectorOutput(wbc.GetOutputPort("solver_stats"), builder, log),
         "contact": LogVectorOutput(sequencer.GetOutputPort("contact_flags"), builder, log),
+        # the plant's state at the video rate (collect_log keeps q) for `drake-dcm render`
+        "q_video": LogVectorOutput(state, builder, scenario.run.video_period),
     }
     diagram = builder.Build()
     diagram.set_name(scenario.name)
@@ -465,7 +470,13 @@ def run_scenario(scenario: SimulationScenario, out_dir: str | Path,
 
 
 def cmd_simulate(args) -> int:
-    """`drake-dcm simulate FILE.yaml --out DIR [--no-mpc] [--duration S] [--no-figures]`."""
+    """`drake-dcm simulate FILE.yaml --out DIR [--no-mpc] [--duration S] [--no-figures]
+    [--video FILE]`."""
+    video = getattr(args, "video", None)
+    if video:
+        from drake_dcm.render import check_video_path, render_run
+
+        check_video_path(video, "--video")
     scenario = load_simulation_scenario(args.file)
     if getattr(args, "no_mpc", False):
         scenario.mpc.enabled = False
@@ -475,6 +486,10 @@ def cmd_simulate(args) -> int:
         scenario.run.figures = False
     summary = run_scenario(scenario, args.out, progress=not getattr(args, "quiet", False))
     print(json.dumps(summary, indent=2))
+    if video:
+        report = render_run(args.out, video)
+        print(f"wrote {video} ({report['frames']} frames, {report['wall_s']:.1f} s)",
+              file=sys.stderr)
     return 1 if summary["fell"] else 0
 
 
@@ -488,4 +503,7 @@ def add_simulate_arguments(parser) -> None:
                         help="simulated seconds (default: the scenario's)")
     parser.add_argument("--no-figures", action="store_true", help="skip the PNG figures")
     parser.add_argument("--quiet", action="store_true", help="no progress bar")
+    parser.add_argument("--video", metavar="FILE", default=None,
+                        help="also render the run to FILE (.mp4 or .gif) with the defaults of "
+                             "`drake-dcm render`")
     parser.set_defaults(func=cmd_simulate)
