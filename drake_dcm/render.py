@@ -377,12 +377,26 @@ def _caption(frame: np.ndarray, text: str) -> np.ndarray:
     return np.asarray(image)
 
 
+def _label(t: float, push: np.ndarray) -> str:
+    force = float(np.linalg.norm(push))
+    return f"t = {t:5.2f} s" + (f"   push {force:.0f} N" if force > 0 else "")
+
+
 def _gif_palette(frames: list[np.ndarray]):
-    """One 128-colour palette (a pillow "P" image) for every frame, from a sample of them."""
+    """One 128-colour palette (a pillow "P" image) for every frame: 92 colours from a sample
+    of the frames, and shades of the marker colours, which cover too few pixels to get their
+    own."""
     from PIL import Image
 
-    return Image.fromarray(np.concatenate(frames, axis=0)).quantize(
-        colors=128, method=Image.Quantize.MEDIANCUT)
+    sample = Image.fromarray(np.concatenate(frames, axis=0)).quantize(
+        colors=92, method=Image.Quantize.MEDIANCUT)
+    shades = np.linspace(0.35, 1.35, 12)[:, None]
+    markers = [np.clip(255.0 * shades * c[:3], 0.0, 255.0)
+               for c in (PUSH_COLOR, NOMINAL_COLOR, FOOTHOLD_COLOR)]
+    colours = np.vstack([np.reshape(sample.getpalette()[:3 * 92], (-1, 3)), *markers])
+    palette = Image.new("P", (1, 1))
+    palette.putpalette(colours.astype(np.uint8).ravel().tolist())
+    return palette
 
 
 def _write_gif(frames, out: Path, fps: float, palette) -> None:
@@ -416,7 +430,7 @@ def render_run(run_dir: str | Path, out: str | Path,
     renderer = RunRenderer(load_run_log(run_dir), int(options.width), int(options.height))
     n = math.floor(renderer.t_end * options.fps / options.speed + 1e-9) + 1
     times = np.arange(n) * options.speed / options.fps
-    frames = (_caption(renderer.frame(t), f"t = {t:5.2f} s") for t in times)
+    frames = (_caption(renderer.frame(t), _label(t, renderer.push_at(t))) for t in times)
     out.parent.mkdir(parents=True, exist_ok=True)
     if out.suffix.lower() == ".gif":
         pushed = np.flatnonzero(np.linalg.norm(renderer.push_force, axis=1) > 0)
