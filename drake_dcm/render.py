@@ -217,12 +217,11 @@ class RunRenderer:
     # scene construction
 
     def _add_ground(self, plant, world) -> None:
-        """A checker of `TILE` squares around everything the run can reach, on a plain base."""
+        """A checker of `TILE` squares 4 m around the feet of the run, on a plain base."""
         feet = np.vstack([self.log["initial_feet"], self.log["planned_feet"],
                           self.log["touchdown_feet"]])[:, :2]
-        base = self.q[:, 4:6] if len(self.q) else feet
-        lo = np.floor((np.minimum(feet.min(0), base.min(0)) - 4.0) / TILE).astype(int)
-        hi = np.ceil((np.maximum(feet.max(0), base.max(0)) + 4.0) / TILE).astype(int)
+        lo = np.floor((feet.min(0) - 4.0) / TILE).astype(int)
+        hi = np.ceil((feet.max(0) + 4.0) / TILE).astype(int)
         size = (hi - lo) * TILE
         centre = 0.5 * (lo + hi) * TILE
         plant.RegisterVisualGeometry(world, _pose(centre[0], centre[1], -0.05),
@@ -312,10 +311,14 @@ class RunRenderer:
         q[self._quaternion] /= np.linalg.norm(q[self._quaternion])
         return q
 
-    def push_at(self, t: float) -> np.ndarray:
-        """The push force (N, world) acting at time t: the last logged sample at or before t."""
-        k = int(np.searchsorted(self.push_t, t + 1e-9, side="right")) - 1
-        return self.push_force[k] if k >= 0 else np.zeros(3)
+    def push_at(self, t: float, span: float = 0.0) -> np.ndarray:
+        """The push force (N, world) at time t or, when `span` > 0, the largest over [t, t +
+        span) (a frame's interval: a push shorter than a frame still shows), each logged
+        sample held until the next."""
+        first = max(int(np.searchsorted(self.push_t, t + 1e-9, side="right")) - 1, 0)
+        last = int(np.searchsorted(self.push_t, t + span - 1e-9, side="right")) - 1
+        window = self.push_force[first:max(first, last) + 1]
+        return window[np.argmax(np.linalg.norm(window, axis=1))]
 
     def camera_pose(self, t: float) -> RigidTransform:
         """Looks at the smoothed pelvis from `CAMERA_OFFSET` (Drake camera: +z forward, +y down)."""
@@ -338,13 +341,14 @@ class RunRenderer:
             self.scene_graph.RemoveRole(self.sg_context, source, gid, Role.kPerception)
         self.shown[gid] = visible
 
-    def frame(self, t: float) -> np.ndarray:
-        """The (height, width, 3) uint8 image of the scene at time t (s)."""
+    def frame(self, t: float, span: float = 0.0) -> np.ndarray:
+        """The (height, width, 3) uint8 image of the scene at time t (s); the push arrow shows
+        when the push acts within [t, t + span)."""
         self.plant.SetPositions(self.plant_context, self.instance, self.positions(t))
         for t_on, gid in self.footholds:
             self._show(gid, t >= t_on)
         if self.arrow is not None:
-            force = self.push_at(t)
+            force = self.push_at(t, span)
             pushed = bool(np.linalg.norm(force) > 0)
             for gid in self.plant.GetVisualGeometriesForBody(self.arrow):
                 self._show(gid, pushed)
@@ -430,7 +434,9 @@ def render_run(run_dir: str | Path, out: str | Path,
     renderer = RunRenderer(load_run_log(run_dir), int(options.width), int(options.height))
     n = math.floor(renderer.t_end * options.fps / options.speed + 1e-9) + 1
     times = np.arange(n) * options.speed / options.fps
-    frames = (_caption(renderer.frame(t), _label(t, renderer.push_at(t))) for t in times)
+    span = options.speed / options.fps
+    frames = (_caption(renderer.frame(t, span), _label(t, renderer.push_at(t, span)))
+              for t in times)
     out.parent.mkdir(parents=True, exist_ok=True)
     if out.suffix.lower() == ".gif":
         pushed = np.flatnonzero(np.linalg.norm(renderer.push_force, axis=1) > 0)

@@ -97,6 +97,9 @@ def test_frames_show_the_robot_and_the_push_only_while_it_acts(log):
         pushed = PUSH[0] <= t < PUSH[1]
         assert (orange.sum() > 20) == pushed, f"t = {t}: {orange.sum()} orange (arrow) pixels"
         assert red.sum() > 10, "the nominal footsteps' red outlines are drawn"
+        if t == 0.1:  # a frame 0.15 s long, from 0.1 s, overlaps the push: the arrow shows
+            r, g, b = np.moveaxis(renderer.frame(t, span=0.15).astype(int), 2, 0)
+            assert ((r > 100) & (g > 0.35 * r) & (g < 0.75 * r) & (b < 0.3 * r)).sum() > 20
         r, g, b = background[..., 0], background[..., 1], background[..., 2]
         blue = (b > 100) & (r < 0.6 * b) & (g < 0.75 * b)
         assert blue.sum() > 10, "the initial feet (under the robot's soles) are footholds"
