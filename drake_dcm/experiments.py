@@ -29,8 +29,7 @@ def _run_one(job: tuple[str, float, bool, str]) -> dict:
     scenario.run.figures = False
     s = run_scenario(scenario, out, progress=False)
     return {"force_N": magnitude, "mpc": mpc, "fell": s["fell"], "fall_reason": s["fall_reason"],
-            "steps_taken": s["steps_taken"], "max_outward_adjust_m": s["max_outward_adjust_m"],
-            "max_forward_adjust_m": s["max_forward_adjust_m"],
+            "steps_taken": s["steps_taken"], "adjustment_extremes": s["adjustment_extremes"],
             "mpc_solve_ms_max": (s["mpc_solve_ms"] or {}).get("max"),
             "real_time_factor": s["real_time_factor"], "out": out}
 
@@ -78,7 +77,7 @@ def format_sweep(report: dict) -> str:
     for f, pair in sorted(rows.items()):
         lines.append(f"{f:>8g} {'survived' if not pair[True]['fell'] else 'fell':>12} "
                      f"{'survived' if not pair[False]['fell'] else 'fell':>12} "
-                     f"{pair[True]['max_outward_adjust_m']:>10.3f}")
+                     f"{pair[True]['adjustment_extremes']['outward']:>10.3f}")
     lines.append(f"smallest push the fixed steps fail and the MPC survives: "
                  f"{report['smallest_failed_fixed_survived_mpc_N']} N")
     return "\n".join(lines)

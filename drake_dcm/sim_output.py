@@ -1,17 +1,36 @@
-"""What a simulation run writes: `log.npz`, CSVs, the summary dict and PNG figures.
+"""What a simulation run writes: `log.npz`, CSVs, `summary.json` (a `RunSummary`) and PNGs.
 
-Issue 4 section 6 and issue 5 section 3. Frames: world; step adjustments are
-given in the frame of the preceding stance foot with +y outward (away from it).
+Frames: world. The metrics themselves (step adjustments in the stance
+foot's frame, DCM errors, support and capture margins) are the plain numpy
+functions of `drake_dcm.run_metrics`.
 """
 
 from __future__ import annotations
 
+import dataclasses as dc
+import json
 import math
 from pathlib import Path
 
 import numpy as np
 
-from drake_dcm.footsteps import Footstep, FootstepPlan, rot2, side_sign
+from drake_dcm.footsteps import Footstep, FootstepPlan, rot2
+from drake_dcm.reference import DcmReference
+from drake_dcm.run_metrics import (
+    EDGE_TOLERANCE,
+    AdjustmentExtremes,
+    ErrorStats,
+    StepAdjustment,
+    adjustment_extremes,
+    capture_margins,
+    close_update_log,
+    distance_outside,
+    error_stats,
+    expected_updates,
+    margin_inside,
+    step_adjustment,
+    support_polygons,
+)
 from drake_dcm.systems.dcm_mpc import STATS, STATUS_CODES
 
 MPC_LOGS = ("steps_adjusted", "mpc_stats")  # logged once per MPC update, on their own clock
@@ -61,8 +80,8 @@ def collect_log(handles, result) -> dict[str, np.ndarray]:
         final = handles.mpc.GetOutputPort("mpc_stats").Eval(mpc_context)
         log["steps_adjusted"] = log["steps_adjusted"].reshape(-1, n, 3)
         log["steps_final"] = _poses(handles.mpc.GetOutputPort("adjusted_plan").Eval(mpc_context))
-        log["mpc_stats"] = np.vstack([log["mpc_stats"], final])
-        log["mpc_t"] = np.append(log["mpc_t"], result["t_end"])
+        log["mpc_t"], log["mpc_stats"] = close_update_log(log["mpc_t"], log["mpc_stats"],
+                                                          result["t_end"], final)
     # one row per MPC update: the logged samples where the update count moved on
     stats = log["mpc_stats"]
     fresh = np.flatnonzero(np.diff(stats[:, 0], prepend=0.0) > 0) if len(stats) else []
@@ -86,19 +105,6 @@ def write_log(handles, result, out: Path) -> dict[str, np.ndarray]:
     return log
 
 
-def step_adjustments(plan: FootstepPlan, final: np.ndarray) -> list[dict[str, float]]:
-    """Adjusted minus nominal step, per step: {dx, dy, dyaw} in the preceding stance foot's
-    frame (as executed), +dx forward and +dy outward, away from the stance foot."""
-    executed = plan.with_steps([s.moved(*row) for s, row in zip(plan.steps, final, strict=True)])
-    out = []
-    for i, step in enumerate(plan.steps):
-        stance = executed.stance_foot(i)
-        d = rot2(stance.yaw).T @ (final[i, :2] - np.array([step.x, step.y]))
-        out.append({"dx": float(d[0]), "dy": float(side_sign(step.side) * d[1]),
-                    "dyaw": float(final[i, 2] - step.yaw)})
-    return out
-
-
 def _final_yaw(log: dict[str, np.ndarray]) -> float | None:
     """Mean yaw (rad) of the last touchdown of each foot."""
     yaws = []
@@ -111,82 +117,242 @@ def _final_yaw(log: dict[str, np.ndarray]) -> float | None:
     return float(math.atan2(np.mean(np.sin(yaws)), np.mean(np.cos(yaws))))
 
 
-def reference_omega(handles, t: np.ndarray) -> np.ndarray:
-    """omega(t) (rad/s) of the run's reference at the times t: the nominal plan's, which the
-    MPC keeps (it moves steps in x, y and yaw, never their heights or timing)."""
+def nominal_dcm_reference(handles) -> DcmReference:
+    """The run's nominal, pre-push reference: the nominal plan's reverse-time DCM and its
+    omega(t), which the MPC keeps (it moves steps in x, y and yaw, never heights or timing)."""
     from drake_dcm.simulation import nominal_reference
 
-    omega = nominal_reference(handles.scenario, handles.plan, handles.duration).omega
-    return np.atleast_1d(omega.sample(t).omega)
+    return nominal_reference(handles.scenario, handles.plan, handles.duration)
 
 
-def summarize(handles, result, log: dict[str, np.ndarray]) -> dict:
-    """summary.json: outcome, touchdown and DCM errors (m), omega range, MPC record, timing."""
+@dc.dataclass(frozen=True)
+class RunSummary:
+    """What `summary.json` holds: one field per entry (world frame, SI units).
+
+    Outcome: `fell`, `fall_time` (s), `fall_reason`, `t_end` (s, when the run
+    stopped), `duration` (s, planned), `steps_planned`, `steps_taken`.
+    Touchdowns: `touchdown_errors_m` (m, touched-down sole vs the step's
+    target at touchdown, per taken step), `max_touchdown_error_m`,
+    `touchdown_errors_vs_nominal_m` (m, vs the nominal plan's step).
+    DCM (m, horizontal and vertical, `ErrorStats` of rms and max):
+    `dcm_error_vs_tracker_m` against the reference the tracker followed (the
+    MPC re-plans it from the measured DCM every update, so this one is small
+    for the MPC by construction); `dcm_error_vs_nominal_m` and
+    `dcm_error_vs_nominal_after_push_m` against the nominal plan's pre-push
+    reference, over the run and from the push's start on (None fields
+    without a push). The measures below mean the same for every controller
+    (`drake_dcm.run_metrics`; "after the push" = from its start to `t_end`):
+    `capture_margins_m` (m, per taken step, the DCM's distance inside the
+    double-support polygon at touchdown, negative outside) and
+    `capture_margin_after_push_min_m` (their minimum over steps touching down
+    after the push starts); `dcm_outside_support_max_m` and
+    `dcm_outside_support_after_push_max_m` (m, the DCM's largest distance
+    outside the support polygon of the feet in contact); `cop_margin_min_m`
+    and `cop_margin_after_push_min_m` (m, the CoP's smallest distance inside
+    that polygon's edge); `cop_at_edge_after_push_s` (s, time the CoP spent
+    within `EDGE_TOLERANCE` of the edge after the push).
+    `omega_range_rad_s` ([min, max] rad/s of the reference's omega),
+    `com_xy_drift_m` (m, largest horizontal CoM distance from its start),
+    `wbc_failures` (count).
+    MPC: `mpc_enabled`; `mpc_updates`, the updates that acted on the run
+    (those at t < t_end), and `mpc_expected_updates`, the count of 0.05 s
+    update times before t_end (equal when the MPC ran at every one);
+    `mpc_failures`; `mpc_status_counts` (status -> count); `mpc_solve_ms`
+    (ms: median, p99, max; None without updates).
+    Steps: `step_adjustments` (taken steps only, `StepAdjustment`: world dx,
+    dy (m), dyaw (rad, + counter-clockwise), and in the stance foot's frame
+    (the foot stepped from, at its nominal pose) forward (m) and outward (m,
+    + away from the stance foot, toward the swing side; negative inward));
+    `adjustment_extremes` (`AdjustmentExtremes`, over taken steps: largest
+    outward, inward, forward and backward adjustment, m, each >= 0, and the
+    largest |dyaw|, rad); `final_yaw_rad` (rad, mean yaw of each foot's last
+    touchdown). `push`: force_N (world), start_s, duration_s, body, step,
+    impulse_Ns. Timing: `real_time_factor` (simulated / wall s),
+    `wall_time_s`. Robot: `robot_model`, `robot_mass_kg`, `nq`, `nv`,
+    `control_period_s` (s).
+    """
+
+    scenario: str
+    fell: bool
+    fall_time: float | None
+    fall_reason: str | None
+    t_end: float
+    duration: float
+    steps_planned: int
+    steps_taken: int
+    touchdown_errors_m: list[float]
+    max_touchdown_error_m: float
+    touchdown_errors_vs_nominal_m: list[float]
+    dcm_error_vs_tracker_m: ErrorStats
+    dcm_error_vs_nominal_m: ErrorStats
+    dcm_error_vs_nominal_after_push_m: ErrorStats
+    capture_margins_m: list[float]
+    capture_margin_after_push_min_m: float | None
+    dcm_outside_support_max_m: float | None
+    dcm_outside_support_after_push_max_m: float | None
+    cop_margin_min_m: float | None
+    cop_margin_after_push_min_m: float | None
+    cop_at_edge_after_push_s: float | None
+    omega_range_rad_s: list[float] | None
+    com_xy_drift_m: float
+    wbc_failures: int
+    mpc_enabled: bool
+    mpc_updates: int
+    mpc_expected_updates: int
+    mpc_failures: int
+    mpc_status_counts: dict[str, int]
+    mpc_solve_ms: dict[str, float] | None
+    step_adjustments: list[StepAdjustment]
+    adjustment_extremes: AdjustmentExtremes
+    final_yaw_rad: float | None
+    push: dict | None
+    real_time_factor: float
+    wall_time_s: float
+    robot_model: str
+    robot_mass_kg: float
+    nq: int
+    nv: int
+    control_period_s: float
+
+    def to_dict(self) -> dict:
+        """Plain JSON-ready values: nested dataclasses as dicts, NaN and inf as None."""
+        return _finite(dc.asdict(self))
+
+    def to_json(self) -> str:
+        return json.dumps(self.to_dict(), indent=2, allow_nan=False) + "\n"
+
+
+def _finite(value):
+    """`value` with numpy scalars as Python ones and non-finite floats as None, recursively."""
+    if isinstance(value, dict):
+        return {k: _finite(v) for k, v in value.items()}
+    if isinstance(value, list | tuple):
+        return [_finite(v) for v in value]
+    if isinstance(value, np.generic):
+        value = value.item()
+    if isinstance(value, float) and not math.isfinite(value):
+        return None
+    return value
+
+
+def _nanmin(x: np.ndarray) -> float | None:
+    x = x[np.isfinite(x)]
+    return float(x.min()) if len(x) else None
+
+
+def _nanmax(x: np.ndarray) -> float | None:
+    x = x[np.isfinite(x)]
+    return float(x.max()) if len(x) else None
+
+
+def taken_step_adjustments(plan: FootstepPlan, log: dict[str, np.ndarray]) -> list[StepAdjustment]:
+    """The adjustment of each taken step: its target at touchdown vs the nominal step, in the
+    frame of its nominal stance foot (`drake_dcm.run_metrics.StepAdjustment`)."""
+    return [step_adjustment(int(i) + 1, plan.steps[i], plan.stance_foot(i), target[[0, 1, 3]])
+            for i, target in zip(log["touchdown_step"], log["touchdown_targets"], strict=True)]
+
+
+def summarize(handles, result, log: dict[str, np.ndarray]) -> RunSummary:
+    """The run's `RunSummary`: outcome, touchdowns, DCM errors and margins, MPC record, timing."""
     fall = result["fall"]
     t = log["t"]
-    omega = reference_omega(handles, t) if len(t) else np.zeros(0)
-    error = np.linalg.norm(log["dcm"] - log["dcm_ref"], axis=1) if len(t) else np.zeros(0)
+    plan = handles.plan
+    scenario = handles.scenario
+    robot = handles.robot
+    nominal = nominal_dcm_reference(handles)
+    omega = np.atleast_1d(nominal.omega.sample(t).omega) if len(t) else np.zeros(0)
+    dcm = log["dcm"]
+    vs_tracker = np.linalg.norm(dcm - log["dcm_ref"], axis=1)
+    vs_nominal = np.linalg.norm(dcm - nominal.sample_many(t).dcm, axis=1) if len(t) \
+        else np.zeros(0)
+    push = scenario.push
+    push_start = push.start(plan) if push is not None else math.inf
+    after = t >= push_start
     td_xy = log["touchdown_feet"][:, :2]
     td_err = np.linalg.norm(td_xy - log["touchdown_targets"][:, :2], axis=1)
-    vs_nominal = np.linalg.norm(td_xy - log["planned_feet"][log["touchdown_step"], :2], axis=1)
+    td_nominal = np.linalg.norm(td_xy - log["planned_feet"][log["touchdown_step"], :2], axis=1)
+    sides = log["planned_sides"][log["touchdown_step"]]
+    supports = support_polygons(t, log["contact"], log["initial_feet"], log["touchdown_time"],
+                                sides, log["touchdown_feet"], robot.corners)
+    outside = distance_outside(dcm, supports)
+    cop_margin = margin_inside(log["cop"], supports)
+    capture = capture_margins(t, dcm, log["initial_feet"], log["touchdown_time"], sides,
+                              log["touchdown_feet"], robot.corners)
+    adjustments = taken_step_adjustments(plan, log)
     com_xy = log["com"][:, :2]
-    robot = handles.robot
-    scenario = handles.scenario
-    adjustments = step_adjustments(handles.plan, log["steps_final"])
     solve_ms = log["mpc_solve_ms"][np.isfinite(log["mpc_solve_ms"])]
     stats = log["mpc_stats"]
-    period = scenario.mpc.update_period
-    push = scenario.push
-    return {
-        "scenario": scenario.name,
-        "fell": fall.time is not None,
-        "fall_time": fall.time,
-        "fall_reason": fall.reason,
-        "t_end": float(result["t_end"]),
-        "duration": float(handles.duration),
-        "steps_planned": handles.plan.num_steps,
-        "steps_taken": len(log["touchdown_step"]),
-        "touchdown_errors_m": [float(e) for e in td_err],
-        "max_touchdown_error_m": float(td_err.max()) if len(td_err) else 0.0,
-        "touchdown_errors_vs_nominal_m": [float(e) for e in vs_nominal],
-        "max_dcm_error_m": float(error.max()) if len(error) else 0.0,
-        "rms_dcm_error_m": float(np.sqrt(np.mean(error**2))) if len(error) else 0.0,
-        "omega_range_rad_s": [float(omega.min()), float(omega.max())] if len(omega) else None,
-        "com_xy_drift_m": float(np.linalg.norm(com_xy - com_xy[0], axis=1).max())
+    dt = scenario.run.log_period
+    return RunSummary(
+        scenario=scenario.name,
+        fell=fall.time is not None,
+        fall_time=fall.time,
+        fall_reason=fall.reason,
+        t_end=float(result["t_end"]),
+        duration=float(handles.duration),
+        steps_planned=plan.num_steps,
+        steps_taken=len(log["touchdown_step"]),
+        touchdown_errors_m=[float(e) for e in td_err],
+        max_touchdown_error_m=float(td_err.max()) if len(td_err) else 0.0,
+        touchdown_errors_vs_nominal_m=[float(e) for e in td_nominal],
+        dcm_error_vs_tracker_m=error_stats(vs_tracker),
+        dcm_error_vs_nominal_m=error_stats(vs_nominal),
+        dcm_error_vs_nominal_after_push_m=error_stats(vs_nominal, after),
+        capture_margins_m=[float(m) for m in capture],
+        capture_margin_after_push_min_m=_nanmin(capture[log["touchdown_time"] >= push_start]),
+        dcm_outside_support_max_m=_nanmax(outside),
+        dcm_outside_support_after_push_max_m=_nanmax(outside[after]),
+        cop_margin_min_m=_nanmin(cop_margin),
+        cop_margin_after_push_min_m=_nanmin(cop_margin[after]),
+        cop_at_edge_after_push_s=float(np.sum(cop_margin[after] < EDGE_TOLERANCE) * dt)
+        if push is not None else None,
+        omega_range_rad_s=[float(omega.min()), float(omega.max())] if len(omega) else None,
+        com_xy_drift_m=float(np.linalg.norm(com_xy - com_xy[0], axis=1).max())
         if len(com_xy) else 0.0,
-        "wbc_failures": int(log["wbc_failures"][-1]) if len(t) else 0,
-        "mpc_enabled": handles.mpc is not None,
-        "mpc_updates": int(stats[-1, 0]) if len(stats) else 0,
-        "mpc_expected_updates": math.ceil(result["t_end"] / period - 1e-9)
+        wbc_failures=int(log["wbc_failures"][-1]) if len(t) else 0,
+        mpc_enabled=handles.mpc is not None,
+        mpc_updates=int(stats[-1, 0]) if len(stats) else 0,
+        mpc_expected_updates=expected_updates(result["t_end"], scenario.mpc.update_period)
         if handles.mpc is not None else 0,
-        "mpc_failures": int(stats[-1, 1]) if len(stats) else 0,
-        "mpc_status_counts": {name: int(np.sum(log["mpc_status"] == code))
-                              for name, code in STATUS_CODES.items()
-                              if np.any(log["mpc_status"] == code)},
-        "mpc_solve_ms": {"median": float(np.median(solve_ms)),
-                         "p99": float(np.percentile(solve_ms, 99)),
-                         "max": float(np.max(solve_ms))} if len(solve_ms) else None,
-        "step_adjustments": adjustments,
-        "max_outward_adjust_m": max(a["dy"] for a in adjustments) if adjustments else 0.0,
-        "max_forward_adjust_m": max(a["dx"] for a in adjustments) if adjustments else 0.0,
-        "final_yaw_rad": _final_yaw(log),
-        "push": None if push is None else {
-            "force_N": list(push.force), "start_s": push.start(handles.plan),
+        mpc_failures=int(stats[-1, 1]) if len(stats) else 0,
+        mpc_status_counts={name: int(np.sum(log["mpc_status"] == code))
+                           for name, code in STATUS_CODES.items()
+                           if np.any(log["mpc_status"] == code)},
+        mpc_solve_ms={"median": float(np.median(solve_ms)),
+                      "p99": float(np.percentile(solve_ms, 99)),
+                      "max": float(np.max(solve_ms))} if len(solve_ms) else None,
+        step_adjustments=adjustments,
+        adjustment_extremes=adjustment_extremes(adjustments),
+        final_yaw_rad=_final_yaw(log),
+        push=None if push is None else {
+            "force_N": list(push.force), "start_s": push_start,
             "duration_s": push.duration, "body": push.body, "step": push.step,
             "impulse_Ns": push.impulse},
-        "real_time_factor": float(result["t_end"] / result["wall_time"]),
-        "wall_time_s": float(result["wall_time"]),
-        "robot_model": robot.config.model_path,
-        "robot_mass_kg": float(robot.mass),
-        "nq": robot.nq,
-        "nv": robot.nv,
-        "control_period_s": scenario.control.period,
-    }
+        real_time_factor=float(result["t_end"] / result["wall_time"]),
+        wall_time_s=float(result["wall_time"]),
+        robot_model=robot.config.model_path,
+        robot_mass_kg=float(robot.mass),
+        nq=robot.nq,
+        nv=robot.nv,
+        control_period_s=scenario.control.period,
+    )
+
+
+def push_label(push) -> str:
+    """Legend text of a push: its force (N, world) with the horizontal magnitude and heading
+    (deg, 0 = +x, 90 = +y) and its duration (s)."""
+    fx, fy, fz = push.force
+    text = f"push {math.hypot(fx, fy):.0f} N at {math.degrees(math.atan2(fy, fx)):.0f} deg"
+    if fz:
+        text += f", {fz:+.0f} N in z"
+    return f"{text}, {push.duration:g} s"
 
 
 def write_figures(handles, log: dict[str, np.ndarray], out: Path) -> list[Path]:
-    """dcm.png (Figs. 7-10 style: DCM estimated vs desired, VRP, CoP, the push interval),
-    footsteps.png (nominal vs adjusted vs touched-down feet) and com.png (CoM and omega)."""
+    """dcm.png (Figs. 7-10 style: DCM estimated vs desired and vs the nominal pre-push plan,
+    VRP, CoP, the push, and a panel of DCM errors), footsteps.png (initial stance, nominal vs
+    adjusted vs touched-down feet, DCM and CoM paths, the push) and com.png (CoM, the push,
+    and the reference's omega(t) unless it is constant)."""
     import matplotlib
 
     matplotlib.use("Agg")
@@ -196,37 +362,72 @@ def write_figures(handles, log: dict[str, np.ndarray], out: Path) -> list[Path]:
 
     t = log["t"]
     pushed = np.linalg.norm(log["push_force"], axis=1) > 0
+    push = handles.scenario.push
+    label = push_label(push) if push is not None else "push"
     name = handles.scenario.name
-    paths = []
-    fig, axes = plt.subplots(2, 1, figsize=(9, 6), sharex=True)
-    for k, ax in enumerate(axes):
-        ax.plot(t, log["dcm_ref"][:, k], "k--", label="DCM desired")
-        ax.plot(t, log["dcm"][:, k], "b", label="DCM estimated")
-        ax.plot(t, log["vrp_cmd"][:, k], "g", lw=0.8, alpha=0.7, label="VRP commanded")
-        ax.plot(t, log["cop"][:, k], "r", lw=0.6, alpha=0.6, label="CoP (WBC)")
+    nominal = nominal_dcm_reference(handles)
+    nominal_dcm = nominal.sample_many(t).dcm if len(t) else np.zeros((0, 3))
+
+    def mark_push(ax, with_label: bool) -> None:
         if pushed.any():
             ax.axvspan(t[pushed][0], t[pushed][-1], color="orange", alpha=0.3,
-                       label="push" if k == 0 else None)
+                       label=label if with_label else None)
+
+    paths = []
+    fig, axes = plt.subplots(3, 1, figsize=(9, 8), sharex=True,
+                             gridspec_kw={"height_ratios": [2, 2, 1.3]})
+    for k, ax in enumerate(axes[:2]):
+        ax.plot(t, nominal_dcm[:, k], color="0.55", ls=":", lw=1.2, label="DCM nominal (pre-push)")
+        ax.plot(t, log["dcm_ref"][:, k], color="m", lw=3.5, alpha=0.35,
+                label="DCM desired (tracker)")
+        ax.plot(t, log["dcm"][:, k], "b", lw=1.0, label="DCM estimated")
+        ax.plot(t, log["vrp_cmd"][:, k], "g", lw=0.8, alpha=0.7, label="VRP commanded")
+        ax.plot(t, log["cop"][:, k], "r", lw=0.6, alpha=0.6, label="CoP (WBC)")
+        mark_push(ax, k == 0)
         ax.set_ylabel(f"{'xy'[k]} (m)")
+    error = axes[2]
+    error.semilogy(t, 1e3 * np.linalg.norm(log["dcm"] - log["dcm_ref"], axis=1), "m", lw=0.8,
+                   label="|DCM - desired|")
+    error.semilogy(t, 1e3 * np.linalg.norm(log["dcm"] - nominal_dcm, axis=1), color="0.3",
+                   ls=":", lw=1.2, label="|DCM - nominal|")
+    error.set_ylim(bottom=0.1)
+    mark_push(error, False)
+    error.set_ylabel("DCM error (mm, log)")
+    error.legend(loc="upper left", fontsize=8)
+    for ax in axes:
         ax.grid(True, alpha=0.3)
-    axes[0].legend(loc="best", fontsize=8)
+    axes[0].legend(loc="best", fontsize=8, ncol=2)
     axes[-1].set_xlabel("t (s)")
-    fig.suptitle(f"{name}: DCM tracking" + (" with the MPC" if handles.mpc else ""))
+    fig.suptitle(f"{name}: DCM tracking" + (" with the MPC" if handles.mpc else
+                                            ", fixed footsteps"))
     paths.append(_save(fig, out / "dcm.png"))
 
-    fig, axes = plt.subplots(4, 1, figsize=(9, 9), sharex=True)
+    omega = np.atleast_1d(nominal.omega.sample(t).omega) if len(t) else np.zeros(0)
+    varies = len(omega) and np.ptp(omega) > 1e-6
+    fig, axes = plt.subplots(4 if varies else 3, 1, figsize=(9, 9 if varies else 7),
+                             sharex=True)
     for k, ax in enumerate(axes[:3]):
         ax.plot(t, log["com"][:, k], "b")
         ax.set_ylabel(f"CoM {'xyz'[k]} (m)")
-    axes[3].plot(t, reference_omega(handles, t), "k")
-    axes[3].set_ylabel("omega (rad/s)")
+        mark_push(ax, k == 0)
+    if pushed.any():
+        axes[0].legend(loc="best", fontsize=8)
+    if varies:
+        axes[3].plot(t, omega, "k")
+        axes[3].set_ylabel("omega (rad/s)")
+        axes[3].set_title(f"reference omega(t): {omega.min():.3f} to {omega.max():.3f} rad/s",
+                          fontsize=9)
+        title = f"{name}: centre of mass and the reference's omega(t)"
+    else:
+        constant = f"{omega[0]:.3f} rad/s" if len(omega) else "-"
+        title = f"{name}: centre of mass (reference omega constant, {constant})"
     for ax in axes:
         ax.grid(True, alpha=0.3)
     axes[-1].set_xlabel("t (s)")
-    fig.suptitle(f"{name}: centre of mass and the reference's omega(t)")
+    fig.suptitle(title)
     paths.append(_save(fig, out / "com.png"))
 
-    fig, ax = plt.subplots(figsize=(10, 5))
+    fig, ax = plt.subplots(figsize=(12, 4.5))
     length, width = _sole_size(handles.robot)
     plan = handles.plan
     size = {"length": length, "width": width}
@@ -235,7 +436,8 @@ def write_figures(handles, log: dict[str, np.ndarray], out: Path) -> list[Path]:
                 label="terrain boxes" if k == 0 else None)
         ax.annotate(f"{box.top:g} m", _footprint(box)[1], fontsize=7, color="0.4",
                     va="top", ha="right")
-    draw_footsteps(ax, [plan.initial_left, plan.initial_right], color="0.5", **size)
+    draw_footsteps(ax, [plan.initial_left, plan.initial_right], color="0.5",
+                   label="initial stance", **size)
     draw_footsteps(ax, plan.steps, color="r", linestyle="--", label="nominal", **size)
     final = [s.moved(*row) for s, row in zip(plan.steps, log["steps_final"], strict=True)]
     if handles.mpc is not None:
@@ -243,20 +445,21 @@ def write_figures(handles, log: dict[str, np.ndarray], out: Path) -> list[Path]:
     touched = [Footstep(plan.steps[i].side, *f) for i, f in
                zip(log["touchdown_step"], log["touchdown_feet"], strict=True)]
     draw_footsteps(ax, touched, color="b", linestyle=":", label="touched down", **size)
-    ax.plot(log["dcm"][:, 0], log["dcm"][:, 1], "b", lw=0.8, label="DCM")
-    ax.plot(log["dcm_ref"][:, 0], log["dcm_ref"][:, 1], "k:", lw=0.8, label="DCM desired")
+    ax.plot(log["dcm_ref"][:, 0], log["dcm_ref"][:, 1], color="m", lw=3.0, alpha=0.35,
+            label="DCM desired (tracker)")
+    ax.plot(log["dcm"][:, 0], log["dcm"][:, 1], "b", lw=0.8, label="DCM estimated")
     ax.plot(log["com"][:, 0], log["com"][:, 1], "g", lw=0.8, label="CoM")
     if pushed.any():
         k = np.flatnonzero(pushed)[0]
         f = log["push_force"][k, :2] / 1000.0  # 1 m per kN
         ax.annotate("", xy=log["com"][k, :2] + f, xytext=log["com"][k, :2],
                     arrowprops={"arrowstyle": "->", "color": "orange", "lw": 2})
-        ax.plot([], [], color="orange", lw=2, label="push (1 m per kN)")
+        ax.plot([], [], color="orange", lw=2, label=f"{label} (arrow 1 m per kN)")
     ax.set_aspect("equal")
     ax.set_xlabel("x (m)")
     ax.set_ylabel("y (m)")
     ax.grid(True, alpha=0.3)
-    ax.legend(loc="best", fontsize=8)
+    ax.legend(loc="upper left", bbox_to_anchor=(1.01, 1.0), fontsize=8)
     ax.set_title(f"{name}: footsteps")
     paths.append(_save(fig, out / "footsteps.png"))
     return paths

@@ -449,7 +449,8 @@ class ProgressBar:
 def run_scenario(scenario: SimulationScenario, out_dir: str | Path,
                  plan_source: PlanSourceFactory | None = None,
                  push_source: PushSourceFactory | None = None, progress: bool = True) -> dict:
-    """Build, simulate and write `log.npz`, `summary.json` and figures; returns the summary."""
+    """Build, simulate and write `log.npz`, `summary.json` and figures; returns the summary
+    as written to `summary.json` (`RunSummary.to_dict()`)."""
     from drake_dcm.sim_output import summarize, write_figures, write_log
 
     out = Path(out_dir)
@@ -458,10 +459,10 @@ def run_scenario(scenario: SimulationScenario, out_dir: str | Path,
     result = simulate(diagram, handles, progress)
     log = write_log(handles, result, out)
     summary = summarize(handles, result, log)
-    (out / "summary.json").write_text(json.dumps(summary, indent=2) + "\n")
+    (out / "summary.json").write_text(summary.to_json())
     if scenario.run.figures:
         write_figures(handles, log, out)
-    return summary
+    return summary.to_dict()
 
 
 def cmd_simulate(args) -> int:

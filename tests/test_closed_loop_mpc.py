@@ -56,8 +56,18 @@ def test_fig9_lateral_push_outward_step_then_back_to_nominal(fig9):
     assert summary["push"]["force_N"] == [0.0, 200.0, 0.0] and summary["push"]["step"] == 3
     # the push comes midway through step 3 (index 2): that step lands outward
     adjust = summary["step_adjustments"]
-    assert adjust[2]["dy"] > 0.05
-    assert summary["max_outward_adjust_m"] == pytest.approx(adjust[2]["dy"])
+    assert [a["step"] for a in adjust] == [1, 2, 3, 4, 5, 6]
+    assert adjust[2]["outward"] > 0.05 and adjust[2]["side"] == "left"
+    # a left step on a straight walk along +x: outward is +y in both frames
+    assert adjust[2]["dy"] == pytest.approx(adjust[2]["outward"])
+    assert summary["adjustment_extremes"]["outward"] == pytest.approx(adjust[2]["outward"])
+    # the MPC narrows the unpushed steps: the largest inward adjustment is a positive number
+    inward = max(-a["outward"] for a in adjust)
+    assert summary["adjustment_extremes"]["inward"] == pytest.approx(inward) and inward > 0
+    # a comparable capturability measure: after the push the DCM still lands inside the
+    # double support at every touchdown
+    assert summary["capture_margin_after_push_min_m"] > 0.0
+    assert summary["dcm_error_vs_nominal_after_push_m"]["max"] > 0.05
     # within two steps of the push the touchdowns are back within 2 cm of the nominal plan
     after = [e for i, e in zip(log["touchdown_step"], summary["touchdown_errors_vs_nominal_m"],
                                strict=True) if i >= 4]
@@ -86,14 +96,15 @@ def test_fig10_diagonal_push_outward_and_forward(tmp_path):
     summary, _ = run("fig10_diagonal_push", tmp_path)
     assert_walked_with_mpc(summary)
     adjust = summary["step_adjustments"][2]
-    assert adjust["dy"] > 0.03 and adjust["dx"] > 0.02
+    assert adjust["outward"] > 0.03 and adjust["forward"] > 0.02
 
 
 def test_forced_solver_failure_walks_on_the_nominal_plan(tmp_path):
     summary, log = run("fig7_fast_walk", tmp_path, mpc__force_failure=True)
     assert not summary["fell"] and summary["steps_taken"] == 6
     assert summary["mpc_failures"] == summary["mpc_updates"] > 100
-    assert all(a == {"dx": 0.0, "dy": 0.0, "dyaw": 0.0} for a in summary["step_adjustments"])
+    assert all(a[k] == 0.0 for a in summary["step_adjustments"]
+               for k in ("dx", "dy", "dyaw", "forward", "outward"))
     assert max(summary["touchdown_errors_vs_nominal_m"]) < 0.01
     assert np.all(log["mpc_status"] == 3)
 

@@ -296,7 +296,7 @@ def test_small_walk_with_the_mpc(tmp_path):
     assert not summary["fell"], summary["fall_reason"]
     assert summary["steps_taken"] == summary["steps_planned"] == 6
     assert max(summary["touchdown_errors_m"]) < 0.01
-    assert summary["rms_dcm_error_m"] < 0.03
+    assert summary["dcm_error_vs_tracker_m"]["rms"] < 0.03
     assert summary["wbc_failures"] == summary["mpc_failures"] == 0
     assert summary["mpc_updates"] == summary["mpc_expected_updates"]
     log = np.load(tmp_path / "log.npz")
@@ -310,7 +310,7 @@ def test_small_push_steps_outward_with_the_mpc(tmp_path):
     assert not summary["fell"], summary["fall_reason"]
     assert summary["steps_taken"] == 6 and summary["wbc_failures"] == 0
     assert summary["push"]["force_N"] == [0.0, 120.0, 0.0] and summary["push"]["body"] == "chest"
-    assert summary["step_adjustments"][2]["dy"] > 0.05  # the pushed step lands outward
+    assert summary["step_adjustments"][2]["outward"] > 0.05  # the pushed step lands outward
     assert max(summary["touchdown_errors_vs_nominal_m"][4:]) < 0.03
 
 
@@ -319,7 +319,7 @@ def test_small_walk_on_fixed_footsteps(tmp_path):
     summary = _run("small_walk", tmp_path, mpc=False)
     assert not summary["fell"] and summary["steps_taken"] == 6
     assert max(summary["touchdown_errors_vs_nominal_m"]) < 0.01
-    assert summary["rms_dcm_error_m"] < 0.03 and summary["wbc_failures"] == 0
+    assert summary["dcm_error_vs_tracker_m"]["rms"] < 0.03 and summary["wbc_failures"] == 0
 
 
 @pytest.mark.slow

@@ -59,7 +59,7 @@ def test_walk_fixed_fig9_gait(walk):
     assert summary["steps_taken"] == summary["steps_planned"] == 6
     assert len(summary["touchdown_errors_m"]) == 6
     assert max(summary["touchdown_errors_m"]) < 0.01
-    assert summary["rms_dcm_error_m"] < 0.03
+    assert summary["dcm_error_vs_tracker_m"]["rms"] < 0.03
     assert summary["wbc_failures"] == 0
 
 
@@ -77,8 +77,8 @@ def test_walk_fixed_outputs(walk):
     # The robot ends standing at the final feet, 1 m ahead.
     assert log["com"][-1, 0] == pytest.approx(1.0, abs=0.03)
     for key in ("scenario", "fell", "t_end", "steps_taken", "touchdown_errors_m",
-                "max_dcm_error_m", "rms_dcm_error_m", "real_time_factor", "robot_mass_kg",
-                "nq", "nv"):
+                "dcm_error_vs_tracker_m", "dcm_error_vs_nominal_m", "real_time_factor",
+                "robot_mass_kg", "nq", "nv"):
         assert key in summary
 
 

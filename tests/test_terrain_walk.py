@@ -60,7 +60,7 @@ def test_stairs_with_the_mpc(tmp_path):
     assert summary["mpc_enabled"] and summary["mpc_failures"] == 0
     assert summary["wbc_failures"] == 0
     assert summary["mpc_updates"] == summary["mpc_expected_updates"]
-    assert summary["rms_dcm_error_m"] < 0.01
+    assert summary["dcm_error_vs_tracker_m"]["rms"] < 0.01
     assert log["com"][:, 2].max() > 0.85 + 0.2 - 0.01  # the CoM climbed both stairs
     for png in ("dcm.png", "footsteps.png", "com.png"):
         assert (tmp_path / png).stat().st_size > 10_000
@@ -78,4 +78,4 @@ def test_stairs_without_the_mpc(tmp_path):
 def test_step_down(tmp_path, mpc):
     scenario, summary, log = run("step_down", tmp_path, mpc=mpc)
     assert_walked_on_the_treads(scenario, summary, log, max_touchdown_error=0.01)
-    assert summary["rms_dcm_error_m"] < 0.02
+    assert summary["dcm_error_vs_tracker_m"]["rms"] < 0.02
