@@ -81,7 +81,7 @@ def step_adjustment(step: int, nominal: Footstep, stance: Footstep,
     d_stance = rot2(stance.yaw).T @ d_world
     return StepAdjustment(step, nominal.side, float(d_world[0]), float(d_world[1]),
                           wrap_angle(float(target[2]) - nominal.yaw), float(d_stance[0]),
-                          float(side_sign(nominal.side) * d_stance[1]))
+                          float(side_sign(nominal.side) * d_stance[1]) + 0.0)  # no -0.0
 
 
 @dc.dataclass(frozen=True)

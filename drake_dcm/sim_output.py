@@ -127,91 +127,82 @@ def nominal_dcm_reference(handles) -> DcmReference:
 
 @dc.dataclass(frozen=True)
 class RunSummary:
-    """What `summary.json` holds: one field per entry (world frame, SI units).
+    """What `summary.json` holds, one field per entry (world frame, SI units).
 
-    Outcome: `fell`, `fall_time` (s), `fall_reason`, `t_end` (s, when the run
-    stopped), `duration` (s, planned), `steps_planned`, `steps_taken`.
-    Touchdowns: `touchdown_errors_m` (m, touched-down sole vs the step's
-    target at touchdown, per taken step), `max_touchdown_error_m`,
-    `touchdown_errors_vs_nominal_m` (m, vs the nominal plan's step).
-    DCM (m, horizontal and vertical, `ErrorStats` of rms and max):
-    `dcm_error_vs_tracker_m` against the reference the tracker followed (the
-    MPC re-plans it from the measured DCM every update, so this one is small
-    for the MPC by construction); `dcm_error_vs_nominal_m` and
-    `dcm_error_vs_nominal_after_push_m` against the nominal plan's pre-push
-    reference, over the run and from the push's start on (None fields
-    without a push). The measures below mean the same for every controller
-    (`drake_dcm.run_metrics`; "after the push" = from its start to `t_end`):
-    `capture_margins_m` (m, per taken step, the DCM's distance inside the
-    double-support polygon at touchdown, negative outside) and
-    `capture_margin_after_push_min_m` (their minimum over steps touching down
-    after the push starts); `dcm_outside_support_max_m` and
-    `dcm_outside_support_after_push_max_m` (m, the DCM's largest distance
-    outside the support polygon of the feet in contact); `cop_margin_min_m`
-    and `cop_margin_after_push_min_m` (m, the CoP's smallest distance inside
-    that polygon's edge); `cop_at_edge_after_push_s` (s, time the CoP spent
-    within `EDGE_TOLERANCE` of the edge after the push).
-    `omega_range_rad_s` ([min, max] rad/s of the reference's omega),
-    `com_xy_drift_m` (m, largest horizontal CoM distance from its start),
-    `wbc_failures` (count).
-    MPC: `mpc_enabled`; `mpc_updates`, the updates that acted on the run
-    (those at t < t_end), and `mpc_expected_updates`, the count of 0.05 s
-    update times before t_end (equal when the MPC ran at every one);
-    `mpc_failures`; `mpc_status_counts` (status -> count); `mpc_solve_ms`
-    (ms: median, p99, max; None without updates).
-    Steps: `step_adjustments` (taken steps only, `StepAdjustment`: world dx,
-    dy (m), dyaw (rad, + counter-clockwise), and in the stance foot's frame
-    (the foot stepped from, at its nominal pose) forward (m) and outward (m,
-    + away from the stance foot, toward the swing side; negative inward));
-    `adjustment_extremes` (`AdjustmentExtremes`, over taken steps: largest
-    outward, inward, forward and backward adjustment, m, each >= 0, and the
-    largest |dyaw|, rad); `final_yaw_rad` (rad, mean yaw of each foot's last
-    touchdown). `push`: force_N (world), start_s, duration_s, body, step,
-    impulse_Ns. Timing: `real_time_factor` (simulated / wall s),
-    `wall_time_s`. Robot: `robot_model`, `robot_mass_kg`, `nq`, `nv`,
-    `control_period_s` (s).
+    "Taken" steps are those that touched down before the run ended (a fall or
+    its end); "after the push" is from the push's start to the end of the run
+    (None, or None entries, without a push). The DCM errors are 3-D norms; the
+    measures from `capture_margins_m` on mean the same for every controller
+    (defined in `drake_dcm.run_metrics`).
     """
 
     scenario: str
+    #: whether the fall detector fired, when (s), and why ("" when it did not)
     fell: bool
     fall_time: float | None
     fall_reason: str | None
+    #: s: when the run stopped, and the planned duration
     t_end: float
     duration: float
     steps_planned: int
     steps_taken: int
+    #: m, per taken step: touched-down sole vs its target at touchdown, and the largest
     touchdown_errors_m: list[float]
     max_touchdown_error_m: float
+    #: m, per taken step: touched-down sole vs the nominal plan's step
     touchdown_errors_vs_nominal_m: list[float]
+    #: m: DCM vs the reference the tracker followed; the MPC re-plans that one from the
+    #: measured DCM at every update, so for the MPC it is small by construction
     dcm_error_vs_tracker_m: ErrorStats
+    #: m: DCM vs the nominal plan's pre-push reference, over the run and after the push
     dcm_error_vs_nominal_m: ErrorStats
     dcm_error_vs_nominal_after_push_m: ErrorStats
+    #: m, per taken step: the DCM's distance inside the double-support polygon at touchdown
+    #: (negative: outside), and the smallest of the steps touching down after the push
     capture_margins_m: list[float]
     capture_margin_after_push_min_m: float | None
+    #: m: the DCM's largest distance outside the support polygon of the feet in contact
     dcm_outside_support_max_m: float | None
     dcm_outside_support_after_push_max_m: float | None
+    #: m: the CoP's smallest distance inside the support polygon's edge (negative: outside)
     cop_margin_min_m: float | None
     cop_margin_after_push_min_m: float | None
+    #: s: time after the push with the CoP within `EDGE_TOLERANCE` of the support's edge
     cop_at_edge_after_push_s: float | None
+    #: rad/s: [min, max] of the reference's omega(t)
     omega_range_rad_s: list[float] | None
+    #: m: the CoM's largest horizontal distance from where it started
     com_xy_drift_m: float
     wbc_failures: int
     mpc_enabled: bool
+    #: MPC updates that acted on the run (at t < t_end), and the update times before t_end
+    #: (equal when the MPC ran at every one)
     mpc_updates: int
     mpc_expected_updates: int
     mpc_failures: int
+    #: status name -> number of updates
     mpc_status_counts: dict[str, int]
+    #: ms: median, p99 and max solve time; None without updates
     mpc_solve_ms: dict[str, float] | None
+    #: taken steps: target at touchdown minus nominal, in the world frame (dx, dy in m, dyaw
+    #: in rad, + counter-clockwise) and in the stance foot's frame (forward, outward in m;
+    #: outward is + away from the stance foot, toward the swing side, negative inward)
     step_adjustments: list[StepAdjustment]
+    #: over the taken steps: the largest outward, inward, forward and backward adjustment
+    #: (m, each >= 0) and the largest |dyaw| (rad)
     adjustment_extremes: AdjustmentExtremes
+    #: rad: mean yaw of each foot's last touchdown
     final_yaw_rad: float | None
+    #: force_N (N, world), start_s (s), duration_s (s), body, step, impulse_Ns (N s)
     push: dict | None
+    #: simulated s per wall-clock s, and the wall-clock time (s)
     real_time_factor: float
     wall_time_s: float
     robot_model: str
     robot_mass_kg: float
     nq: int
     nv: int
+    #: s
     control_period_s: float
 
     def to_dict(self) -> dict:
@@ -415,7 +406,8 @@ def write_figures(handles, log: dict[str, np.ndarray], out: Path) -> list[Path]:
     if varies:
         axes[3].plot(t, omega, "k")
         axes[3].set_ylabel("omega (rad/s)")
-        axes[3].set_title(f"reference omega(t): {omega.min():.3f} to {omega.max():.3f} rad/s",
+        axes[3].ticklabel_format(axis="y", useOffset=False)
+        axes[3].set_title(f"reference omega(t): {omega.min():.4f} to {omega.max():.4f} rad/s",
                           fontsize=9)
         title = f"{name}: centre of mass and the reference's omega(t)"
     else:
@@ -481,6 +473,6 @@ def _save(fig, path: Path) -> Path:
     import matplotlib.pyplot as plt
 
     fig.tight_layout()
-    fig.savefig(path, dpi=110)
+    fig.savefig(path, dpi=110, bbox_inches="tight")
     plt.close(fig)
     return path

@@ -209,3 +209,16 @@ def test_summary_json_is_the_run_summary(tmp_path):
     assert written["dcm_error_vs_nominal_m"]["max"] >= written["dcm_error_vs_nominal_m"]["rms"]
     assert written["steps_taken"] == 0 and written["step_adjustments"] == []
     assert written["cop_margin_min_m"] > 0.0  # double support: the CoP well inside
+
+
+def test_run_summary_json_has_null_never_nan():
+    empty = RunSummary(**{f.name: None for f in dc.fields(RunSummary)})
+    summary = dc.replace(empty, t_end=np.float64(2.5), wall_time_s=math.inf,
+                         dcm_error_vs_nominal_m=error_stats(np.array([math.nan, 1.0])),
+                         capture_margins_m=[0.1, math.nan], mpc_updates=np.int64(3))
+    text = summary.to_json()
+    assert "NaN" not in text and "Infinity" not in text
+    written = json.loads(text)
+    assert written["t_end"] == 2.5 and written["wall_time_s"] is None
+    assert written["dcm_error_vs_nominal_m"] == {"rms": None, "max": None}
+    assert written["capture_margins_m"] == [0.1, None] and written["mpc_updates"] == 3
