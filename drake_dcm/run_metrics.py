@@ -19,6 +19,12 @@ update (so it stays small by construction).
   adjustment puts the next support under it.
 - CoP margin: distance (m) of the CoP inside the support polygon's edge
   (negative outside); 0 means the ankles have no torque left.
+- Capture margin at touchdown: the DCM's distance inside the double-support
+  polygon a step lands in (negative outside). The DCM inside the support
+  means the robot can stop on these feet without another step (capture point
+  theory); the larger the margin, the larger a further push it could absorb.
+- DCM error against the nominal reference: how far the DCM is from the
+  pre-push plan's; an MPC that moves steps departs from it by design.
 """
 
 from __future__ import annotations

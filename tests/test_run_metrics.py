@@ -222,3 +222,20 @@ def test_run_summary_json_has_null_never_nan():
     assert written["t_end"] == 2.5 and written["wall_time_s"] is None
     assert written["dcm_error_vs_nominal_m"] == {"rms": None, "max": None}
     assert written["capture_margins_m"] == [0.1, None] and written["mpc_updates"] == 3
+
+
+@pytest.mark.slow
+def test_fall_on_an_update_time_counts_the_updates_before_it(tmp_path):
+    """fig9's push at 325 N (the MPC falls) ends on an update time, 6.85 s: the update that
+    ran with the fall is not counted."""
+    scenario = load_simulation_scenario(REPO_ROOT / "diagrams/fig9_lateral_push.yaml")
+    scenario.push.force = [0.0, 325.0, 0.0]
+    scenario.run.figures = False
+    summary = run_scenario(scenario, tmp_path, progress=False)
+    assert summary["fell"]
+    periods = summary["t_end"] / scenario.mpc.update_period
+    assert periods == pytest.approx(round(periods), abs=1e-9)
+    assert summary["mpc_updates"] == summary["mpc_expected_updates"] == round(periods)
+    # the steps after the fall are not counted; the largest adjustment here is inward
+    assert summary["steps_taken"] == len(summary["step_adjustments"]) < 6
+    assert summary["adjustment_extremes"]["inward"] > summary["adjustment_extremes"]["outward"]
