@@ -183,6 +183,36 @@ class FootstepPlan:
 
     # -- timing ---------------------------------------------------------------
 
+    def with_timing(self, other: FootstepPlan) -> FootstepPlan:
+        """A copy with these steps and the timing (durations) of `other`."""
+        if other.num_steps != self.num_steps:
+            raise ConfigError(f"with_timing: other plan has {other.num_steps} steps, this plan "
+                              f"has {self.num_steps}")
+        return dc.replace(self, step_durations=list(other.step_durations),
+                          double_support_durations=list(other.double_support_durations),
+                          initial_double_support_duration=other.initial_double_support_duration)
+
+    def retimed(self, step_index: int, single_support: float | None = None,
+                next_single_support: float | None = None) -> FootstepPlan:
+        """A copy in which step `step_index` swings for `single_support` seconds and step
+        `step_index + 1` (if any) for `next_single_support`; None keeps a duration.
+
+        The double supports keep their durations, so every later phase shifts by the
+        change: the phases stay contiguous.
+        """
+        if not 0 <= step_index < self.num_steps:
+            raise ConfigError(f"retimed: step_index = {step_index}: must be in "
+                              f"[0, {self.num_steps - 1}]")
+        durations = list(self.step_durations)
+        for j, ss in ((step_index, single_support), (step_index + 1, next_single_support)):
+            if ss is None or j >= self.num_steps:
+                continue
+            check_range(f"retimed: single support of step {j}", ss, 0.0, 1e3, lo_open=True,
+                        unit="s")
+            if abs(ss - self.single_support_duration(j)) > 1e-12:
+                durations[j] = float(ss) + self.double_support_durations[j]
+        return dc.replace(self, step_durations=durations)
+
     def single_support_duration(self, i: int) -> float:
         return self.step_durations[i] - self.double_support_durations[i]
 

@@ -118,6 +118,16 @@ class OmegaTrajectory:
         return OmegaTrajectory(t, np.full(2, float(omega)), np.zeros(2))
 
 
+def omega_key(plan) -> tuple:
+    """What omega(t) of a `FootstepPlan` depends on: the foot heights, and the timing unless
+    every foot stands at one height (flat ground: omega is constant whatever the timing)."""
+    heights = (plan.initial_left.z, plan.initial_right.z, *(s.z for s in plan.steps))
+    if max(heights) - min(heights) <= 1e-12:
+        return ("flat", heights[0])
+    return (heights, plan.initial_double_support_duration, tuple(plan.step_durations),
+            tuple(plan.double_support_durations))
+
+
 def plan_omega(height_plan, dt: float = 0.005) -> OmegaTrajectory:
     """Integrate omegadot = omega² - kappa(t) backwards in time (RK4, steps <= `dt` s).
 

@@ -262,8 +262,12 @@ def mpc_plan_source(builder: DiagramBuilder, scenario: SimulationScenario, plan:
     omega = builder.AddNamedSystem("omega_planner", OmegaPlanner(
         plan, scenario.reference.com_height, period=period, omega_dt=scenario.reference.omega_dt,
         cop_config=scenario.reference.cop))
-    mpc = builder.AddNamedSystem("dcm_mpc", DcmMpc(scenario.mpc, nominal, scenario.reference.cop))
-    builder.Connect(planner.get_output_port(), omega.GetInputPort("footstep_plan"))
+    timing = scenario.mpc.timing.enabled
+    mpc = builder.AddNamedSystem("dcm_mpc", DcmMpc(scenario.mpc, nominal, scenario.reference.cop,
+                                                   omega_of=omega.plan if timing else None))
+    # with timing adaptation omega follows the retimed plan (the MPC's outputs are its state)
+    omega_plan = mpc.GetOutputPort("adjusted_plan") if timing else planner.get_output_port()
+    builder.Connect(omega_plan, omega.GetInputPort("footstep_plan"))
     builder.Connect(planner.get_output_port(), mpc.GetInputPort("footstep_plan"))
     builder.Connect(omega.GetOutputPort("omega"), mpc.GetInputPort("omega"))
     builder.Connect(estimator.GetOutputPort("dcm"), mpc.GetInputPort("dcm"))

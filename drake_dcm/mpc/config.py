@@ -41,6 +41,34 @@ WEIGHT_PRESETS = {
 
 
 @dc.dataclass
+class MpcTimingConfig:
+    """Step timing adaptation: the MPC also chooses when the current swing lands.
+
+    Candidates for the current step's single support run on a `grid` (s) down
+    from the nominal duration to `min_single_support` (s); with `adapt_next`
+    the next step's single support is chosen from the same grid too. A
+    candidate whose touchdown is less than `min_remaining` (s) after the
+    update is infeasible. `weight` is the cost per s^2 of deviation from the
+    nominal single supports, added to the eq. 20 objective. Off (`enabled:
+    false`), the MPC is unchanged.
+    """
+
+    enabled: bool = False
+    min_single_support: float = 0.5
+    grid: float = 0.05
+    weight: float = 0.5
+    adapt_next: bool = False
+    min_remaining: float = 0.15
+
+    def validate(self, name: str = "mpc.timing") -> None:
+        check_range(f"{name}.min_single_support", self.min_single_support, 0.0, 10.0,
+                    lo_open=True, unit="s")
+        check_range(f"{name}.grid", self.grid, 0.0, 1.0, lo_open=True, unit="s")
+        check_range(f"{name}.weight", self.weight, 0.0, 1e9, unit="1/s^2")
+        check_range(f"{name}.min_remaining", self.min_remaining, 0.0, 10.0, unit="s")
+
+
+@dc.dataclass
 class MpcConfig:
     """The DCM-MPC problem and solver.
 
@@ -66,6 +94,7 @@ class MpcConfig:
     weights_preset: str = "simulation"
     weights: dict[str, float] = dc.field(default_factory=dict)
     reachability: ReachabilityConfig = dc.field(default_factory=ReachabilityConfig)
+    timing: MpcTimingConfig = dc.field(default_factory=MpcTimingConfig)
     solver: str = "exact"
     rel_gap: float = 1e-8
     time_limit: float = 1.0
@@ -91,6 +120,7 @@ class MpcConfig:
                                   f"{sorted(known)}")
         self.resolved_weights().validate(f"{name}.weights")
         self.reachability.validate(f"{name}.reachability")
+        self.timing.validate(f"{name}.timing")
         check_choice(f"{name}.solver", self.solver, ["exact", "scip", "gurobi"])
         check_range(f"{name}.rel_gap", self.rel_gap, 0.0, 0.1, lo_open=True)
         check_range(f"{name}.time_limit", self.time_limit, 0.0, 3600.0, lo_open=True, unit="s")

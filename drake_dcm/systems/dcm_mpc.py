@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import dataclasses as dc
 import logging
+from collections.abc import Callable
 
 import numpy as np
 from pydrake.common.value import Value
@@ -18,6 +19,7 @@ from drake_dcm.cop_reference import CopReferenceConfig
 from drake_dcm.footsteps import FootstepPlan
 from drake_dcm.mpc.config import MpcConfig
 from drake_dcm.mpc.dcm_mpc import DcmMpcSolver, MpcSolution
+from drake_dcm.mpc.timing import OmegaForTiming, search_timing
 from drake_dcm.omega import OmegaTrajectory
 from drake_dcm.reference import DcmReference, PlanReference
 
@@ -53,13 +55,21 @@ class DcmMpc(LeafSystem):
     (abstract 3-D `DcmReference` for the tracker), "steps" (3n: x, y, yaw of
     every step as currently adjusted) and "mpc_stats" (see `STATS`).
     The update runs every `config.update_period` seconds.
+
+    With `config.timing.enabled` the update also chooses the current swing's
+    touchdown time (`drake_dcm.mpc.timing`): "adjusted_plan" is then retimed,
+    and the reference comes from the chosen candidate with omega(t) planned by
+    `omega_of(plan)` (e.g. `OmegaPlanner.plan`; None: the "omega" input for
+    every timing, exact on flat ground only).
     """
 
     def __init__(self, config: MpcConfig, nominal: PlanReference,
-                 cop_config: CopReferenceConfig | None = None):
+                 cop_config: CopReferenceConfig | None = None,
+                 omega_of: Callable[[FootstepPlan], OmegaTrajectory] | None = None):
         super().__init__()
         self._solver = DcmMpcSolver(config, cop_config)
         self._config = self._solver.config
+        self._omega_of = None if omega_of is None else OmegaForTiming(omega_of)
         self._nominal = nominal
         n = nominal.plan.num_steps
         self._dcm = self.DeclareVectorInputPort("dcm", 3)
@@ -110,11 +120,18 @@ class DcmMpc(LeafSystem):
             dcm, dcm_dot = self._dcm.Eval(context), self._dcm_dot.Eval(context)
             x0 = np.array([[dcm[0], dcm_dot[0]], [dcm[1], dcm_dot[1]]])
             omega = self._omega.Eval(context)
-            sol = self._solver.solve(nominal, plan, t, x0, omega)
+            if self._config.timing.enabled:
+                found = search_timing(self._solver, nominal, plan, t, x0,
+                                      self._omega_of or (lambda _: omega))
+                sol, plan, omega = found.solution, found.plan, found.omega
+                solve_ms = found.search_ms
+            else:
+                sol = self._solver.solve(nominal, plan, t, x0, omega)
+                solve_ms = sol.solve_ms
             plan = _with_steps(plan, sol)
             reference = self._reference(sol, omega)
             status = sol.status
-            stats[[2, 4, 5, 6]] = sol.solve_ms, sol.objective, sol.gap, sol.nodes
+            stats[[2, 4, 5, 6]] = solve_ms, sol.objective, sol.gap, sol.nodes
         except Exception as err:  # never let a solver problem stop the simulation
             status = "error"
             stats[2] = np.nan

@@ -7,22 +7,16 @@ from pydrake.systems.framework import LeafSystem
 
 from drake_dcm.cop_reference import CopReferenceConfig, build_cop_reference
 from drake_dcm.footsteps import FootstepPlan
-from drake_dcm.omega import ComHeightPlan, OmegaTrajectory, plan_omega
+from drake_dcm.omega import ComHeightPlan, OmegaTrajectory, omega_key, plan_omega
 from drake_dcm.validation import check_positive
-
-
-def _height_key(plan: FootstepPlan) -> tuple:
-    """What omega depends on: the timing and the foot heights (not x, y or yaw)."""
-    return (plan.initial_double_support_duration, tuple(plan.step_durations),
-            tuple(plan.double_support_durations), plan.initial_left.z, plan.initial_right.z,
-            tuple(s.z for s in plan.steps))
 
 
 class OmegaPlanner(LeafSystem):
     """Input "footstep_plan" (abstract `FootstepPlan`); output "omega" (abstract `OmegaTrajectory`).
 
     Every `period` seconds (0.05 s in the paper's setup) it replans omega(t) by
-    reverse-time integration if the plan's timing or foot heights changed.
+    reverse-time integration if the plan's foot heights changed, or its timing
+    where omega depends on it (not on flat ground: `omega_key`).
     """
 
     def __init__(self, initial_plan: FootstepPlan, com_height: float, *, period: float = 0.05,
@@ -33,7 +27,7 @@ class OmegaPlanner(LeafSystem):
         self._omega_dt = omega_dt
         self._cop_config = cop_config or CopReferenceConfig()
         self._plan = self.DeclareAbstractInputPort("footstep_plan", Value[object](initial_plan))
-        initial = (_height_key(initial_plan), self.plan(initial_plan))
+        initial = (omega_key(initial_plan), self.plan(initial_plan))
         self._state = self.DeclareAbstractState(Value[object](initial))
         self.DeclareAbstractOutputPort(
             "omega", lambda: Value[object](initial[1]), self._calc_omega,
@@ -46,7 +40,7 @@ class OmegaPlanner(LeafSystem):
 
     def _update(self, context, state) -> None:
         plan = self._plan.Eval(context)
-        key = _height_key(plan)
+        key = omega_key(plan)
         if key != context.get_abstract_state(self._state).get_value()[0]:
             state.get_mutable_abstract_state(self._state).set_value((key, self.plan(plan)))
 

@@ -3,7 +3,8 @@
 The sequence follows the footstep plan's phases (`FootstepPlan.phases`):
 at the lift-off time of step i the swing foot leaves contact and follows a
 minimum-jerk swing from where it actually is to `plan.steps[i]`; the swing is
-replanned whenever that target moves (the MPC adjusts steps). Touchdown is
+replanned whenever that target moves (the MPC adjusts steps) or its touchdown
+time does (the MPC retimes the step). Touchdown is
 detected: after `min_swing_fraction` of the single support, a sole whose
 height is within `touchdown_height` of the target and that is not rising
 counts as landed, early or late. If nothing is detected `touchdown_timeout`
@@ -118,7 +119,10 @@ def _advance_swing(state: ContactState, plan: FootstepPlan, t: float, measure: S
                    config: ContactConfig) -> ContactState:
     i, swing = state.step_index, state.swing
     target = plan.steps[i]
-    if _moved(swing.target, target, config.target_tolerance):
+    t_touchdown = plan.touchdown_time(i)
+    if t < t_touchdown and abs(t_touchdown - swing.touchdown_request) > 1e-6:  # retimed step
+        swing = swing.retimed(t, target, t_touchdown, config.swing.max_acceleration)
+    elif _moved(swing.target, target, config.target_tolerance):
         swing = swing.retarget(t, target)
     side = target.side
     late_enough = t >= swing.t_start + config.min_swing_fraction * (swing.t_end - swing.t_start)

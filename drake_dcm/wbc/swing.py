@@ -21,6 +21,8 @@ ending at rest at the planned touchdown, starting no earlier than the x-y
 motion does), and replans z from the current desired state, so position,
 velocity and acceleration stay continuous. A late correction moves the foot
 sideways while it lowers: the MPC's adjustments are small by then.
+`SwingTrajectory.retimed` replans to another touchdown time (step timing
+adaptation) with a bounded sole acceleration.
 `SwingTrajectory.table` samples a trajectory on the control ticks, a tenth
 of a second at a time, for the WBC.
 """
@@ -45,18 +47,22 @@ _POWERS = np.arange(6.0)
 @dc.dataclass
 class SwingConfig:
     """Swing apex above the higher end (m), the clearance (m) above the higher end during the
-    x-y motion between ends of different heights, and the descent speed after the planned
-    touchdown (m/s)."""
+    x-y motion between ends of different heights, the descent speed after the planned
+    touchdown (m/s), and the largest sole acceleration (m/s^2) of a swing retimed to an
+    earlier touchdown (`SwingTrajectory.retimed`)."""
 
     lift_height: float = 0.08
     edge_clearance: float = 0.02
     touchdown_speed: float = 0.1
+    max_acceleration: float = 30.0  # m/s^2: bound of a retimed swing (it lands later if needed)
 
     def validate(self, name: str = "swing") -> None:
         check_range(f"{name}.lift_height", self.lift_height, 0.0, 0.5, lo_open=True, unit="m")
         check_range(f"{name}.edge_clearance", self.edge_clearance, 0.0, self.lift_height,
                     hi_open=True, unit="m")
         check_range(f"{name}.touchdown_speed", self.touchdown_speed, 0.0, 1.0, unit="m/s")
+        check_range(f"{name}.max_acceleration", self.max_acceleration, 0.0, 1e3, lo_open=True,
+                    unit="m/s^2")
 
 
 @dc.dataclass(frozen=True)
@@ -129,6 +135,7 @@ class SwingTrajectory:
     up: Quintic | None  # z, first half (None once replanned past the apex)
     down: Quintic  # z, second half
     touchdown_speed: float
+    planned_touchdown: float | None = None  # the plan's touchdown, if retimed later than t_end
     _tables: dict = dc.field(default_factory=dict, init=False, repr=False, compare=False)
 
     TABLE_SPAN: ClassVar[float] = 0.1  # s tabulated at a time by `table`
@@ -180,6 +187,47 @@ class SwingTrajectory:
             down = Quintic.fit(t, t_rest, now.p[2], now.v[2], now.a[2], target.z, 0.0, 0.0)
         return SwingTrajectory(self.t_start, self.t_end, target, self.planar, correction, up,
                                down, self.touchdown_speed)
+
+    @property
+    def touchdown_request(self) -> float:
+        """The touchdown time (s) the plan asked for (t_end unless the bound delayed it)."""
+        return self.t_end if self.planned_touchdown is None else self.planned_touchdown
+
+    def retimed(self, t: float, target: Footstep, t_end: float,
+                max_acceleration: float) -> SwingTrajectory:
+        """Replan from the desired state at t to `target`, landing at a new time `t_end`.
+
+        x, y, yaw: one quintic from the current desired state to rest at the target;
+        z: up to the apex at the new mid-swing (if still ahead by 0.05 s or more), then
+        down to rest at the target height. If the sole's acceleration would exceed
+        `max_acceleration` (m/s^2), the remaining time is stretched until it does not
+        (the foot lands later than asked). Position, velocity and acceleration stay
+        continuous. Edge clearance (terrain) is not re-planned.
+        """
+        now = self.sample(t)
+        goal = np.array([target.x, target.y, now.yaw + _wrap(target.yaw - now.yaw)])
+        start = (np.array([now.p[0], now.p[1], now.yaw]),
+                 np.array([now.v[0], now.v[1], now.yaw_rate]),
+                 np.array([now.a[0], now.a[1], now.yaw_acc]))
+        apex = None if self.up is None else float(self.up(self.up.t0 + self.up.T)[0][0])
+        rest = max(t_end - t, 1e-3)
+        for _ in range(40):
+            end = t + rest
+            planar = Quintic.fit(t, rest, *start, goal, np.zeros(3), np.zeros(3))
+            mid = 0.5 * (self.t_start + end)
+            if apex is not None and mid - t >= 0.05:
+                up = Quintic.fit(t, mid - t, now.p[2], now.v[2], now.a[2], apex, 0.0, 0.0)
+                down = Quintic.fit(mid, end - mid, apex, 0.0, 0.0, target.z, 0.0, 0.0)
+            else:
+                up = None
+                down = Quintic.fit(t, rest, now.p[2], now.v[2], now.a[2], target.z, 0.0, 0.0)
+            new = SwingTrajectory(self.t_start, end, target, planar, None, up, down,
+                                  self.touchdown_speed, None if end <= t_end + 1e-9 else t_end)
+            grid = t + rest * np.linspace(0.0, 1.0, 41)
+            if float(np.max(np.linalg.norm(new.sample_many(grid).a, axis=1))) <= max_acceleration:
+                break
+            rest *= 1.05
+        return new
 
     def sample(self, t: float) -> SwingSample:
         """Desired sole state at time t (after `t_end` it descends at the touchdown speed)."""

@@ -1,0 +1,233 @@
+"""Step timing adaptation: the MPC also chooses when the current swing lands.
+
+At an update in single support whose swing is not frozen, the candidates are
+the current step's single-support durations on a grid from the nominal
+duration down to `min_single_support` (and, with `adapt_next`, the next
+step's on the same grid); a candidate that would land less than
+`min_remaining` after the update is infeasible, except the duration already
+in effect. Each candidate retimes the plan (every later phase shifts),
+re-plans omega(t) for it, and is the MPC of section IV on that plan; its
+objective is the eq. 20 optimum plus the timing cost
+
+    weight * sum_j (T_ss,j - T_ss,j^nominal)^2      (s^2, over the adapted steps).
+
+The search is exact over the discrete set (best first with bounds): the
+unconstrained minimum of a candidate's condensed cost is a lower bound of its
+constrained optimum, so a candidate whose bound plus timing cost is not below
+the incumbent cannot win, and one whose timing cost alone is not below it
+needs no window at all. In double support and in the frozen end of a swing
+the timing stays as it is.
+"""
+
+from __future__ import annotations
+
+import dataclasses as dc
+import itertools
+import time
+from collections.abc import Callable
+
+import numpy as np
+
+from drake_dcm.footsteps import FootstepPlan
+from drake_dcm.mpc.condense import condense
+from drake_dcm.mpc.config import MpcTimingConfig
+from drake_dcm.mpc.dcm_mpc import DcmMpcSolver, MpcSolution
+from drake_dcm.omega import OmegaTrajectory, omega_key
+
+OmegaOf = Callable[[FootstepPlan], OmegaTrajectory]
+
+
+@dc.dataclass(frozen=True)
+class TimingCandidate:
+    """Single-support durations (s) of the current step and of the next (None: unchanged)."""
+
+    step_index: int
+    single_support: float
+    next_single_support: float | None
+    timing_cost: float
+
+    def apply(self, plan: FootstepPlan) -> FootstepPlan:
+        return plan.retimed(self.step_index, self.single_support, self.next_single_support)
+
+
+@dc.dataclass(frozen=True)
+class TimingResult:
+    """The chosen candidate (None when the timing was not adapted) and its MPC solution.
+
+    plan: the current plan retimed (steps not yet replaced by the solution's);
+    omega: omega(t) of that plan; objective: MPC objective plus timing cost.
+    candidates / bounded / solved: feasible candidates, windows built for a
+    bound, full mixed-integer solves. search_ms: the whole search.
+    """
+
+    solution: MpcSolution
+    plan: FootstepPlan
+    omega: OmegaTrajectory
+    candidate: TimingCandidate | None
+    objective: float
+    candidates: int
+    bounded: int
+    solved: int
+    search_ms: float
+
+
+class OmegaForTiming:
+    """omega(t) of retimed plans, from `plan_omega_of(plan)` (e.g. `OmegaPlanner.plan`), cached.
+
+    omega depends on the timing only through the CoM height plan: on flat
+    ground (every foot at one height) it is the same constant for every
+    timing, so one constant trajectory (the planned end value) serves every
+    candidate; otherwise each timing is
+    planned once and kept (up to `size` timings).
+    """
+
+    def __init__(self, plan_omega_of: OmegaOf, size: int = 256) -> None:
+        self._plan_omega_of = plan_omega_of
+        self._size = size
+        self._cache: dict[tuple, OmegaTrajectory] = {}
+
+    def __call__(self, plan: FootstepPlan) -> OmegaTrajectory:
+        key = omega_key(plan)
+        omega = self._cache.get(key)
+        if omega is None:
+            if len(self._cache) >= self._size:
+                self._cache.pop(next(iter(self._cache)))
+            omega = self._plan_omega_of(plan)
+            if key[0] == "flat":  # constant: two knots sample faster than the planner's grid
+                omega = OmegaTrajectory.constant(float(omega.omega[-1]), omega.t_end)
+            self._cache[key] = omega
+        return omega
+
+
+def _grid(nominal: float, config: MpcTimingConfig) -> list[float]:
+    """Single supports (s) from `nominal` down to `min_single_support` in steps of `grid`."""
+    k = int(np.floor((nominal - config.min_single_support) / config.grid + 1e-9))
+    return [nominal - j * config.grid for j in range(max(k, 0) + 1)]
+
+
+def timing_candidates(nominal: FootstepPlan, current: FootstepPlan, t0: float,
+                      config: MpcTimingConfig, freeze_time: float) -> list[TimingCandidate]:
+    """The feasible candidates at time t0 (s), cheapest timing first; empty when the timing
+    is not adapted (double support, frozen swing, no steps).
+
+    `nominal` gives the nominal durations, `current` the timing in effect.
+    """
+    if not current.steps:
+        return []
+    phase = current.phase_at(t0)
+    if phase.kind != "single" or t0 >= phase.t_end - freeze_time - 1e-9:
+        return []
+    i = phase.step_index
+    earliest = t0 + max(config.min_remaining, freeze_time) - 1e-9
+    in_effect = current.single_support_duration(i)
+    lift = current.liftoff_time(i)
+    nominal_i = nominal.single_support_duration(i)
+    firsts = [s for s in _grid(nominal_i, config)
+              if lift + s >= earliest or abs(s - in_effect) < 1e-9]
+    if not any(abs(s - in_effect) < 1e-9 for s in firsts):
+        firsts.append(in_effect)  # the timing in effect is always a candidate
+    nexts: list[float | None] = [None]
+    nominal_next = None
+    if config.adapt_next and i + 1 < current.num_steps:
+        nominal_next = nominal.single_support_duration(i + 1)
+        nexts = list(_grid(nominal_next, config))
+    out = []
+    for s, s2 in itertools.product(firsts, nexts):
+        cost = (s - nominal_i) ** 2 + (0.0 if s2 is None else (s2 - nominal_next) ** 2)
+        out.append(TimingCandidate(i, float(s), s2, config.weight * cost))
+    out.sort(key=lambda c: (c.timing_cost, -c.single_support))
+    return out
+
+
+def unconstrained_minimum(H: np.ndarray, g: np.ndarray, c: float) -> float:
+    """min over v of 1/2 v'Hv + g'v + c for a positive semidefinite H (the bound)."""
+    if not len(g):
+        return float(c)
+    v = np.linalg.lstsq(H, -g, rcond=None)[0]
+    return float(0.5 * v @ H @ v + g @ v + c)
+
+
+def search_timing(solver: DcmMpcSolver, nominal: FootstepPlan, current: FootstepPlan,
+                  t0: float, x0: np.ndarray, omega_of: OmegaOf, *,
+                  exhaustive: bool = False, **solve_kwargs) -> TimingResult:
+    """The MPC at t0 with the timing chosen too: the global optimum over the candidates.
+
+    Arguments as `DcmMpcSolver.solve`; `current` carries the timing in effect,
+    `nominal` the planner's. `omega_of(plan)` plans omega(t) for a retimed plan
+    (use an `OmegaForTiming`). `exhaustive` solves every candidate (no
+    pruning), the brute-force reference of the tests. `solve_kwargs` go to
+    `DcmMpcSolver.solve_window`. Candidates that fail to solve are skipped; if
+    none is optimal the timing in effect is kept with its (failed) solution.
+    """
+    t_start = time.perf_counter()
+    config = solver.config.timing
+    candidates = timing_candidates(nominal, current, t0, config, solver.config.freeze_time)
+
+    def window_of(plan: FootstepPlan):
+        omega = omega_of(plan)
+        tw = time.perf_counter()
+        window = solver.window(nominal.with_timing(plan), plan, t0, x0, omega)
+        return window, omega, 1e3 * (time.perf_counter() - tw)
+
+    if not candidates:
+        window, omega, w_ms = window_of(current)
+        sol = solver.solve_window(window, window_ms=w_ms, **solve_kwargs)
+        return TimingResult(sol, current, omega, None, sol.objective, 0, 0, 1,
+                            1e3 * (time.perf_counter() - t_start))
+
+    in_effect = current.single_support_duration(candidates[0].step_index)
+    next_in_effect = (current.single_support_duration(candidates[0].step_index + 1)
+                      if candidates[0].step_index + 1 < current.num_steps else None)
+
+    def is_in_effect(c: TimingCandidate) -> bool:
+        return abs(c.single_support - in_effect) < 1e-9 and (
+            c.next_single_support is None or abs(c.next_single_support - next_in_effect) < 1e-9)
+
+    # the timing in effect first: it gives the incumbent (and wins ties)
+    order = sorted(candidates, key=lambda c: not is_in_effect(c))
+    best: tuple[float, TimingCandidate, MpcSolution, FootstepPlan, OmegaTrajectory] | None = None
+    fallback = None
+    solved = bounded = 0
+
+    def solve(c: TimingCandidate, plan, window, omega, w_ms) -> None:
+        nonlocal best, fallback, solved
+        sol = solver.solve_window(window, window_ms=w_ms, **solve_kwargs)
+        solved += 1
+        if not sol.ok:
+            if fallback is None and is_in_effect(c):
+                fallback = (sol, plan, omega)
+            return
+        total = sol.objective + c.timing_cost
+        if best is None or total < best[0]:
+            best = (total, c, sol, plan, omega)
+
+    first = order[0]
+    plan0 = first.apply(current)
+    solve(first, plan0, *window_of(plan0))
+    pending = []
+    for c in order[1:]:
+        if not exhaustive and best is not None and c.timing_cost >= best[0]:
+            continue  # its bound is at least its timing cost
+        plan = c.apply(current)
+        window, omega, w_ms = window_of(plan)
+        bounded += 1
+        cost = condense(window, solver.weights)
+        bound = unconstrained_minimum(cost.H, cost.g, cost.c) + c.timing_cost
+        pending.append((bound, c, plan, window, omega, w_ms))
+    pending.sort(key=lambda p: (p[0], p[1].timing_cost))
+    for bound, c, plan, window, omega, w_ms in pending:
+        if not exhaustive and best is not None and bound >= best[0]:
+            break  # sorted: no later candidate can win either
+        solve(c, plan, window, omega, w_ms)
+
+    ms = 1e3 * (time.perf_counter() - t_start)
+    if best is None:
+        if fallback is None:
+            window, omega, w_ms = window_of(current)
+            fallback = (solver.solve_window(window, window_ms=w_ms, **solve_kwargs), current,
+                        omega)
+        sol, plan, omega = fallback
+        return TimingResult(sol, plan, omega, None, sol.objective, len(candidates), bounded,
+                            solved, ms)
+    total, c, sol, plan, omega = best
+    return TimingResult(sol, plan, omega, c, total, len(candidates), bounded, solved, ms)
