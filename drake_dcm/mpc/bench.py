@@ -18,9 +18,10 @@ import numpy as np
 
 from drake_dcm.footsteps import WalkConfig, generate_walk
 from drake_dcm.mpc.condense import condense
-from drake_dcm.mpc.config import MpcConfig
+from drake_dcm.mpc.config import MpcConfig, MpcTimingConfig
 from drake_dcm.mpc.dcm_mpc import DcmMpcSolver
 from drake_dcm.mpc.program import build_program, step_constraints
+from drake_dcm.mpc.timing import OmegaForTiming, search_timing
 from drake_dcm.reference import DcmReference, plan_reference
 
 ROBOT_MASS = 77.5  # kg, for converting a push into a DCM jump
@@ -50,6 +51,25 @@ def _constrained(ours: list[float], nodes: list[int]) -> dict:
     return {"count": len(times), **(_stats(times) if times else {})}
 
 
+def _timing_entry(m: int, plan, ref, instances) -> dict:
+    """The same instances with step timing adaptation (mpc.timing defaults, enabled): the
+    whole candidate search, and the search without its window building."""
+    solver = DcmMpcSolver(MpcConfig(num_steps=m, timing=MpcTimingConfig(enabled=True)))
+    omega_of = OmegaForTiming(lambda _: ref.omega)  # flat ground: omega is one constant
+    total, no_windows, solved, bounded, retimed = [], [], [], [], 0
+    for t0, x0 in instances:
+        r = search_timing(solver, plan, plan, t0, x0, omega_of)
+        total.append(r.search_ms)
+        no_windows.append(r.search_ms - r.window_ms)
+        solved.append(r.solved)
+        bounded.append(r.bounded)
+        retimed += r.candidate is not None and r.candidate.timing_cost > 0.0
+    return {**_stats(total), "without_windows": _stats(no_windows),
+            "solved_median": float(np.median(solved)), "solved_max": int(np.max(solved)),
+            "bounded_median": float(np.median(bounded)), "bounded_max": int(np.max(bounded)),
+            "retimed_fraction": retimed / len(instances)}
+
+
 def run_mpc_bench(out_dir: Path, *, horizons=(1, 2, 3, 4, 6), solves: int = 200,
                   quick: bool = False, seed: int = 0, use_gurobi: bool = True) -> dict:
     """Run the benchmark, write `out_dir/bench.json`, and return its content."""
@@ -69,9 +89,11 @@ def run_mpc_bench(out_dir: Path, *, horizons=(1, 2, 3, 4, 6), solves: int = 200,
         # warm-up: builds the node program for this m
         solver.solve(plan, plan, 1.0, pushed_dcm_state(ref.dcm, 1.0, np.zeros(2)), ref.omega)
         ours, windows, nodes, gaps, scip_ms, gurobi_ms, statuses = [], [], [], [], [], [], {}
+        instances = []
         gurobi_status: dict[str, int] = {}
         for t0, f, a in zip(times, forces, angles, strict=True):
             x0 = pushed_dcm_state(ref.dcm, float(t0), f * np.array([np.cos(a), np.sin(a)]))
+            instances.append((float(t0), x0))
             sol = solver.solve(plan, plan, float(t0), x0, ref.omega)
             statuses[sol.status] = statuses.get(sol.status, 0) + 1
             ours.append(sol.solve_ms)
@@ -101,6 +123,7 @@ def run_mpc_bench(out_dir: Path, *, horizons=(1, 2, 3, 4, 6), solves: int = 200,
                  "status": statuses,
                  "scip_median_ms": float(np.median(scip_ms)),
                  "speedup_vs_scip": float(np.median(scip_ms) / np.median(ours))}
+        entry["timing"] = _timing_entry(m, plan, ref, instances)
         if use_gurobi:
             entry["gurobi_status"] = gurobi_status
             entry["gurobi_median_ms"] = float(np.median(gurobi_ms)) if gurobi_ms else None
@@ -112,6 +135,7 @@ def run_mpc_bench(out_dir: Path, *, horizons=(1, 2, 3, 4, 6), solves: int = 200,
         "pushes": "0-350 N for 0.1 s, uniform direction",
         "dt": 0.05,
         "solve_ms": "condensation + mixed-integer solve (window building reported apart)",
+        "timing": "mpc.timing defaults enabled: the whole candidate search, and without windows",
         "reference": "SCIP (and Gurobi) on the same condensed program, same instances",
         "machine": {"python": platform.python_version(), "processor": platform.machine()},
         "timestamp": time.strftime("%Y-%m-%dT%H:%M:%S"),
@@ -136,6 +160,16 @@ def format_table(report: dict) -> str:
             f"{e['scip_median_ms']:>9.1f} {grb:>10} "
             f"{e['nodes_median']:>4.0f}/{e['nodes_max']:<4d}")
     lines.append("times in ms; nodes = median/max relaxations solved")
+    lines.append("with step timing adaptation (same instances; whole search | without windows):")
+    for e in report["per_m"].values():
+        tm = e.get("timing")
+        if tm:
+            w = tm["without_windows"]
+            lines.append(f"  m={e['m']}: median {tm['median_ms']:.2f} p99 {tm['p99_ms']:.2f} max "
+                         f"{tm['max_ms']:.2f} | median {w['median_ms']:.2f} p99 {w['p99_ms']:.2f}"
+                         f" max {w['max_ms']:.2f}; solves {tm['solved_median']:.0f}/"
+                         f"{tm['solved_max']}, bounds {tm['bounded_median']:.0f}/"
+                         f"{tm['bounded_max']}, retimed {tm['retimed_fraction']:.0%}")
     lines.append("instances that needed branch and bound (the rest: unconstrained optimum):")
     for e in report["per_m"].values():
         b = e["branch_and_bound"]

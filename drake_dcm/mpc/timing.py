@@ -57,7 +57,8 @@ class TimingResult:
     plan: the current plan retimed (steps not yet replaced by the solution's);
     omega: omega(t) of that plan; objective: MPC objective plus timing cost.
     candidates / bounded / solved: feasible candidates, windows built for a
-    bound, full mixed-integer solves. search_ms: the whole search.
+    bound, full mixed-integer solves. search_ms: the whole search; window_ms:
+    the part of it spent building windows (and their omega).
     """
 
     solution: MpcSolution
@@ -69,6 +70,7 @@ class TimingResult:
     bounded: int
     solved: int
     search_ms: float
+    window_ms: float
 
 
 class OmegaForTiming:
@@ -163,17 +165,22 @@ def search_timing(solver: DcmMpcSolver, nominal: FootstepPlan, current: Footstep
     config = solver.config.timing
     candidates = timing_candidates(nominal, current, t0, config, solver.config.freeze_time)
 
+    window_ms = 0.0
+
     def window_of(plan: FootstepPlan):
-        omega = omega_of(plan)
+        nonlocal window_ms
         tw = time.perf_counter()
+        omega = omega_of(plan)
         window = solver.window(nominal.with_timing(plan), plan, t0, x0, omega)
-        return window, omega, 1e3 * (time.perf_counter() - tw)
+        ms = 1e3 * (time.perf_counter() - tw)
+        window_ms += ms
+        return window, omega, ms
 
     if not candidates:
         window, omega, w_ms = window_of(current)
         sol = solver.solve_window(window, window_ms=w_ms, **solve_kwargs)
         return TimingResult(sol, current, omega, None, sol.objective, 0, 0, 1,
-                            1e3 * (time.perf_counter() - t_start))
+                            1e3 * (time.perf_counter() - t_start), window_ms)
 
     in_effect = current.single_support_duration(candidates[0].step_index)
     next_in_effect = (current.single_support_duration(candidates[0].step_index + 1)
@@ -228,6 +235,7 @@ def search_timing(solver: DcmMpcSolver, nominal: FootstepPlan, current: Footstep
                         omega)
         sol, plan, omega = fallback
         return TimingResult(sol, plan, omega, None, sol.objective, len(candidates), bounded,
-                            solved, ms)
+                            solved, ms, window_ms)
     total, c, sol, plan, omega = best
-    return TimingResult(sol, plan, omega, c, total, len(candidates), bounded, solved, ms)
+    return TimingResult(sol, plan, omega, c, total, len(candidates), bounded, solved, ms,
+                        window_ms)
