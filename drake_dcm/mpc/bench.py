@@ -4,7 +4,8 @@ Instances: DCM states along a Fig. 9-style plan (1.5 s steps, 0.45 s double
 support, 0.2 m steps), each hit by an impulsive push of random size (0-350 N
 for 0.1 s) and direction. For each m, our exact solver and the reference
 solvers (SCIP; Gurobi where its licence allows) solve the same condensed
-programs in the same run.
+programs in the same run. The timing form (`mpc.timing` enabled, its
+defaults) runs the candidate search of `mpc.timing` on the same instances.
 """
 
 from __future__ import annotations

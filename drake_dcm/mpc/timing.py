@@ -104,7 +104,7 @@ class OmegaForTiming:
 def _grid(nominal: float, config: MpcTimingConfig) -> list[float]:
     """Single supports (s) from `nominal` down to `min_single_support` in steps of `grid`."""
     k = int(np.floor((nominal - config.min_single_support) / config.grid + 1e-9))
-    return [nominal - j * config.grid for j in range(max(k, 0) + 1)]
+    return [round(nominal - j * config.grid, 12) for j in range(max(k, 0) + 1)]
 
 
 def timing_candidates(nominal: FootstepPlan, current: FootstepPlan, t0: float,
