@@ -85,10 +85,45 @@ def cmd_push_sweep(args: argparse.Namespace) -> int:
     """Push magnitudes with and without the MPC: which survive."""
     from drake_dcm.experiments import format_sweep, push_sweep
 
-    report = push_sweep(args.file, args.forces, Path(args.out), jobs=args.jobs)
+    try:
+        report = push_sweep(args.file, args.forces, Path(args.out), args.scheduler, args.workers,
+                            progress=not args.quiet)
+    except KeyboardInterrupt:
+        print(f"interrupted: finished runs are kept in {Path(args.out) / 'runs'}",
+              file=sys.stderr)
+        return 130
     print(format_sweep(report))
     print(f"wrote {Path(args.out) / 'sweep.json'}")
     return 0
+
+
+def cmd_envelope(args: argparse.Namespace) -> int:
+    """Largest push survived per direction, phase and controller, by bisection."""
+    from drake_dcm.envelope import EnvelopeOptions, format_envelope, run_envelope
+
+    opts = EnvelopeOptions(directions=args.directions, phases=args.phases,
+                           controllers=args.controllers, resolution=args.resolution,
+                           max_force=args.max_force, duration=args.duration)
+    out = Path(args.out)
+    try:
+        report = run_envelope(args.file, out, opts, args.scheduler, args.workers,
+                              progress=not args.quiet)
+    except KeyboardInterrupt:
+        print(f"interrupted: wrote the finished cases to {out / 'envelope.json'}; finished runs "
+              f"are kept in {out / 'runs'} and a rerun reuses them", file=sys.stderr)
+        return 130
+    print(format_envelope(report))
+    print(f"wrote {out / 'envelope.json'}, {out / 'envelope.csv'}, {out / 'envelope.png'}")
+    return 0
+
+
+def add_engine_arguments(p: argparse.ArgumentParser) -> None:
+    """Where the runs go: a local Dask cluster or an existing scheduler."""
+    p.add_argument("--scheduler", default=None, metavar="tcp://HOST:PORT",
+                   help="run on an existing Dask cluster (default: a local cluster)")
+    p.add_argument("--workers", "--jobs", dest="workers", type=int, default=None,
+                   help="worker processes of the local cluster (default: one per core)")
+    p.add_argument("--quiet", action="store_true", help="no progress bar")
 
 
 def cmd_diagram(args: argparse.Namespace) -> int:
@@ -152,9 +187,30 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("file", help="scenario YAML file with a push")
     p.add_argument("--forces", type=float, nargs="+", required=True,
                    help="push magnitudes (N), same direction as the scenario's")
-    p.add_argument("--out", required=True, help="output directory (sweep.json, one run each)")
-    p.add_argument("--jobs", type=int, default=2, help="parallel simulations (default 2)")
+    p.add_argument("--out", required=True, help="output directory (sweep.json, runs/)")
+    add_engine_arguments(p)
     p.set_defaults(func=cmd_push_sweep)
+
+    p = sub.add_parser("envelope", help="largest push survived per direction, phase and "
+                       "controller: envelope.json, .csv, .png")
+    p.add_argument("file", help="scenario YAML file with a push")
+    p.add_argument("--out", required=True, help="output directory (envelope.*, runs/)")
+    p.add_argument("--directions", type=int, default=8,
+                   help="evenly spaced horizontal directions, 0 deg = +x (default 8)")
+    p.add_argument("--phases", nargs="+", default=None, metavar="PHASE",
+                   help="fractions in [0, 1] of the pushed step's single support, or 'ds' (the "
+                   "middle of the double support after it); default: the scenario's phase")
+    p.add_argument("--controllers", nargs="+", default=["mpc", "replan", "fixed"],
+                   metavar="CONTROLLER", help="mpc, replan (MPC with num_steps 0), fixed "
+                   "(--no-mpc); default all three")
+    p.add_argument("--resolution", type=float, default=25.0,
+                   help="bisection resolution (N, default 25)")
+    p.add_argument("--max-force", type=float, default=600.0,
+                   help="upper end of the bisection (N, default 600)")
+    p.add_argument("--duration", type=float, default=None,
+                   help="push duration (s, default the scenario's)")
+    add_engine_arguments(p)
+    p.set_defaults(func=cmd_envelope)
 
     bench = sub.add_parser("bench", help="benchmarks: mpc, wbc, sim")
     bench_sub = bench.add_subparsers(dest="bench", required=True, metavar="BENCH")

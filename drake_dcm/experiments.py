@@ -3,40 +3,46 @@
 `drake-dcm push-sweep FILE.yaml --forces N... --out DIR` reruns a push scenario
 with the push scaled to each magnitude (same direction, body, timing and
 duration), once with the MPC and once with fixed footsteps, and reports which
-survive. Runs are independent and deterministic, so they run in parallel.
+survive. The runs go to the engine (`drake_dcm.engine`: Dask, a local cluster
+or `--scheduler`) and its cache in `DIR/runs/`, so a rerun reuses them.
 """
 
 from __future__ import annotations
 
+import copy
 import dataclasses as dc
 import json
-from concurrent.futures import ProcessPoolExecutor
 from pathlib import Path
 
 import numpy as np
 
+from drake_dcm.engine import Engine, Outcome, Run, run_job
 from drake_dcm.validation import ConfigError
 
 
-def _run_one(job: tuple[str, float, bool, str]) -> dict:
-    from drake_dcm.simulation import load_simulation_scenario, run_scenario
-
-    path, magnitude, mpc, out = job
-    scenario = load_simulation_scenario(path)
-    direction = np.array(scenario.push.force, dtype=float)
+def _sweep_scenario(base, magnitude: float, mpc: bool):
+    scenario = copy.deepcopy(base)
+    direction = np.array(base.push.force, dtype=float)
     scenario.push.force = list(magnitude * direction / np.linalg.norm(direction))
     scenario.mpc.enabled = mpc
-    scenario.run.figures = False
-    s = run_scenario(scenario, out, progress=False)
-    return {"force_N": magnitude, "mpc": mpc, "fell": s["fell"], "fall_reason": s["fall_reason"],
-            "steps_taken": s["steps_taken"], "max_outward_adjust_m": s["max_outward_adjust_m"],
-            "max_forward_adjust_m": s["max_forward_adjust_m"],
-            "mpc_solve_ms_max": (s["mpc_solve_ms"] or {}).get("max"),
-            "real_time_factor": s["real_time_factor"], "out": out}
+    return scenario
 
 
-def push_sweep(path: str, magnitudes: list[float], out_dir: Path, jobs: int = 2) -> dict:
-    """Run the sweep, write `out_dir/sweep.json`, and return it."""
+def _record(magnitude: float, mpc: bool, outcome: Outcome) -> dict:
+    s = outcome.summary or {}
+    return {"force_N": magnitude, "mpc": mpc, "fell": s.get("fell"),
+            "fall_reason": s.get("fall_reason"), "steps_taken": s.get("steps_taken"),
+            "max_outward_adjust_m": s.get("max_outward_adjust_m"),
+            "max_forward_adjust_m": s.get("max_forward_adjust_m"),
+            "mpc_solve_ms_max": (s.get("mpc_solve_ms") or {}).get("max"),
+            "real_time_factor": s.get("real_time_factor"), "out": outcome.out,
+            "error": outcome.error}
+
+
+def push_sweep(path: str, magnitudes: list[float], out_dir: Path,
+               scheduler: str | None = None, workers: int | None = None,
+               progress: bool = True, job=run_job) -> dict:
+    """Run the sweep on the engine, write `out_dir/sweep.json`, and return it."""
     from drake_dcm.simulation import load_simulation_scenario
 
     scenario = load_simulation_scenario(path)
@@ -44,11 +50,13 @@ def push_sweep(path: str, magnitudes: list[float], out_dir: Path, jobs: int = 2)
         raise ConfigError(f"{path}: push-sweep needs a scenario with a non-zero push")
     if not magnitudes or min(magnitudes) <= 0:
         raise ConfigError("--forces: give one or more magnitudes > 0 (N)")
-    runs = [(path, float(f), mpc, str(out_dir / f"{'mpc' if mpc else 'fixed'}_{f:g}N"))
-            for f in sorted(magnitudes) for mpc in (True, False)]
-    with ProcessPoolExecutor(max_workers=jobs) as pool:
-        results = list(pool.map(_run_one, runs))
-    survived = {mpc: [r["force_N"] for r in results if r["mpc"] == mpc and not r["fell"]]
+    cases = [(float(f), mpc) for f in sorted(magnitudes) for mpc in (True, False)]
+    runs = [Run.of(_sweep_scenario(scenario, f, mpc)) for f, mpc in cases]
+    with Engine(Path(out_dir) / "runs", scheduler, workers, job) as engine:
+        outcomes = engine.run_all(runs, "push-sweep", progress)
+        info = engine.info()
+    results = [_record(f, mpc, o) for (f, mpc), o in zip(cases, outcomes, strict=True)]
+    survived = {mpc: [r["force_N"] for r in results if r["mpc"] == mpc and r["fell"] is False]
                 for mpc in (True, False)}
     fell = {mpc: [r["force_N"] for r in results if r["mpc"] == mpc and r["fell"]]
             for mpc in (True, False)}
@@ -58,6 +66,7 @@ def push_sweep(path: str, magnitudes: list[float], out_dir: Path, jobs: int = 2)
         "direction": list(np.array(scenario.push.force) / np.linalg.norm(scenario.push.force)),
         "duration_s": scenario.push.duration,
         "push": dc.asdict(scenario.push),
+        "engine": info,
         "runs": results,
         "largest_survived_mpc_N": max(survived[True], default=None),
         "largest_survived_fixed_N": max(survived[False], default=None),
@@ -68,6 +77,10 @@ def push_sweep(path: str, magnitudes: list[float], out_dir: Path, jobs: int = 2)
     return report
 
 
+def _cell(r: dict) -> str:
+    return "error" if r["error"] else "fell" if r["fell"] else "survived"
+
+
 def format_sweep(report: dict) -> str:
     rows = {}
     for r in report["runs"]:
@@ -76,9 +89,9 @@ def format_sweep(report: dict) -> str:
              f"{report['duration_s']} s", f"{'force N':>8} {'MPC':>12} {'fixed steps':>12} "
              f"{'outward m':>10}"]
     for f, pair in sorted(rows.items()):
-        lines.append(f"{f:>8g} {'survived' if not pair[True]['fell'] else 'fell':>12} "
-                     f"{'survived' if not pair[False]['fell'] else 'fell':>12} "
-                     f"{pair[True]['max_outward_adjust_m']:>10.3f}")
+        outward = pair[True]["max_outward_adjust_m"]
+        lines.append(f"{f:>8g} {_cell(pair[True]):>12} {_cell(pair[False]):>12} "
+                     f"{'-' if outward is None else format(outward, '.3f'):>10}")
     lines.append(f"smallest push the fixed steps fail and the MPC survives: "
                  f"{report['smallest_failed_fixed_survived_mpc_N']} N")
     return "\n".join(lines)
