@@ -30,6 +30,7 @@ import hashlib
 import json
 import logging
 import os
+import signal
 import sys
 import time
 import warnings
@@ -118,7 +119,7 @@ class RunBar:
         filled = round(self.width * done / self.total)
         sys.stderr.write(
             f"\r{self.label} [{'#' * filled}{'.' * (self.width - filled)}] {done}/{self.total}"
-            f" runs ({simulated} simulated, {cached} cached, {errors} errors, {running} running)"
+            f" runs ({simulated} simulated, {cached} cached, {errors} errors, {running} in flight)"
             f" {time.perf_counter() - self.start:6.0f} s")
         sys.stderr.flush()
 
@@ -167,11 +168,17 @@ class Engine:
                          "distributed.admin.system-monitor.gil.enabled": False})
         try:
             if self.scheduler is None:
-                with warnings.catch_warnings():  # the scheduler's HTTP port, taken on shared hosts
-                    warnings.filterwarnings("ignore", message="Port .* is already in use")
-                    self.cluster = LocalCluster(n_workers=self.workers, threads_per_worker=1,
-                                                processes=True, dashboard_address=None,
-                                                silence_logs=logging.WARNING)
+                # The workers inherit an ignored SIGINT: Ctrl-C reaches this process only,
+                # which cancels the runs and closes the cluster.
+                sigint = signal.signal(signal.SIGINT, signal.SIG_IGN)
+                try:
+                    with warnings.catch_warnings():  # the scheduler's HTTP port, on shared hosts
+                        warnings.filterwarnings("ignore", message="Port .* is already in use")
+                        self.cluster = LocalCluster(n_workers=self.workers, threads_per_worker=1,
+                                                    processes=True, dashboard_address=None,
+                                                    silence_logs=logging.WARNING)
+                finally:
+                    signal.signal(signal.SIGINT, sigint)
                 self.client = Client(self.cluster)
             else:
                 self.client = Client(self.scheduler, timeout="20s")
@@ -278,6 +285,8 @@ class Engine:
                 for chain in chains_waiting:
                     advance(chain, outcome)
                 bar.update(done, self.simulated, self.cached, self.errors, len(waiting))
+            bar.total = done  # chains may end before their most runs
+            bar.update(done, self.simulated, self.cached, self.errors, 0)
         except KeyboardInterrupt:
             self.client.cancel([future for _, _, future in waiting.values()])
             raise

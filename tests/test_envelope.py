@@ -267,3 +267,32 @@ def test_push_sweep_on_the_engine(tmp_path, inproc_scheduler, capsys):
     # the same sweep again: all six runs come from the cache in tmp_path/runs, none is run
     assert push_sweep(FIG9, [350.0, 200.0, 250.0], tmp_path, scheduler=inproc_scheduler,
                       progress=False, job=never_run) == report
+
+
+def test_ctrl_c_keeps_what_finished(tmp_path, inproc_scheduler, monkeypatch):
+    """Ctrl-C arriving after the fourth finished run: the partial envelope is written, the
+    four runs are in the cache, and the rerun simulates only the rest."""
+    store, stored = Engine._store, []
+
+    def store_then_interrupt(self, run, summary, error):
+        if len(stored) == 4:
+            raise KeyboardInterrupt
+        stored.append(run.key)
+        return store(self, run, summary, error)
+
+    monkeypatch.setattr(Engine, "_store", store_then_interrupt)
+    opts = EnvelopeOptions(directions=2, controllers=["fixed"], resolution=50.0, max_force=400.0)
+    with pytest.raises(KeyboardInterrupt):
+        run_envelope(FIG9, tmp_path, opts, scheduler=inproc_scheduler, progress=False,
+                     job=fake_job)
+    partial = json.loads((tmp_path / "envelope.json").read_text())
+    assert partial["interrupted"] and partial["runs_simulated"] == 4
+    assert sum(len(c["runs"]) for c in partial["cases"]) == 4
+    assert not all(c["complete"] for c in partial["cases"])
+    assert all((tmp_path / "runs" / key / "summary.json").exists() for key in stored)
+    monkeypatch.undo()
+    report = run_envelope(FIG9, tmp_path, opts, scheduler=inproc_scheduler, progress=False,
+                          job=fake_job)
+    assert report["runs_cached"] == 4 and not report["interrupted"]
+    assert report["runs_simulated"] == sum(len(c["runs"]) for c in report["cases"]) - 4
+    assert [c["limit_N"] for c in report["cases"]] == [150.0, 50.0]
