@@ -136,6 +136,7 @@ class Case:
     direction_deg: float
     phase: float | str | None
     controller: str
+    start_s: float = 0.0  # when the push starts (s)
     runs: list[dict] = dc.field(default_factory=list)
     limit: Limit | None = None
     error: str | None = None
@@ -186,9 +187,13 @@ def check_scenario(scenario, opts: EnvelopeOptions, path: str) -> None:
 def make_cases(scenario, opts: EnvelopeOptions) -> list[Case]:
     default = scenario.push.phase if scenario.push.step is not None else None
     phases = opts.phases if opts.phases is not None else [default]
-    return [Case(360.0 * k / opts.directions, phase, controller)
-            for phase in phases for controller in opts.controllers
-            for k in range(opts.directions)]
+    cases = [Case(360.0 * k / opts.directions, phase, controller)
+             for phase in phases for controller in opts.controllers
+             for k in range(opts.directions)]
+    plan = scenario.plan.build()
+    for case in cases:
+        case.start_s = case_scenario(scenario, case, 0.0, 0.1).push.start(plan)
+    return cases
 
 
 def case_chain(base, case: Case, opts: EnvelopeOptions, duration: float) -> Chain:
@@ -277,6 +282,7 @@ def case_record(case: Case, duration: float) -> dict:
         "direction_deg": case.direction_deg,
         "direction": case.direction,
         "phase": case.phase,
+        "push_start_s": case.start_s,
         "controller": case.controller,
         "limit_N": lim.survived if lim else None,
         "limit_Ns": lim.survived * duration if lim else None,
