@@ -324,7 +324,7 @@ def plot_envelope(report: dict, path: Path) -> None:
 
     phases = report["phases"]
     fig, axes = plt.subplots(1, len(phases), subplot_kw={"projection": "polar"},
-                             figsize=(5.2 * len(phases), 5.4), squeeze=False)
+                             figsize=(max(6.4, 5.2 * len(phases)), 5.8), squeeze=False)
     ring = np.linspace(0, 2 * np.pi, 181)
     top = report["max_force_N"]
     for ax, phase in zip(axes[0], phases, strict=True):
@@ -345,9 +345,9 @@ def plot_envelope(report: dict, path: Path) -> None:
         ax.set_theta_zero_location("E")
     axes[0][0].legend(loc="upper left", bbox_to_anchor=(-0.15, 1.12), fontsize=8)
     fig.suptitle(f"{report['scenario']}: largest push survived (N), "
-                 f"{report['push']['duration_s']:g} s on the {report['push']['body']}; "
-                 f"0 deg = +x (forward), 90 deg = +y (left); triangles: >= {top:g} N",
-                 fontsize=10)
+                 f"{report['push']['duration_s']:g} s on the {report['push']['body']}\n"
+                 f"0 deg = +x (forward), 90 deg = +y (left); triangles: >= {top:g} N (the "
+                 "bisection's top)", fontsize=10)
     fig.tight_layout()
     fig.savefig(path, dpi=110)
     plt.close(fig)
