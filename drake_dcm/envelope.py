@@ -38,6 +38,10 @@ from drake_dcm.engine import Chain, Engine, Outcome, Run, run_job
 from drake_dcm.validation import ConfigError, check_range
 
 CONTROLLERS = ("mpc", "replan", "fixed")
+#: Line styles that stay apart where curves coincide (replan and fixed often do).
+STYLES = {"mpc": dict(ls="-", marker="o"),
+          "replan": dict(ls="--", marker="s", ms=10, mfc="none", lw=2),
+          "fixed": dict(ls=":", marker="D", ms=4)}
 #: N: the paper's largest lateral push (Fig. 9), drawn as a ring.
 PAPER_PUSH_N = 200.0
 
@@ -334,20 +338,22 @@ def plot_envelope(report: dict, path: Path) -> None:
             ang = np.radians([c["direction_deg"] for c in cases])
             lim = np.array([np.nan if c["limit_N"] is None else c["limit_N"] for c in cases])
             closed = np.r_[ang, ang[:1] + 2 * np.pi], np.r_[lim, lim[:1]]
-            (line,) = ax.plot(*closed, marker="o", label=controller)
+            (line,) = ax.plot(*closed, label=controller, **STYLES.get(controller, {}))
             at_max = lim >= top
             if at_max.any():
-                ax.plot(ang[at_max], lim[at_max], "^", color=line.get_color(), ms=9)
+                ax.plot(ang[at_max], lim[at_max], "^", color=line.get_color(), ms=11)
         ax.plot(ring, np.full_like(ring, PAPER_PUSH_N), "k--", lw=1,
                 label=f"paper's {PAPER_PUSH_N:g} N")
         ax.set_ylim(0, top * 1.05)
         ax.set_title(phase_label(phase, report), fontsize=10)
         ax.set_theta_zero_location("E")
     axes[0][0].legend(loc="upper left", bbox_to_anchor=(-0.15, 1.12), fontsize=8)
+    at_top = any(c["limit_N"] is not None and c["limit_N"] >= top for c in report["cases"])
     fig.suptitle(f"{report['scenario']}: largest push survived (N), "
                  f"{report['push']['duration_s']:g} s on the {report['push']['body']}\n"
-                 f"0 deg = +x (forward), 90 deg = +y (left); triangles: >= {top:g} N (the "
-                 "bisection's top)", fontsize=10)
+                 "0 deg = +x (forward), 90 deg = +y (left)"
+                 + (f"; triangles: >= {top:g} N (the bisection's top)" if at_top else ""),
+                 fontsize=10)
     fig.tight_layout()
     fig.savefig(path, dpi=110)
     plt.close(fig)
