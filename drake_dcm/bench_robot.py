@@ -77,7 +77,8 @@ def compare_qp_solvers(n: int = 200) -> dict:
                                      np.array([0.0, 0, 0, 0.3, 0, 0.1]))} if single else {}
         ref = WbcReference(rng.normal(size=3) * 20, {"left": True, "right": not single}, swing,
                            np.eye(3), np.eye(3), q[7:])
-        kin = control.evaluator.evaluate(np.concatenate([q, rng.normal(size=robot.nv) * 0.05]))
+        x = np.concatenate([q, rng.normal(size=robot.nv) * 0.05])
+        kin = control.evaluator.evaluate(control.evaluator.at_state(x))
         terms = qp.terms(kin, make_command(kin, ref, control.config))
         data = qp.dense(terms)
         # One dense form with the same rows for every problem: l <= A x <= u; a swinging

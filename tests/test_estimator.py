@@ -24,7 +24,8 @@ def test_com_state_of_a_translating_robot(robot):
     v = np.zeros(robot.nv)
     v[3:6] = [0.3, -0.1, 0.05]  # pure base translation: every body moves with it
     context = robot.plant.CreateDefaultContext()
-    com, com_vel = com_state(robot, context, np.concatenate([q, v]))
+    robot.plant.SetPositionsAndVelocities(context, np.concatenate([q, v]))
+    com, com_vel = com_state(robot, context)
     np.testing.assert_allclose(com, [0.0, 0.0, 0.925], atol=1e-6)
     np.testing.assert_allclose(com_vel, [0.3, -0.1, 0.05], atol=1e-12)
 
@@ -35,7 +36,8 @@ def test_com_velocity_matches_finite_difference(robot):
     v = rng.normal(size=robot.nv) * 0.3
     plant = robot.plant
     context = plant.CreateDefaultContext()
-    com, com_vel = com_state(robot, context, np.concatenate([q, v]))
+    plant.SetPositionsAndVelocities(context, np.concatenate([q, v]))
+    com, com_vel = com_state(robot, context)
     h = 1e-6
     plant.SetPositionsAndVelocities(context, np.concatenate([q, v]))
     qdot = plant.MapVelocityToQDot(context, v)
@@ -108,7 +110,8 @@ def test_estimator_takes_the_wbc_kinematics(robot):
     rng = np.random.default_rng(4)
     x = np.concatenate([nominal_posture(robot), rng.normal(size=robot.nv) * 0.2])
     outputs = []
-    for kinematics in (None, KinematicsEvaluator(robot).evaluate(x)):
+    evaluator = KinematicsEvaluator(robot)
+    for kinematics in (None, evaluator.evaluate(evaluator.at_state(x))):
         estimator = StateEstimator(robot, 1e-3)
         context = estimator.CreateDefaultContext()
         estimator.GetInputPort("state").FixValue(context, x)

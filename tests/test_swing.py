@@ -175,7 +175,8 @@ def test_sequencer_measures_from_the_wbc_kinematics():
     x = np.concatenate([nominal_posture(robot), np.zeros(robot.nv)])
     plan = generate_walk(WalkConfig(num_steps=2))
     swings = []
-    for kinematics in (None, KinematicsEvaluator(robot).evaluate(x)):
+    evaluator = KinematicsEvaluator(robot)
+    for kinematics in (None, evaluator.evaluate(evaluator.at_state(x))):
         sequencer = ContactSequencer(robot, ContactConfig(), 1e-3)
         simulator = Simulator(sequencer)
         context = simulator.get_mutable_context()

@@ -145,7 +145,7 @@ def test_swing_foot_acceleration_realised_in_one_step(rig, mid_swing):
     """
     diagram, plant, robot, q0, wbc = rig
     q, v, ldot = mid_swing
-    kin = wbc.evaluator.evaluate(_x(q, v))
+    kin = wbc.evaluator.evaluate(wbc.evaluator.at_state(_x(q, v)))
     foot = kin.feet["left"]
     ref = WbcReference(ldot, {"left": False, "right": True},
                        {"left": FootTarget(foot.p, foot.R, foot.V * [0, 0, 0, 1, 1, 1])},
@@ -174,10 +174,10 @@ def test_contact_jacobian_matches_drake(rig):
 
     q = q.copy()
     q[7:] += 0.1 * np.random.default_rng(0).normal(size=robot.nq - 7)
-    kin = wbc.evaluator.evaluate(_x(q, np.zeros(robot.nv)))
+    ctx = wbc.evaluator.at_state(_x(q, np.zeros(robot.nv)))
+    kin = wbc.evaluator.evaluate(ctx)
     cmd = make_command(kin, _standing_ref(robot, q), wbc.config)
     JcT = wbc.qp.terms(kin, cmd).JcT / wbc.qp.f_scale
-    ctx = wbc.evaluator.context
     world = plant.world_frame()
     J = np.vstack([plant.CalcJacobianTranslationalVelocity(
         ctx, JacobianWrtVariable.kV, robot.sole_frame(side), robot.corners[side].T, world, world)
@@ -193,8 +193,8 @@ def test_kinematics_match_drake(rig):
     q = q.copy()
     q[:4] = [0.9, 0.1, -0.2, 0.3]  # a tilted pelvis, unnormalised quaternion
     q[7:] += 0.1 * rng.normal(size=robot.nq - 7)
-    kin = wbc.evaluator.evaluate(_x(q, rng.normal(size=robot.nv)))
-    ctx = wbc.evaluator.context
+    ctx = wbc.evaluator.at_state(_x(q, rng.normal(size=robot.nv)))
+    kin = wbc.evaluator.evaluate(ctx)
     np.testing.assert_allclose(kin.R_pelvis, plant.EvalBodyPoseInWorld(
         ctx, robot.pelvis).rotation().matrix(), atol=1e-12)
     for side in ("left", "right"):
@@ -216,7 +216,7 @@ def test_wbc_system_kinematics_output(rig):
     x = _x(q, np.random.default_rng(2).normal(size=robot.nv) * 0.1)
     system.GetInputPort("state").FixValue(context, x)
     kin = system.GetOutputPort("kinematics").Eval(context)
-    expected = wbc.evaluator.evaluate(x)
+    expected = wbc.evaluator.evaluate(wbc.evaluator.at_state(x))
     np.testing.assert_allclose(kin.M, expected.M, atol=1e-12)
     np.testing.assert_allclose(kin.J_feet, expected.J_feet, atol=1e-12)
     np.testing.assert_allclose(kin.com_vel, expected.com_vel, atol=1e-12)
@@ -238,7 +238,7 @@ def test_solver_failure_falls_back(rig):
     assert np.all(solution.forces[:, 2] <= 1.0 + 1e-6)
     infeasible = WholeBodyControl(robot, WbcConfig(min_normal_force=50.0, max_normal_force=51.0))
     ref.contact = {"left": True, "right": True}
-    kin = infeasible.evaluator.evaluate(_x(q, np.zeros(robot.nv)))
+    kin = infeasible.evaluator.evaluate(infeasible.evaluator.at_state(_x(q, np.zeros(robot.nv))))
     terms = infeasible.qp.terms(kin, make_command(kin, ref, infeasible.config))
     sol = infeasible.qp.solution(terms, None, None, None, 0)
     assert not sol.success
@@ -274,7 +274,7 @@ def test_reduced_qp_matches_full_qp(rig):
     qp = wbc.qp
     for contact in ({"left": True, "right": True}, {"left": True, "right": False}):
         v = rng.normal(size=robot.nv) * 0.1
-        kin = wbc.evaluator.evaluate(_x(q, v))
+        kin = wbc.evaluator.evaluate(wbc.evaluator.at_state(_x(q, v)))
         foot = kin.feet["right"]
         ref = WbcReference(rng.normal(size=3) * 40, contact,
                            {"right": FootTarget(foot.p + np.array([0.02, 0, 0.03]), foot.R)},

@@ -8,12 +8,12 @@ from pydrake.multibody.plant import ContactResults
 from pydrake.systems.framework import LeafSystem, ValueProducer
 
 from drake_dcm.robot.plant import RobotModel
+from drake_dcm.systems.plant_context import declare_plant_context
 
 
-def com_state(robot: RobotModel, plant_context, x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """CoM position (m) and velocity (m/s) in W for plant state x = [q; v]."""
+def com_state(robot: RobotModel, plant_context) -> tuple[np.ndarray, np.ndarray]:
+    """CoM position (m) and velocity (m/s) in W at the state of `plant_context`."""
     plant = robot.plant
-    plant.SetPositionsAndVelocities(plant_context, x)
     com = plant.CalcCenterOfMassPositionInWorld(plant_context)
     momentum = plant.CalcSpatialMomentumInWorldAboutPoint(plant_context, com).get_coeffs()
     return com, momentum[3:] / robot.mass
@@ -50,7 +50,8 @@ class StateEstimator(LeafSystem):
     """Inputs "state" (plant state), "dcm_reference" (for omega(t)) and
     "contact_results" (the plant's, for the CoM acceleration). The optional
     input "kinematics" (the WBC's `WbcKinematics` of the same state) saves
-    computing the CoM here; unconnected, it comes from "state". The optional
+    computing the CoM here; unconnected, it comes from "state" (in a scratch
+    plant context held in a cache entry). The optional
     input "contact_force" (3, N, W: e.g. the WBC's planned total contact
     force) replaces the measured one in the CoM acceleration: it has none of
     the touchdown-impact spikes of the compliant contact.
@@ -64,9 +65,9 @@ class StateEstimator(LeafSystem):
     def __init__(self, robot: RobotModel, table_dt: float):
         super().__init__()
         self._robot = robot
-        self._plant_context = robot.plant.CreateDefaultContext()
         self._table_dt = table_dt
         self._state = self.DeclareVectorInputPort("state", robot.nq + robot.nv)
+        self._plant_context = declare_plant_context(self, robot.plant, self._state)
         self._reference = self.DeclareAbstractInputPort("dcm_reference", Value[object](None))
         self._contacts = self.DeclareAbstractInputPort("contact_results",
                                                        Value(ContactResults()))
@@ -101,7 +102,7 @@ class StateEstimator(LeafSystem):
             kin = self._kinematics.Eval(context)
             com, com_vel = kin.com, kin.com_vel
         else:
-            com, com_vel = com_state(self._robot, self._plant_context, self._state.Eval(context))
+            com, com_vel = com_state(self._robot, self._plant_context.Eval(context))
         omega, omega_dot = self.omega(context)
         value.set_value((com, com_vel, dcm_from_com(com, com_vel, omega), omega, omega_dot))
 

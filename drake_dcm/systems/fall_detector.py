@@ -10,6 +10,7 @@ from pydrake.systems.framework import EventStatus, LeafSystem
 
 from drake_dcm.robot.fall import fall_reason, pelvis_height_above_feet
 from drake_dcm.robot.plant import SIDES, RobotModel
+from drake_dcm.systems.plant_context import declare_plant_context
 
 
 @dc.dataclass(frozen=True)
@@ -37,9 +38,9 @@ class FallDetector(LeafSystem):
         super().__init__()
         self._robot = robot
         self._stop = stop
-        self._plant_context = robot.plant.CreateDefaultContext()
         self._soles = [robot.sole_frame(side) for side in SIDES]
         self._state = self.DeclareVectorInputPort("state", robot.nq + robot.nv)
+        self._plant_context = declare_plant_context(self, robot.plant, self._state)
         self._contacts = self.DeclareAbstractInputPort("contact_results",
                                                        Value(ContactResults()))
         self._record = self.DeclareAbstractState(Value[object](FallRecord()))
@@ -51,8 +52,7 @@ class FallDetector(LeafSystem):
     def _check(self, context, state) -> EventStatus:
         if self.record(context).time is not None:
             return EventStatus.DidNothing()
-        plant, plant_context = self._robot.plant, self._plant_context
-        plant.SetPositions(plant_context, self._state.Eval(context)[:self._robot.nq])
+        plant, plant_context = self._robot.plant, self._plant_context.Eval(context)
         pelvis_z = plant.EvalBodyPoseInWorld(plant_context, self._robot.pelvis).translation()[2]
         sole_z = [frame.CalcPoseInWorld(plant_context).translation()[2] for frame in self._soles]
         height = pelvis_height_above_feet(pelvis_z, sole_z)

@@ -9,6 +9,7 @@ from pydrake.common.value import Value
 from pydrake.systems.framework import LeafSystem
 
 from drake_dcm.robot.plant import RobotModel
+from drake_dcm.systems.plant_context import declare_plant_context
 from drake_dcm.wbc.config import WbcConfig
 from drake_dcm.wbc.controller import WholeBodyControl
 from drake_dcm.wbc.qp import WbcSolution
@@ -39,7 +40,10 @@ class WholeBodyController(LeafSystem):
     last tick, including the kinematics wherever they were evaluated first).
     Output "kinematics" is the `WbcKinematics` of the current state, computed
     once per state for the QP and for any system connected to it (the
-    estimator's CoM, the sequencer's sole poses).
+    estimator's CoM, the sequencer's sole poses), in a scratch plant context
+    held in a cache entry. The QP's warm start (the rows active at the last
+    tick) is discrete state too, so every context of the diagram is
+    independent.
     """
 
     def __init__(self, robot: RobotModel, config: WbcConfig, q_nominal: np.ndarray,
@@ -47,7 +51,6 @@ class WholeBodyController(LeafSystem):
         super().__init__()
         self._robot = robot
         self._period = period
-        self._kinematics_timing = (0.0, 0.0)  # perf_counter start and duration of the last calc
         self._control = WholeBodyControl(robot, config)
         self._q_joints = np.asarray(q_nominal)[7:]  # joint positions, velocity order
         self._state = self.DeclareVectorInputPort("state", robot.nq + robot.nv)
@@ -57,13 +60,15 @@ class WholeBodyController(LeafSystem):
         self._cop = self.DeclareDiscreteState(np.full(3, np.nan))
         self._force = self.DeclareDiscreteState(3)
         self._stats = self.DeclareDiscreteState(3)  # failures, iterations, tick time
+        self._active = self.DeclareDiscreteState(self._control.qp.num_rows)  # 0/1 per QP row
         self.DeclareStateOutputPort("actuation", self._tau)
         self.DeclareStateOutputPort("cop", self._cop)
         self.DeclareStateOutputPort("contact_force", self._force)
         self.DeclareStateOutputPort("solver_stats", self._stats)
+        self._plant_context = declare_plant_context(self, robot.plant, self._state)
         self._kinematics = self.DeclareAbstractOutputPort(
             "kinematics", lambda: Value[object](None), self._calc_kinematics,
-            prerequisites_of_calc={self.input_port_ticket(self._state.get_index())})
+            prerequisites_of_calc={self._plant_context.ticket()})
         self.DeclarePeriodicDiscreteUpdateEvent(period, 0.0, self._update)
         self.DeclareInitializationDiscreteUpdateEvent(self._update)  # torques before tick 1
 
@@ -73,10 +78,12 @@ class WholeBodyController(LeafSystem):
 
     def _calc_kinematics(self, context, value) -> None:
         start = time.perf_counter()
-        value.set_value(self._control.evaluator.evaluate(self._state.Eval(context)))
-        self._kinematics_timing = (start, time.perf_counter() - start)  # for "solver_stats"
+        kin = self._control.evaluator.evaluate(self._plant_context.Eval(context))
+        kin.calc_time = time.perf_counter() - start  # for "solver_stats"
+        value.set_value(kin)
 
     def _update(self, context, discrete_state) -> None:
+        kin = self._kinematics.Eval(context)
         start = time.perf_counter()
         command = self._command.Eval(context)
         swing = command.swing
@@ -85,8 +92,8 @@ class WholeBodyController(LeafSystem):
         R = command.R_heading
         ref = WbcReference(ldot_d=self._ldot.Eval(context), contact=command.contact,
                            swing=targets, R_pelvis=R, R_torso=R, q_joints=self._q_joints)
-        kin = self._kinematics.Eval(context)
-        solution = self._control.solve(kin, ref)
+        active = np.flatnonzero(context.get_discrete_state(self._active).get_value())
+        solution = self._control.solve(kin, ref, active)
         failures = context.get_discrete_state(self._stats).GetAtIndex(0)
         if solution.success:
             discrete_state.set_value(self._tau, solution.tau)
@@ -94,6 +101,8 @@ class WholeBodyController(LeafSystem):
             discrete_state.set_value(self._force, solution.forces.sum(axis=0))
         else:
             failures += 1.0
-        kin_start, kin_time = self._kinematics_timing
-        tick = time.perf_counter() - start + (kin_time if kin_start < start else 0.0)
+        mask = np.zeros(self._control.qp.num_rows)
+        mask[solution.active] = 1.0
+        discrete_state.set_value(self._active, mask)
+        tick = time.perf_counter() - start + kin.calc_time
         discrete_state.set_value(self._stats, [failures, solution.iterations, tick])

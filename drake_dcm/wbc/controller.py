@@ -22,10 +22,13 @@ class WholeBodyControl:
         self.qp = WbcQp(robot, config)
 
     def compute(self, x: np.ndarray, ref: WbcReference) -> tuple[WbcSolution, WbcKinematics]:
-        """Torques for plant state x = [q; v] (and the kinematics they were computed from)."""
-        kin = self.evaluator.evaluate(x)
+        """Torques for plant state x = [q; v] from a cold start (and the kinematics they were
+        computed from), in a plant context of its own: for one-off solves."""
+        kin = self.evaluator.evaluate(self.evaluator.at_state(x))
         return self.solve(kin, ref), kin
 
-    def solve(self, kin: WbcKinematics, ref: WbcReference) -> WbcSolution:
-        """Torques for the state whose kinematics are `kin`."""
-        return self.qp.solve(kin, make_command(kin, ref, self.config))
+    def solve(self, kin: WbcKinematics, ref: WbcReference,
+              active: np.ndarray | None = None) -> WbcSolution:
+        """Torques for the state whose kinematics are `kin`, warm-started with the QP rows
+        `active` at the previous tick (`WbcSolution.active`)."""
+        return self.qp.solve(kin, make_command(kin, ref, self.config), active)

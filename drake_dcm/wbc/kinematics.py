@@ -55,15 +55,19 @@ class WbcKinematics:
     com: np.ndarray  # (3,) CoM in W (m)
     com_vel: np.ndarray  # (3,) m/s
     k_com: np.ndarray  # (3,) angular momentum about the CoM, in W (kg m^2/s)
+    calc_time: float = 0.0  # s of wall-clock time it took to compute (for timing reports)
 
 
 class KinematicsEvaluator:
-    """Computes `WbcKinematics` with a private plant context (one state update per call)."""
+    """Computes `WbcKinematics` from a plant context that holds the state.
+
+    It keeps no context of its own: the caller owns the (scratch) plant
+    context, as the WBC system does in a cache entry.
+    """
 
     def __init__(self, robot: RobotModel):
         self.robot = robot
         self.plant = robot.plant
-        self.context = self.plant.CreateDefaultContext()
         self._world = self.plant.world_frame()
         self._soles = [robot.sole_frame(side) for side in SIDES]
         self._torso = robot.torso.body_frame()
@@ -82,11 +86,17 @@ class KinematicsEvaluator:
         self._vdot_gravity = np.zeros(robot.nv)
         self._vdot_gravity[5] = -self.plant.gravity_field().gravity_vector()[2]
 
-    def evaluate(self, x: np.ndarray) -> WbcKinematics:
-        """The bundle at plant state x = [q; v] (the plant's state output)."""
-        plant, ctx, world, zero = self.plant, self.context, self._world, self._zero
+    def at_state(self, x: np.ndarray):
+        """A new plant context holding state x = [q; v] (for one-off evaluations)."""
+        ctx = self.plant.CreateDefaultContext()
+        self.plant.SetPositionsAndVelocities(ctx, x)
+        return ctx
+
+    def evaluate(self, ctx) -> WbcKinematics:
+        """The bundle at the state of the plant context `ctx`."""
+        plant, world, zero = self.plant, self._world, self._zero
         nq, nv, nfeet = self.robot.nq, self.robot.nv, len(SIDES)
-        plant.SetPositionsAndVelocities(ctx, x)
+        x = plant.GetPositionsAndVelocities(ctx)
         v = x[nq:]
         M = plant.CalcMassMatrix(ctx)
         h = plant.CalcInverseDynamics(ctx, self._vdot_gravity, self._no_forces)

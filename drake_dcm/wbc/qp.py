@@ -24,7 +24,8 @@ tick, then any violated row is added and the QP solved again, until none is
 violated (after a few rounds, every row at once). The result is the exact
 optimum of the full problem. DAQP (a dual
 active-set solver for small dense QPs) is warm-started with the previous
-active set. `drake-dcm bench wbc
+active set, which the caller carries from tick to tick (`WbcSolution.active`;
+the WBC system keeps it in its discrete state). `drake-dcm bench wbc
 --compare-solvers` measures the alternatives on the same problems (OSQP used
 directly with a fixed sparsity pattern and warm start, and Drake's OSQP and
 Clarabel on a program built once and updated in place); `WbcQp.dense` gives
@@ -77,13 +78,16 @@ class WbcCommand:
 
 @dc.dataclass(slots=True)
 class WbcSolution:
-    """QP result: torques (nu,) N m, accelerations (nv,), corner forces (nc, 3) N in W."""
+    """QP result: torques (nu,) N m, accelerations (nv,), corner forces (nc, 3) N in W, and
+    the rows active at the optimum (indices into the friction rows, then the joints' torque
+    rows: the next tick's warm start)."""
 
     tau: np.ndarray
     vdot: np.ndarray
     forces: np.ndarray
     success: bool
     iterations: int
+    active: np.ndarray
 
 
 @dc.dataclass(slots=True)
@@ -213,7 +217,7 @@ class WbcQp:
         self._modes: dict[tuple[bool, ...], _Mode] = {}
         self._no_rows = np.zeros((0, self.nf))
         self._no_active = np.zeros(0, dtype=int)
-        self._active = self._no_active  # rows active at the last solve
+        self.num_rows = len(self._all_rows)  # screened rows: friction, then joint torques
         limits = np.empty(nv - 6)
         limits[self._to_actuators] = robot.effort_limits
         self._limits = limits  # joint order
@@ -387,44 +391,49 @@ class WbcQp:
 
     # -- solve ------------------------------------------------------------------------------
 
-    def solve(self, kin: WbcKinematics, cmd: WbcCommand) -> WbcSolution:
-        """Solve one tick; on failure `success` is False and `tau` is gravity compensation."""
+    def solve(self, kin: WbcKinematics, cmd: WbcCommand,
+              active: np.ndarray | None = None) -> WbcSolution:
+        """Solve one tick, warm-started with the rows `active` at the previous one (none if
+        None); on failure `success` is False and `tau` is gravity compensation."""
         terms = self.terms(kin, cmd)
-        return self.solution(terms, *self._solve(terms))
+        return self.solution(terms, *self._solve(terms, active))
 
     def solve_terms(self, terms: QpTerms) -> tuple[np.ndarray | None, int]:
-        """x = [f~; vdot] of the full problem (None on failure) and the DAQP iterations."""
-        f, vdot, _, iterations = self._solve(terms)
+        """x = [f~; vdot] of the full problem (None on failure) and the DAQP iterations,
+        from no active rows."""
+        f, vdot, _, iterations, _ = self._solve(terms, None)
         return (None if f is None else np.concatenate([f, vdot])), iterations
 
-    def _solve(self, terms: QpTerms):
-        """(f~, vdot, joint torques (velocity order), DAQP iterations); Nones on failure."""
+    def _solve(self, terms: QpTerms, active: np.ndarray | None):
+        """(f~, vdot, joint torques (velocity order), DAQP iterations, active rows); Nones on
+        failure."""
         try:
             red = self.reduce(terms)
         except np.linalg.LinAlgError:
-            return None, None, None, 0
-        return self.solve_reduced(red)
+            return None, None, None, 0, self._no_active if active is None else active
+        return self.solve_reduced(red, active)
 
-    def solve_reduced(self, red: ReducedQp):
-        """Screened solve: (f~, vdot, joint torques, DAQP iterations), Nones on failure.
+    def solve_reduced(self, red: ReducedQp, active: np.ndarray | None = None):
+        """Screened solve: (f~, vdot, joint torques, DAQP iterations, active rows), Nones on
+        failure.
 
-        If nothing was active on the previous tick, the unconstrained minimiser
-        is tried first: when it satisfies every bound and row it is the optimum
-        (most ticks). Otherwise DAQP solves with the rows that were active on
-        the previous tick (warm-started); any other violated row is added and
-        the QP solved again. If that has not settled after
-        `_MAX_SCREENING_ROUNDS`, DAQP solves once with every row.
+        If nothing was active on the previous tick (`active` empty or None),
+        the unconstrained minimiser is tried first: when it satisfies every
+        bound and row it is the optimum (most ticks). Otherwise DAQP solves
+        with the rows that were active on the previous tick (warm-started); any
+        other violated row is added and the QP solved again. If that has not
+        settled after `_MAX_SCREENING_ROUNDS`, DAQP solves once with every row.
         """
+        rows = warm = self._no_active if active is None else active
         if self.config.force_failure:
-            return None, None, None, 0
-        rows = warm = self._active  # row indices: friction rows, then nfr + joint
+            return None, None, None, 0, rows
         if not len(rows):
             f = self._unconstrained(red)
             if f is not None:
                 vdot = red.vdot(f)
                 tau_j = red.joint_torques(f, vdot)
                 if self._feasible(f, tau_j):
-                    return f, vdot, tau_j, 0
+                    return f, vdot, tau_j, 0, rows
         iterations = 0
         for _ in range(_MAX_SCREENING_ROUNDS):
             f, lam, iters = self._daqp(red, rows, warm)
@@ -434,8 +443,7 @@ class WbcQp:
             vdot = red.vdot(f)
             tau_j = red.joint_torques(f, vdot)
             if self._feasible(f, tau_j):
-                self._active = rows[lam != 0.0] if len(rows) else rows
-                return f, vdot, tau_j, iterations
+                return f, vdot, tau_j, iterations, rows[lam != 0.0] if len(rows) else rows
             rows = np.union1d(rows, np.flatnonzero(np.concatenate(
                 [self._A_friction @ f > self._tol, np.abs(tau_j) > self._limits_tol])))
         else:  # the screening did not settle: every row at once gives the exact optimum
@@ -443,10 +451,9 @@ class WbcQp:
             iterations += iters
             if f is not None:
                 vdot = red.vdot(f)
-                self._active = self._all_rows[lam != 0.0]
-                return f, vdot, red.joint_torques(f, vdot), iterations
-        self._active = self._no_active
-        return None, None, None, iterations
+                return (f, vdot, red.joint_torques(f, vdot), iterations,
+                        self._all_rows[lam != 0.0])
+        return None, None, None, iterations, self._no_active
 
     def _unconstrained(self, red: ReducedQp) -> np.ndarray | None:
         """The minimiser of the reduced cost with the swing foot's forces at 0, if it is
@@ -490,14 +497,16 @@ class WbcQp:
         return f, info["lam"][nb:], int(info["iterations"])
 
     def solution(self, terms: QpTerms, f: np.ndarray | None, vdot: np.ndarray | None,
-                 tau_j: np.ndarray | None, iterations: int) -> WbcSolution:
+                 tau_j: np.ndarray | None, iterations: int,
+                 active: np.ndarray | None = None) -> WbcSolution:
         """Torques of a solve, or gravity compensation when it failed (f None)."""
         success = f is not None
         if not success:
             f, vdot, tau_j = np.zeros(self.nf), np.zeros(self.nv), terms.h[6:]
         tau = np.minimum(np.maximum(tau_j[self._to_actuators], self._neg_limits),
                          self.robot.effort_limits)
-        return WbcSolution(tau, vdot, (f * self.f_scale).reshape(-1, 3), success, iterations)
+        return WbcSolution(tau, vdot, (f * self.f_scale).reshape(-1, 3), success, iterations,
+                           self._no_active if active is None else active)
 
     # -- the full problem, for tests and solver comparisons --------------------------------
 
