@@ -11,6 +11,7 @@ from pydrake.systems.framework import LeafSystem
 
 from drake_dcm.footsteps import FootstepPlan
 from drake_dcm.robot.plant import SIDES, RobotModel
+from drake_dcm.systems.plant_context import declare_plant_context
 from drake_dcm.wbc.contact import ContactConfig, ContactState, advance, initial_contact_state
 from drake_dcm.wbc.swing import SwingTrajectory
 
@@ -64,8 +65,9 @@ class ContactSequencer(LeafSystem):
     of the swing foot (touchdown detection); an initialization event builds
     the first one from the plan. The optional input "kinematics" (the WBC's
     `WbcKinematics` of the same state) gives the sole poses; unconnected,
-    they come from "state". Outputs "contact_command" (that abstract state)
-    and "contact_flags" (2: left, right in contact).
+    they come from "state" (in a scratch plant context held in a cache
+    entry). Outputs "contact_command" (that abstract state) and
+    "contact_flags" (2: left, right in contact).
     """
 
     def __init__(self, robot: RobotModel, config: ContactConfig, period: float):
@@ -73,10 +75,10 @@ class ContactSequencer(LeafSystem):
         config.validate()
         self._robot = robot
         self._config = config
-        self._plant_context = robot.plant.CreateDefaultContext()
         self._soles = {side: robot.sole_frame(side) for side in SIDES}
         self._plan = self.DeclareAbstractInputPort("footstep_plan", Value[object](None))
         self._state = self.DeclareVectorInputPort("state", robot.nq + robot.nv)
+        self._plant_context = declare_plant_context(self, robot.plant, self._state)
         self._kinematics = self.DeclareAbstractInputPort("kinematics", Value[object](None))
         self._command = self.DeclareAbstractState(
             Value[object](ContactCommand(initial_contact_state(), None)))
@@ -96,8 +98,7 @@ class ContactSequencer(LeafSystem):
         if self._kinematics.HasValue(context):
             foot = self._kinematics.Eval(context).feet[side]
             return foot.p, math.atan2(foot.R[1, 0], foot.R[0, 0]), float(foot.V[5])
-        plant, ctx, frame = self._robot.plant, self._plant_context, self._soles[side]
-        plant.SetPositionsAndVelocities(ctx, self._state.Eval(context))
+        ctx, frame = self._plant_context.Eval(context), self._soles[side]
         X = frame.CalcPoseInWorld(ctx).GetAsMatrix34()
         vz = frame.CalcSpatialVelocityInWorld(ctx).get_coeffs()[5]
         return X[:, 3], math.atan2(X[1, 0], X[0, 0]), float(vz)
