@@ -21,7 +21,7 @@ import dataclasses as dc
 import numpy as np
 
 from drake_dcm.validation import check_range
-from drake_dcm.wbc.grid import grid_row
+from drake_dcm.wbc.grid import grid_row, grid_times
 
 
 @dc.dataclass
@@ -84,9 +84,11 @@ class ReferenceTable:
 
     @staticmethod
     def build(reference, t0: float, dt: float, n: int) -> ReferenceTable:
-        """Sample a `drake_dcm.reference.DcmReference` at t0 + k dt (s), k = 0 .. n - 1."""
-        s = reference.sample_many(t0 + dt * np.arange(n))
-        return ReferenceTable(t0, dt, s.dcm, s.dcm_dot, s.vrp, s.omega, s.omega_dot)
+        """Sample a `drake_dcm.reference.DcmReference` at t0 + k dt (s), k = 0 .. n - 1
+        (`grid_times`)."""
+        times = grid_times(t0, dt, n)
+        s = reference.sample_many(times)
+        return ReferenceTable(float(times[0]), dt, s.dcm, s.dcm_dot, s.vrp, s.omega, s.omega_dot)
 
     def index(self, t: float) -> int | None:
         """The row at time t, or None if t is not on the grid or outside it."""

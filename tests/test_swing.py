@@ -12,6 +12,7 @@ from hypothesis import strategies as st
 from drake_dcm.footsteps import Footstep, WalkConfig, generate_walk
 from drake_dcm.validation import ConfigError
 from drake_dcm.wbc.contact import ContactConfig, advance, initial_contact_state
+from drake_dcm.wbc.grid import grid_times
 from drake_dcm.wbc.swing import Quintic, SwingConfig, SwingTrajectory
 
 finite = st.floats(-2.0, 2.0)
@@ -77,7 +78,7 @@ def test_swing_table_matches_samples(t_replan):
     start = t_replan or 1.0
     for t in start + dt * np.arange(0, 1300, 7):
         table, k = swing.table(dt, t)
-        s = swing.sample(table.t0 + k * dt)  # the table's grid time (at most 1e-9 s from t)
+        s = swing.sample(grid_times(table.t0, dt, k + 1)[k])  # its grid time (~t)
         np.testing.assert_allclose(table.p[k], s.p, atol=1e-12)
         np.testing.assert_allclose(table.V[k], [0, 0, s.yaw_rate, *s.v], atol=1e-12)
         np.testing.assert_allclose(table.A[k], [0, 0, s.yaw_acc, *s.a], atol=1e-9)

@@ -35,7 +35,7 @@ import numpy as np
 
 from drake_dcm.footsteps import Footstep
 from drake_dcm.validation import check_range
-from drake_dcm.wbc.grid import grid_row
+from drake_dcm.wbc.grid import grid_row, grid_times
 
 _XYZ = [0, 1, 3]  # columns x, y, z of a sample's [x, y, yaw, z]
 LEVEL_TOLERANCE = 0.005  # m: swing ends closer in height than this count as level
@@ -210,8 +210,8 @@ class SwingTrajectory:
         table = self._tables.get(dt)
         k = None if table is None else table.index(t)
         if k is None:
-            grid = t + dt * np.arange(max(math.ceil(self.TABLE_SPAN / dt - 1e-9), 1))
-            table, k = SwingTable.of(self.sample_many(grid), t, dt), 0
+            grid = grid_times(t, dt, max(math.ceil(self.TABLE_SPAN / dt - 1e-9), 1))
+            table, k = SwingTable.of(self.sample_many(grid), float(grid[0]), dt), 0
             self._tables[dt] = table
         return table, k
 
