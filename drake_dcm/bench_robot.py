@@ -155,12 +155,19 @@ def compare_qp_solvers(n: int = 200) -> dict:
             "solvers": results}
 
 
-def plant_only_rtf(scenario_path: str = DEFAULT_SCENARIO, duration: float = 2.0) -> float:
+#: s simulated by each plant-only yardstick run
+YARDSTICK_DURATION = 5.0
+#: repetitions of each measurement in `bench sim`; the medians are reported
+REPEATS = 3
+
+
+def plant_only_rtf(scenario_path: str = DEFAULT_SCENARIO,
+                   duration: float = YARDSTICK_DURATION) -> float:
     """Real-time factor of the same plant standing under a C++ joint PD controller.
 
     A yardstick for how fast this machine is at the moment: the closed loop
-    cannot beat it, and its ratio to the closed loop's RTF is the cost of the
-    Python controller.
+    cannot beat it, and the closed loop's RTF divided by it is the share of
+    the plant's own speed that the Python controller leaves.
     """
     from pydrake.systems.analysis import Simulator
     from pydrake.systems.controllers import PidController
@@ -196,30 +203,46 @@ def plant_only_rtf(scenario_path: str = DEFAULT_SCENARIO, duration: float = 2.0)
 def _sim_run(scenario) -> dict:
     diagram, handles = build_diagram(scenario)
     result = simulate(diagram, handles, progress=False)
-    return {"mpc_enabled": scenario.mpc.enabled, "sim_time_s": float(result["t_end"]),
-            "wall_time_s": float(result["wall_time"]),
+    return {"sim_time_s": float(result["t_end"]), "wall_time_s": float(result["wall_time"]),
             "real_time_factor": float(result["t_end"] / result["wall_time"]),
             "fell": result["fall"].time is not None}
 
 
-def bench_sim(scenario_path: str = DEFAULT_SCENARIO) -> dict:
-    """Real-time factor of a closed-loop scenario (default walk_fixed) at its control rate.
+def _median_run(runs: list[dict], yardsticks: list[float]) -> dict:
+    """The median real-time factor and ratio to the yardstick over repetitions."""
+    rtf = [run["real_time_factor"] for run in runs]
+    ratios = [r / y for r, y in zip(rtf, yardsticks, strict=True)]
+    return {"real_time_factor": float(np.median(rtf)),
+            "ratio_to_plant_only": float(np.median(ratios)),
+            "real_time_factors": rtf, "ratios": ratios,
+            "sim_time_s": runs[0]["sim_time_s"], "fell": any(run["fell"] for run in runs)}
 
-    A scenario with the MPC enabled is also run without it (the fixed-footstep
-    baseline, as `--no-mpc`) in the same run: `runs` holds both, the top-level
-    figures are the scenario's as configured.
+
+def bench_sim(scenario_path: str = DEFAULT_SCENARIO, repeats: int = REPEATS) -> dict:
+    """Real-time factor of a closed-loop scenario (default walk_fixed) at its control rate,
+    and its ratio to the plant-only yardstick (`plant_only_rtf`).
+
+    Each of `repeats` rounds runs the yardstick, then the scenario as
+    configured and, when it has the MPC, without it (the fixed-footstep
+    baseline, as `--no-mpc`); each run's ratio is to the yardstick of its
+    round, measured seconds before it. Reported: the medians (`runs`: with
+    and without the MPC) and every round's numbers.
     """
     scenario = load_simulation_scenario(scenario_path)
     scenario.run.figures = False
-    runs = [_sim_run(scenario)]
-    if scenario.mpc.enabled:
-        scenario.mpc.enabled = False
-        runs.append(_sim_run(scenario))
-    out = {"scenario": scenario.name, "control_period_s": scenario.control.period, **runs[0]}
-    if len(runs) > 1:
-        out["runs"] = runs
-    out["plant_only_real_time_factor"] = plant_only_rtf(scenario_path)
-    return out
+    modes = [scenario.mpc.enabled] + ([False] if scenario.mpc.enabled else [])
+    yardsticks, runs = [], {mode: [] for mode in modes}
+    for _ in range(repeats):
+        yardsticks.append(plant_only_rtf(scenario_path))
+        for mode in modes:
+            scenario.mpc.enabled = mode
+            runs[mode].append(_sim_run(scenario))
+    results = [{"mpc_enabled": mode, **_median_run(runs[mode], yardsticks)} for mode in modes]
+    return {"scenario": scenario.name, "control_period_s": scenario.control.period,
+            "repeats": repeats, **results[0], "runs": results,
+            "plant_only_real_time_factor": float(np.median(yardsticks)),
+            "plant_only_real_time_factors": yardsticks,
+            "plant_only_duration_s": YARDSTICK_DURATION}
 
 
 def cmd_bench_wbc(args: argparse.Namespace) -> int:
@@ -232,8 +255,10 @@ def cmd_bench_wbc(args: argparse.Namespace) -> int:
 
 
 def cmd_bench_sim(args: argparse.Namespace) -> int:
-    """`drake-dcm bench sim [--scenario FILE...] [--out DIR]`: every scenario in one run."""
-    report = {"benchmark": "sim", "scenarios": [bench_sim(path) for path in args.scenario]}
+    """`drake-dcm bench sim [--scenario FILE...] [--repeats N] [--out DIR]`: every scenario in
+    one run."""
+    report = {"benchmark": "sim",
+              "scenarios": [bench_sim(path, args.repeats) for path in args.scenario]}
     text = json.dumps(report, indent=2)
     print(text)
     if args.out:
@@ -252,5 +277,7 @@ def add_bench_arguments(wbc: argparse.ArgumentParser, sim: argparse.ArgumentPars
     sim.add_argument("--scenario", nargs="+", default=list(DEFAULT_SIM_SCENARIOS),
                      help="scenario YAML files (one with the MPC enabled also runs without it); "
                           "default: walk_fixed and fig9_lateral_push")
+    sim.add_argument("--repeats", type=int, default=REPEATS,
+                     help="rounds of yardstick and runs; medians are reported")
     sim.add_argument("--out", default=None, help="also write DIR/bench.json")
     sim.set_defaults(func=cmd_bench_sim)
