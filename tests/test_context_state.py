@@ -1,8 +1,9 @@
 """All state lives in the Context: contexts of one diagram do not interfere.
 
 Two simulators on one diagram, advanced in turns, log what one alone logs,
-and a context cloned mid-run reproduces the rest of the run. Only the WBC's
-wall-clock tick time (row 2 of "solver_stats") may differ.
+and a context cloned mid-run reproduces the rest of the run, with fixed
+footsteps and with the MPC. Only the wall-clock timings (the WBC's tick time
+in "solver_stats", the MPC's solve time in "mpc_stats") may differ.
 """
 
 from __future__ import annotations
@@ -13,13 +14,15 @@ from pydrake.systems.analysis import InitializeParams, Simulator
 
 from drake_dcm.robot.config import REPO_ROOT
 from drake_dcm.simulation import build_diagram, load_simulation_scenario
+from drake_dcm.systems.dcm_mpc import STATS
 
-DURATION = 1.6  # s of walk_fixed: standing, the first lift-off and part of the first swing
+DURATION = 1.6  # s: standing, the first lift-off and part of the first swing
+WALL_CLOCK = {"solver_stats": 2, "mpc_stats": STATS.index("solve_ms")}  # rows of timings
 
 
-@pytest.fixture(scope="module")
-def rig():
-    scenario = load_simulation_scenario(REPO_ROOT / "diagrams" / "walk_fixed.yaml")
+@pytest.fixture(scope="module", params=["walk_fixed", "fig9_lateral_push"])
+def rig(request):
+    scenario = load_simulation_scenario(REPO_ROOT / "diagrams" / f"{request.param}.yaml")
     scenario.run.duration = DURATION
     return build_diagram(scenario)
 
@@ -40,7 +43,9 @@ def _logs(handles, simulator) -> dict[str, np.ndarray]:
     context = simulator.get_context()
     logs = {name: logger.FindLog(context).data().copy()
             for name, logger in handles.loggers.items()}
-    logs["solver_stats"] = logs["solver_stats"][:2]  # without the wall-clock tick time
+    for name, row in WALL_CLOCK.items():
+        if name in logs:
+            logs[name] = np.delete(logs[name], row, axis=0)
     logs["time"] = handles.loggers["com"].FindLog(context).sample_times().copy()
     return logs
 
