@@ -99,3 +99,25 @@ class TwoCircleRegion:
         lo, hi = self.yaw_limits(step.side)
         dyaw = wrap_angle(step.yaw - stance.yaw)
         return self.margin(stance, step) >= -tol and lo - tol <= dyaw <= hi + tol
+
+
+def swing_reach_interval(p0: float, v0: float, time_left: float,
+                         max_acc: float) -> tuple[float, float]:
+    """Where a foot at p0 (m) moving at v0 (m/s) can stop within `time_left` (s), |acc| <= max_acc.
+
+    The reachable set of a double integrator with a zero final velocity is an
+    interval; its ends are bang-bang: accelerate for t1 = (T - v0/a)/2 toward
+    the end, then brake to rest. If |v0| > a T the foot cannot stop in time:
+    the interval collapses to where braking for all of T brings it.
+    """
+    T, a = max(float(time_left), 0.0), float(max_acc)
+    if abs(v0) >= a * T:
+        p = p0 + v0 * T - np.sign(v0) * 0.5 * a * T * T
+        return p, p
+
+    def farthest(v: float) -> float:  # largest displacement along +x, ending at rest
+        t1 = 0.5 * (T - v / a)
+        peak = v + a * t1
+        return v * t1 + 0.5 * a * t1 * t1 + 0.5 * peak * peak / a
+
+    return p0 - farthest(-v0), p0 + farthest(v0)

@@ -31,6 +31,7 @@ from pydrake.systems.framework import Diagram, DiagramBuilder, OutputPort
 from pydrake.systems.primitives import ConstantValueSource, LogVectorOutput, VectorLogSink
 
 from drake_dcm.footsteps import Footstep, FootstepPlan, rot2, side_sign, wrap_angle
+from drake_dcm.mpc.feasibility import SoleRectangle
 from drake_dcm.omega import GRAVITY, OmegaTrajectory
 from drake_dcm.reference import DcmReference, plan_reference
 from drake_dcm.robot import PlantConfig, RobotConfig, RobotModel, add_robot_plant
@@ -262,7 +263,10 @@ def mpc_plan_source(builder: DiagramBuilder, scenario: SimulationScenario, plan:
     omega = builder.AddNamedSystem("omega_planner", OmegaPlanner(
         plan, scenario.reference.com_height, period=period, omega_dt=scenario.reference.omega_dt,
         cop_config=scenario.reference.cop))
-    mpc = builder.AddNamedSystem("dcm_mpc", DcmMpc(scenario.mpc, nominal, scenario.reference.cop))
+    sole = (SoleRectangle.from_corners(estimator.robot.corners)
+            if scenario.mpc.feasibility.cop_constraints else None)
+    mpc = builder.AddNamedSystem("dcm_mpc", DcmMpc(scenario.mpc, nominal, scenario.reference.cop,
+                                                   sole))
     builder.Connect(planner.get_output_port(), omega.GetInputPort("footstep_plan"))
     builder.Connect(planner.get_output_port(), mpc.GetInputPort("footstep_plan"))
     builder.Connect(omega.GetOutputPort("omega"), mpc.GetInputPort("omega"))
@@ -342,6 +346,9 @@ def build_diagram(scenario: SimulationScenario,
     # one kinematics evaluation per state, shared (the WBC's output depends only on the state)
     builder.Connect(wbc.GetOutputPort("kinematics"), estimator.GetInputPort("kinematics"))
     builder.Connect(wbc.GetOutputPort("kinematics"), sequencer.GetInputPort("kinematics"))
+    if isinstance(source.footstep_plan.get_system(), DcmMpc):  # the swing foot, for its reach
+        builder.Connect(wbc.GetOutputPort("kinematics"),
+                        source.footstep_plan.get_system().GetInputPort("kinematics"))
     fall_detector = builder.AddNamedSystem("fall_detector", FallDetector(
         robot, FALL_CHECK_PERIOD, scenario.run.stop_on_fall))
     builder.Connect(state, fall_detector.GetInputPort("state"))

@@ -41,6 +41,47 @@ WEIGHT_PRESETS = {
 
 
 @dc.dataclass
+class FeasibilityConfig:
+    """Constraints beyond the paper's eqs. 21-23; all off by default (the paper's form).
+
+    cop_constraints: the planned VRP of eq. 9 (the CoP, with zero angular
+    momentum rate) stays inside the support polygon at every sample, shrunk by
+    `cop_margin` (m) on every side, as exact penalties of `cop_penalty` per
+    metre of excess per sample and edge (see `mpc.feasibility`).
+    swing_reach: the swinging step lands where the swing foot can stop in the
+    single support left, from its measured horizontal position and velocity,
+    with at most `swing_max_acc` (m/s^2) per axis.
+    sole_size: [length, width] (m) of the sole rectangle centred on the sole
+    frame; empty takes it from the robot's sole contact points.
+    """
+
+    cop_constraints: bool = False
+    cop_margin: float = 0.01
+    cop_penalty: float = 1e3
+    swing_reach: bool = False
+    swing_max_acc: float = 10.0
+    sole_size: list[float] = dc.field(default_factory=list)
+
+    @property
+    def enabled(self) -> bool:
+        return self.cop_constraints or self.swing_reach
+
+    def validate(self, name: str = "mpc.feasibility") -> None:
+        check_range(f"{name}.cop_margin", self.cop_margin, 0.0, 0.05, unit="m")
+        check_range(f"{name}.cop_penalty", self.cop_penalty, 0.0, 1e8, lo_open=True)
+        check_range(f"{name}.swing_max_acc", self.swing_max_acc, 0.0, 100.0, lo_open=True,
+                    unit="m/s^2")
+        if self.sole_size:
+            if len(self.sole_size) != 2:
+                raise ConfigError(f"{name}.sole_size = {self.sole_size}: must be [length, width] "
+                                  "(m) or empty")
+            check_range(f"{name}.sole_size[0]", self.sole_size[0], 2 * self.cop_margin, 1.0,
+                        lo_open=True, unit="m")
+            check_range(f"{name}.sole_size[1]", self.sole_size[1], 2 * self.cop_margin, 1.0,
+                        lo_open=True, unit="m")
+
+
+@dc.dataclass
 class MpcConfig:
     """The DCM-MPC problem and solver.
 
@@ -54,6 +95,8 @@ class MpcConfig:
     Drake's MixedIntegerBranchAndBound is not offered: its gap tolerances are
     fixed at 1e-2 in the Python bindings, and on this program it returned
     answers 5% above the optimum.
+
+    `feasibility` adds the CoP and swing-reach constraints (`FeasibilityConfig`).
     """
 
     enabled: bool = True
@@ -66,6 +109,7 @@ class MpcConfig:
     weights_preset: str = "simulation"
     weights: dict[str, float] = dc.field(default_factory=dict)
     reachability: ReachabilityConfig = dc.field(default_factory=ReachabilityConfig)
+    feasibility: FeasibilityConfig = dc.field(default_factory=FeasibilityConfig)
     solver: str = "exact"
     rel_gap: float = 1e-8
     time_limit: float = 1.0
@@ -91,6 +135,7 @@ class MpcConfig:
                                   f"{sorted(known)}")
         self.resolved_weights().validate(f"{name}.weights")
         self.reachability.validate(f"{name}.reachability")
+        self.feasibility.validate(f"{name}.feasibility")
         check_choice(f"{name}.solver", self.solver, ["exact", "scip", "gurobi"])
         check_range(f"{name}.rel_gap", self.rel_gap, 0.0, 0.1, lo_open=True)
         check_range(f"{name}.time_limit", self.time_limit, 0.0, 3600.0, lo_open=True, unit="s")

@@ -16,7 +16,14 @@ from drake_dcm.cop_reference import CopReferenceConfig
 from drake_dcm.footsteps import FootstepPlan
 from drake_dcm.mpc.condense import CondensedCost, condense
 from drake_dcm.mpc.config import MpcConfig
-from drake_dcm.mpc.program import build_program, step_constraints
+from drake_dcm.mpc.feasibility import (
+    SoleRectangle,
+    VrpConstraints,
+    default_sole,
+    swing_box,
+    vrp_constraints,
+)
+from drake_dcm.mpc.program import StepConstraints, build_program, step_constraints
 from drake_dcm.mpc.solver import ExactSolver, SolveResult
 from drake_dcm.mpc.window import MpcWindow, build_window
 from drake_dcm.omega import OmegaTrajectory
@@ -59,12 +66,21 @@ class DcmMpcSolver:
     """Solves the DCM-MPC of `config` at any time along a plan."""
 
     def __init__(self, config: MpcConfig | None = None,
-                 cop_config: CopReferenceConfig | None = None) -> None:
+                 cop_config: CopReferenceConfig | None = None,
+                 sole: SoleRectangle | None = None) -> None:
+        """`sole` is the robot's sole for `mpc.feasibility.cop_constraints`: by default
+        `feasibility.sole_size` if set, else the default robot's (`models/humanoid.sdf`)."""
         self.config = config or MpcConfig()
         self.config.validate()
         self.cop_config = cop_config or CopReferenceConfig()
         self.weights = self.config.resolved_weights()
         self.region = TwoCircleRegion.from_config(self.config.reachability)
+        feas = self.config.feasibility
+        if feas.sole_size:
+            sole = SoleRectangle.from_size(feas.sole_size)
+        elif sole is None and feas.cop_constraints:
+            sole = default_sole()
+        self.sole = sole
         self._exact = ExactSolver()
         if self.config.solver == "exact":
             self._exact.prepare(self.config.num_steps, self.config.num_segments)
@@ -76,28 +92,53 @@ class DcmMpcSolver:
                             freeze_time=c.freeze_time, cop_config=self.cop_config)
 
     def solve(self, nominal: FootstepPlan, current: FootstepPlan, t0: float, x0: np.ndarray,
-              omega: OmegaTrajectory) -> MpcSolution:
-        """The MPC at time t0 (s) from DCM state x0 (2, 2): rows x, y; columns pos., velocity."""
+              omega: OmegaTrajectory, *, swing_foot: np.ndarray | None = None,
+              swing_time_left: float | None = None) -> MpcSolution:
+        """The MPC at time t0 (s) from DCM state x0 (2, 2): rows x, y; columns pos., velocity.
+
+        `swing_foot` (2, 2), same layout: the swing foot's sole centre, world
+        frame, for `mpc.feasibility.swing_reach`; `swing_time_left` (s)
+        overrides the plan's time to its touchdown.
+        """
         t_start = time.perf_counter()
         window = self.window(nominal, current, t0, x0, omega)
-        return self.solve_window(window, window_ms=1e3 * (time.perf_counter() - t_start))
+        return self.solve_window(window, window_ms=1e3 * (time.perf_counter() - t_start),
+                                 swing_foot=swing_foot, swing_time_left=swing_time_left)
 
-    def solve_window(self, window: MpcWindow, window_ms: float = 0.0) -> MpcSolution:
+    def programs(self, window: MpcWindow, swing_foot: np.ndarray | None = None,
+                 swing_time_left: float | None = None
+                 ) -> tuple[CondensedCost, StepConstraints, VrpConstraints | None]:
+        """The condensed cost, step constraints and VRP rows of one window (per the config)."""
+        c, feas = self.config, self.config.feasibility
+        cost = condense(window, self.weights)
+        box = (swing_box(window, swing_foot, feas.swing_max_acc, swing_time_left)
+               if feas.swing_reach else None)
+        cons = step_constraints(window, self.region, c.yaw_range, c.num_segments, box)
+        vrp = None
+        if feas.cop_constraints:
+            vrp = vrp_constraints(window, self.sole, feas.cop_margin, c.yaw_range,
+                                  feas.cop_penalty)
+        return cost, cons, vrp
+
+    def solve_window(self, window: MpcWindow, window_ms: float = 0.0, *,
+                     swing_foot: np.ndarray | None = None,
+                     swing_time_left: float | None = None) -> MpcSolution:
         c = self.config
         t_start = time.perf_counter()
-        cost = condense(window, self.weights)
-        cons = step_constraints(window, self.region, c.yaw_range, c.num_segments)
+        cost, cons, vrp = self.programs(window, swing_foot, swing_time_left)
         if c.solver == "exact":
-            res = self._exact.solve(cost, cons, rel_gap=c.rel_gap, time_limit=c.time_limit)
+            res = self._exact.solve(cost, cons, rel_gap=c.rel_gap, time_limit=c.time_limit,
+                                    window=window, weights=self.weights, vrp=vrp)
         else:
-            res = self._solve_with_backend(window, cost, cons)
+            res = self._solve_with_backend(window, cost, cons, vrp)
         solve_ms = 1e3 * (time.perf_counter() - t_start)
         return self._trajectories(window, cost, res, solve_ms, window_ms)
 
-    def _solve_with_backend(self, window: MpcWindow, cost: CondensedCost, cons) -> SolveResult:
+    def _solve_with_backend(self, window: MpcWindow, cost: CondensedCost, cons: StepConstraints,
+                            vrp: VrpConstraints | None = None) -> SolveResult:
         """The same condensed program through a reference solver (SCIP or Gurobi)."""
         t_start = time.perf_counter()
-        mp = build_program(window, cost, cons, self.weights)
+        mp = build_program(window, cost, cons, self.weights, vrp=vrp)
         m = window.num_steps
         idx = [mp.prog.FindDecisionVariableIndex(v) for v in mp.steps.reshape(-1)]
         from drake_dcm.mpc import reference_solvers as rs
@@ -107,14 +148,19 @@ class DcmMpcSolver:
         status, obj, gap = out.status, out.objective, out.gap
         steps = out.x[idx] if out.status == "optimal" else None
         steps = steps.reshape(m, 3) if steps is not None else np.full((m, 3), np.nan)
-        return SolveResult(status, steps, obj, gap, 1e3 * (time.perf_counter() - t_start), 0)
+        u = None
+        if vrp is not None and out.status == "optimal":
+            u = out.x[[mp.prog.FindDecisionVariableIndex(v) for v in mp.u.reshape(-1)]]
+            u = u.reshape(-1, 2)
+        return SolveResult(status, steps, obj, gap, 1e3 * (time.perf_counter() - t_start), 0, u)
 
     @staticmethod
     def _trajectories(window: MpcWindow, cost: CondensedCost, res: SolveResult,
                       solve_ms: float, window_ms: float) -> MpcSolution:
         ops = cost.blocks.ops
-        steps = res.steps if res.status == "optimal" else window.current
-        u = cost.accelerations(steps[:, :2])
+        ok = res.status == "optimal"
+        steps = res.steps if ok else window.current
+        u = res.u if ok and res.u is not None else cost.accelerations(steps[:, :2])
         x0 = window.x0.T
         dcm = np.vstack([x0[0], ops.P0 @ x0 + ops.Pu @ u])
         dcm_dot = np.vstack([x0[1], ops.V0 @ x0 + ops.Vu @ u])

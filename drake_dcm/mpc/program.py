@@ -18,6 +18,7 @@ from pydrake.solvers import MathematicalProgram
 from drake_dcm.footsteps import rot2
 from drake_dcm.mpc.condense import CondensedCost, full_cost_matrices
 from drake_dcm.mpc.config import MpcWeights
+from drake_dcm.mpc.feasibility import VrpConstraints
 from drake_dcm.mpc.rotation import PiecewiseSinCos
 from drake_dcm.mpc.window import MpcWindow
 from drake_dcm.reachability import TwoCircleRegion
@@ -42,6 +43,7 @@ class StepConstraints:
     yaw_hi: np.ndarray
     yaw_domain: np.ndarray
     pwl: tuple[PiecewiseSinCos, ...]
+    swing_box: np.ndarray | None = None
 
     @property
     def num_steps(self) -> int:
@@ -63,12 +65,15 @@ class StepConstraints:
             dyaw = steps[j, 2] - (self.stance_yaw if j == 0 else steps[j - 1, 2])
             worst = max(worst, self.yaw_lo[j] - dyaw, dyaw - self.yaw_hi[j],
                         self.yaw_domain[j, 0] - steps[j, 2], steps[j, 2] - self.yaw_domain[j, 1])
+        if self.swing_box is not None and self.num_steps:
+            worst = max(worst, float(np.max(self.swing_box[0] - steps[0, :2])),
+                        float(np.max(steps[0, :2] - self.swing_box[1])))
         return worst
 
 
 def step_constraints(window: MpcWindow, region: TwoCircleRegion, yaw_range: float,
-                     num_segments: int) -> StepConstraints:
-    """Reachability circles, yaw limits and sin/cos approximations for a window."""
+                     num_segments: int, swing_box: np.ndarray | None = None) -> StepConstraints:
+    """Reachability circles, yaw limits, sin/cos approximations (and the swing box) of a window."""
     m = window.num_steps
     offsets = tuple(region.centers(side) for side in window.sides)
     stance = window.stance
@@ -77,7 +82,7 @@ def step_constraints(window: MpcWindow, region: TwoCircleRegion, yaw_range: floa
     domain = window.nominal[:, 2:3] + np.array([[-yaw_range, yaw_range]])
     pwl = tuple(PiecewiseSinCos.uniform(lo, hi, num_segments) for lo, hi in domain[:-1])
     return StepConstraints(region.radius, offsets, stance_centers, stance.yaw, limits[:, 0],
-                           limits[:, 1], domain, pwl)
+                           limits[:, 1], domain, pwl, swing_box)
 
 
 @dc.dataclass(frozen=True)
@@ -108,6 +113,8 @@ def add_step_constraints(prog: MathematicalProgram, cons: StepConstraints,
     cos = prog.NewContinuousVariables(max(m - 1, 0), "c")
     z = prog.NewBinaryVariables(max(m - 1, 0), L, "z") if m > 1 else np.zeros((0, 0))
     prog.AddBoundingBoxConstraint(cons.yaw_domain[:, 0], cons.yaw_domain[:, 1], steps[:, 2])
+    if cons.swing_box is not None and m:
+        prog.AddBoundingBoxConstraint(cons.swing_box[0], cons.swing_box[1], steps[0, :2])
     for j in range(m):
         if j == 0:  # eq. 21 around the fixed stance foot: no rotation variables needed
             A = np.array([[0.0, 0.0], [1.0, 0.0], [0.0, 1.0]])
@@ -153,11 +160,21 @@ def add_step_constraints(prog: MathematicalProgram, cons: StepConstraints,
 
 
 def build_program(window: MpcWindow, cost: CondensedCost, cons: StepConstraints,
-                  weights: MpcWeights, *, condensed: bool = True) -> MpcProgram:
-    """The mixed-integer program of one update, condensed (steps only) or in full (with u)."""
+                  weights: MpcWeights, *, condensed: bool = True,
+                  vrp: VrpConstraints | None = None) -> MpcProgram:
+    """The mixed-integer program of one update, condensed (steps only) or in full (with u).
+
+    With `vrp`, the program keeps the DCM states as variables, with the VRP
+    rows of `feasibility` (`add_dcm_states`); `condensed` is then ignored.
+    """
     prog = MathematicalProgram()
     m, N = window.num_steps, window.num_samples
     u = None
+    if vrp is not None:
+        steps = prog.NewContinuousVariables(m, 3, "step")
+        sin, cos, z = add_step_constraints(prog, cons, steps)
+        _, _, u = add_dcm_states(prog, window, weights, steps.reshape(-1), vrp)
+        return MpcProgram(prog, steps, sin, cos, z, u)
     if not condensed:
         u = prog.NewContinuousVariables(N, 2, "u")
     steps = prog.NewContinuousVariables(m, 3, "step")
@@ -170,3 +187,80 @@ def build_program(window: MpcWindow, cost: CondensedCost, cons: StepConstraints,
                               is_convex=True)
     sin, cos, z = add_step_constraints(prog, cons, steps)
     return MpcProgram(prog, steps, sin, cos, z, u)
+
+
+def add_dcm_states(prog: MathematicalProgram, window: MpcWindow, weights: MpcWeights,
+                   v_f: np.ndarray, vrp: VrpConstraints
+                   ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Eq. 20 over DCM states, with the VRP rows of `feasibility`; returns (xi, xidot, u), (N, 2).
+
+    Per axis a the variables are xi, xidot, u (N each; u_k acts over
+    [t_k, t_k+1], k = 0..N-1), the VRP residual q = xi - xidot/b - M F_dec p_a
+    against eq. 19 (N) and the two final residuals of the F term; the
+    dynamics of eq. 8 and the residuals are equality rows. Every cost is then
+    diagonal: F on the final residuals (scaled by sqrt(F) into the rows, so
+    the Hessian stays well conditioned), R on u, Q on q - M P_fixed, D on
+    xidot (the rows of `condense.least_squares_blocks`), T and V on the steps.
+    The VRP rows are exact penalties: each row's excess (m) costs `vrp.penalty`.
+    """
+    N, m, dt = window.num_samples, window.num_steps, window.dt
+    w = weights
+    ib = 1.0 / window.b
+    sF = np.sqrt(w.F)
+    xi = prog.NewContinuousVariables(N, 2, "xi")
+    xd = prog.NewContinuousVariables(N, 2, "xid")
+    u = prog.NewContinuousVariables(N, 2, "u")
+    q = prog.NewContinuousVariables(N, 2, "q")
+    rf = prog.NewContinuousVariables(2, 2, "rf")
+    MF = window.M @ window.F_dec  # (N, m)
+    MP = window.M @ window.P_fixed  # (N, 2)
+    # rows over [xi, xid, u, q, rf, p_a]: dynamics (2N), q definition (N), final residuals (2)
+    I = np.arange(N)
+    n = 4 * N + 2 + m
+    E = np.zeros((3 * N + 2, n))
+    E[I, I] = 1.0  # xi_k+1 - xi_k - dt xid_k - dt²/2 u_k = 0
+    E[I[1:], I[:-1]] = -1.0
+    E[I[1:], N + I[:-1]] = -dt
+    E[I, 2 * N + I] = -0.5 * dt * dt
+    E[N + I, N + I] = 1.0  # xid_k+1 - xid_k - dt u_k = 0
+    E[N + I[1:], N + I[:-1]] = -1.0
+    E[N + I, 2 * N + I] = -dt
+    E[2 * N + I, I] = 1.0  # xi - xid/b - MF p - q = 0
+    E[2 * N + I, N + I] = -ib
+    E[2 * N + I, 3 * N + I] = -1.0
+    E[2 * N:3 * N, 4 * N + 2:] = -MF
+    E[3 * N, N - 1] = sF  # sqrt(F) xi_N - rf_0 = sqrt(F) xi_f
+    E[3 * N, 4 * N] = -1.0
+    E[3 * N + 1, 2 * N - 1] = sF * ib[-1]  # sqrt(F)/b_N xid_N - rf_1 = sqrt(F)/b_N xid_f
+    E[3 * N + 1, 4 * N + 1] = -1.0
+    for a in (0, 1):
+        x0, v0 = window.x0[a]
+        rhs = np.zeros(3 * N + 2)
+        rhs[0], rhs[N] = x0 + dt * v0, v0
+        rhs[3 * N] = sF * window.xi_f[a]
+        rhs[3 * N + 1] = sF * ib[-1] * window.xi_dot_f[a]
+        prog.AddLinearEqualityConstraint(E, rhs, np.concatenate(
+            [xi[:, a], xd[:, a], u[:, a], q[:, a], rf[:, a], v_f[a::3]]))
+        prog.AddQuadraticCost(w.R * np.eye(N), np.zeros(N), 0.0, u[:, a], is_convex=True)
+        prog.AddQuadraticCost(w.D * np.eye(N), np.zeros(N), 0.0, xd[:, a], is_convex=True)
+        prog.AddQuadraticCost(w.Q * np.eye(N), -w.Q * MP[:, a],
+                              0.5 * w.Q * float(MP[:, a] @ MP[:, a]), q[:, a], is_convex=True)
+        prog.AddQuadraticCost(np.eye(2), np.zeros(2), 0.0, rf[:, a], is_convex=True)
+        if m:
+            prog.AddQuadraticCost(w.T * np.eye(m), -w.T * window.nominal[:, a],
+                                  0.5 * w.T * float(window.nominal[:, a] @ window.nominal[:, a]),
+                                  v_f[a::3], is_convex=True)
+    if m:
+        prog.AddQuadraticCost(w.V * np.eye(m), -w.V * window.nominal[:, 2],
+                              0.5 * w.V * float(window.nominal[:, 2] @ window.nominal[:, 2]),
+                              v_f[2::3], is_convex=True)
+    if vrp.num_rows:  # y_a = xi_a - xid_a / b; rows A y + A_p v_f - excess <= ub
+        R = vrp.num_rows
+        excess = prog.NewContinuousVariables(R, "excess")
+        A = np.hstack([vrp.A_y[:, :N], -vrp.A_y[:, :N] * ib, vrp.A_y[:, N:],
+                       -vrp.A_y[:, N:] * ib, vrp.A_p, -np.eye(R)])
+        prog.AddLinearConstraint(A, np.full(R, -np.inf), vrp.ub, np.concatenate(
+            [xi[:, 0], xd[:, 0], xi[:, 1], xd[:, 1], v_f, excess]))
+        prog.AddBoundingBoxConstraint(np.zeros(R), np.full(R, np.inf), excess)
+        prog.AddLinearCost(np.full(R, vrp.penalty), 0.0, excess)
+    return xi, xd, u

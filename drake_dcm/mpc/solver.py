@@ -28,9 +28,13 @@ import numpy as np
 from pydrake.solvers import ClarabelSolver, MathematicalProgram, SolutionResult, SolverOptions
 
 from drake_dcm.mpc.condense import CondensedCost
-from drake_dcm.mpc.program import StepConstraints
+from drake_dcm.mpc.config import MpcWeights
+from drake_dcm.mpc.feasibility import VrpConstraints
+from drake_dcm.mpc.program import StepConstraints, add_dcm_states
+from drake_dcm.mpc.window import MpcWindow
 
 FEAS_TOL = 1e-9  # m: cone tolerance of the unconstrained shortcut and of graph checks
+VRP_TOL = 1e-9  # m: VRP row tolerance of the paper-form optimum's feasibility check
 
 
 @dc.dataclass(frozen=True)
@@ -40,6 +44,8 @@ class SolveResult:
     status: "optimal", "infeasible", "time_limit" or "error: ...".
     steps: (m, 3) [x, y, yaw]; objective: eq. 20 value (with constants);
     gap: relative optimality gap proven; nodes: relaxations solved.
+    u: (N, 2) DCM accelerations when they were decision variables (the VRP
+    rows of `feasibility` bind), else None (they follow from the steps).
     """
 
     status: str
@@ -48,20 +54,36 @@ class SolveResult:
     gap: float
     solve_ms: float
     nodes: int
+    u: np.ndarray | None = None
 
 
 class _NodeProgram:
-    """The relaxation of one node, for a fixed number of steps m and segments L."""
+    """The relaxation of one node, for a fixed number of steps m and segments L.
 
-    def __init__(self, m: int, L: int) -> None:
+    With `box`, the swing box on step 0. With `full` = (window, weights, vrp),
+    the program is the one of `feasibility` (DCM states as variables, eq. 20
+    over them, the VRP rows) for that window instead of the condensed cost;
+    a solve then returns x = [v, u (N, 2) flattened].
+    """
+
+    def __init__(self, m: int, L: int, box: bool = False, full=None) -> None:
         self.m, self.L = m, L
         prog = self.prog = MathematicalProgram()
         self.v = prog.NewContinuousVariables(3 * m, "v")  # [x, y, yaw] per step
         nl = max(m - 1, 0)
         self.lam = prog.NewContinuousVariables(nl, L + 1, "lam")
-        self.cost = prog.AddQuadraticCost(np.eye(3 * m), np.zeros(3 * m), 0.0, self.v,
-                                          is_convex=True)
+        if full is None:
+            self.cost = prog.AddQuadraticCost(np.eye(3 * m), np.zeros(3 * m), 0.0, self.v,
+                                              is_convex=True)
+            self.x = self.v
+        else:
+            self.cost = None
+            window, weights, vrp = full
+            _, _, u = add_dcm_states(prog, window, weights, self.v, vrp)
+            self.x = np.concatenate([self.v, u.reshape(-1)])
         self.yaw_box = prog.AddBoundingBoxConstraint(np.zeros(m), np.zeros(m), self.v[2::3])
+        self.swing_box = (prog.AddBoundingBoxConstraint(-np.ones(2), np.ones(2), self.v[0:2])
+                          if box else None)
         self.lam_box = prog.AddBoundingBoxConstraint(np.zeros(nl * (L + 1)),
                                                      np.ones(nl * (L + 1)), self.lam.reshape(-1))
         self.cones = []
@@ -86,13 +108,17 @@ class _NodeProgram:
             for j in range(nl)]
         self.solver = ClarabelSolver()
         self.options = SolverOptions()
-        for name in ("tol_gap_abs", "tol_gap_rel", "tol_feas"):
-            self.options.SetOption(self.solver.solver_id(), name, 1e-10)
+        for name in ("tol_gap_abs", "tol_gap_rel", "tol_feas"):  # the full form is larger:
+            self.options.SetOption(self.solver.solver_id(), name,  # 1e-10 can stall it
+                                   1e-10 if full is None else 1e-9)
 
     def load(self, cost: CondensedCost, cons: StepConstraints) -> None:
         """Put one window's data into the program."""
         m, L, r = self.m, self.L, cons.radius
-        self.cost.evaluator().UpdateCoefficients(cost.H, cost.g, cost.c, is_convex=True)
+        if self.cost is not None:
+            self.cost.evaluator().UpdateCoefficients(cost.H, cost.g, cost.c, is_convex=True)
+        if self.swing_box is not None:
+            self.swing_box.evaluator().set_bounds(cons.swing_box[0], cons.swing_box[1])
         yaw_lo, yaw_hi = cons.yaw_domain[:, 0].copy(), cons.yaw_domain[:, 1].copy()
         yaw_lo[0] = max(yaw_lo[0], cons.stance_yaw + cons.yaw_lo[0])
         yaw_hi[0] = min(yaw_hi[0], cons.stance_yaw + cons.yaw_hi[0])
@@ -120,49 +146,84 @@ class _NodeProgram:
 
     def solve(self, ranges: list[tuple[int, int]]) -> tuple[bool, float, np.ndarray, np.ndarray]:
         """Relaxation with step j's segments limited to ranges[j] = (first, last)."""
-        ub = np.zeros((self.m - 1, self.L + 1))
+        ub = np.zeros((max(self.m - 1, 0), self.L + 1))
         for j, (a, b) in enumerate(ranges):
             ub[j, a:b + 2] = 1.0
         self.lam_box.evaluator().set_bounds(np.zeros(ub.size), ub.reshape(-1))
         result = self.solver.Solve(self.prog, None, self.options)
         if result.get_solution_result() != SolutionResult.kSolutionFound:
-            return False, np.inf, np.zeros(3 * self.m), np.zeros(self.lam.shape)
-        return (True, result.get_optimal_cost(), result.GetSolution(self.v),
+            return False, np.inf, np.zeros(len(self.x)), np.zeros(self.lam.shape)
+        return (True, result.get_optimal_cost(), result.GetSolution(self.x),
                 result.GetSolution(self.lam))
 
 
 class ExactSolver:
-    """Global branch and bound for the condensed MPC; programs are cached per (m, L)."""
+    """Global branch and bound for the condensed MPC; programs are cached per (m, L, box)."""
 
     def __init__(self) -> None:
-        self._nodes: dict[tuple[int, int], _NodeProgram] = {}
+        self._nodes: dict[tuple[int, int, bool], _NodeProgram] = {}
 
-    def prepare(self, max_steps: int, num_segments: int) -> None:
+    def prepare(self, max_steps: int, num_segments: int, box: bool = False) -> None:
         """Build the node programs for 1..max_steps steps ahead of time (not in a solve)."""
         for m in range(1, max_steps + 1):
-            self._node(m, num_segments)
+            self._node(m, num_segments, box)
 
-    def _node(self, m: int, L: int) -> _NodeProgram:
+    def _node(self, m: int, L: int, box: bool = False) -> _NodeProgram:
         L = L if m > 1 else 0  # a single step has no sin/cos to approximate
-        node = self._nodes.get((m, L))
+        node = self._nodes.get((m, L, box))
         if node is None:
-            node = self._nodes[(m, L)] = _NodeProgram(m, L)
+            node = self._nodes[(m, L, box)] = _NodeProgram(m, L, box)
         return node
 
     def solve(self, cost: CondensedCost, cons: StepConstraints, *, rel_gap: float = 1e-8,
-              time_limit: float = 1.0) -> SolveResult:
+              time_limit: float = 1.0, window: MpcWindow | None = None,
+              weights: MpcWeights | None = None,
+              vrp: VrpConstraints | None = None) -> SolveResult:
+        """Global optimum of the condensed program, or with `vrp` (and its window and
+        weights) of the program with the VRP rows of `feasibility`.
+
+        The paper's program is a relaxation of the one with VRP rows, so its
+        optimum is optimal for both when its planned VRP satisfies the rows:
+        the unconstrained minimiser is checked against the cones and the rows;
+        if it satisfies the rows but not the cones, the paper's program is
+        solved and its optimum checked against the rows. Otherwise the program
+        with the DCM states as variables (`program.add_dcm_states`) is solved
+        by the same branch and bound.
+        """
         t_start = time.perf_counter()
         m = cons.num_steps
-        if m == 0:
+        box = cons.swing_box is not None and m > 0
+        L = cons.pwl[0].num_segments if cons.pwl else 0
+        if m == 0 and vrp is None:
             return SolveResult("optimal", np.zeros((0, 3)), cost.c, 0.0, _ms(t_start), 0)
         # 1. the unconstrained minimiser, if feasible, is optimal
-        v_free = np.linalg.solve(cost.H, -cost.g)
-        if cons.violation(v_free) <= FEAS_TOL:
+        v_free = np.linalg.solve(cost.H, -cost.g) if m else np.zeros(0)
+        rows_ok = vrp is None or _vrp_ok(cost, vrp, v_free, window.x0.T)
+        if rows_ok and cons.violation(v_free) <= FEAS_TOL:
             return SolveResult("optimal", v_free.reshape(m, 3), cost.cost(v_free), 0.0,
                                _ms(t_start), 0)
-        node = self._node(m, cons.pwl[0].num_segments if cons.pwl else 0)
+        if rows_ok:
+            node = self._node(m, L, box)
+            node.load(cost, cons)
+            res = _branch_and_bound(node, cons, rel_gap, time_limit, t_start)
+            if vrp is None or res.status != "optimal" or _vrp_ok(
+                    cost, vrp, res.steps.reshape(-1), window.x0.T):
+                return res
+        node = _NodeProgram(m, L if m > 1 else 0, box, (window, weights, vrp))
         node.load(cost, cons)
-        return _branch_and_bound(node, cons, rel_gap, time_limit, t_start)
+        res, x = _branch_and_bound(node, cons, rel_gap, time_limit, t_start, return_x=True)
+        u = x[3 * m:].reshape(-1, 2) if res.status == "optimal" else None
+        return dc.replace(res, u=u)
+
+
+def _vrp_ok(cost: CondensedCost, vrp: VrpConstraints, v_f: np.ndarray, x0: np.ndarray) -> bool:
+    """Whether the paper-form plan of steps v_f (its optimal u) from x0 (2 state, 2 axes)
+    keeps the VRP rows."""
+    m = len(v_f) // 3
+    u = cost.accelerations(v_f.reshape(m, 3)[:, :2])
+    ops = cost.blocks.ops
+    y = ops.Y0 @ x0 + ops.Yu @ u
+    return bool(np.all(vrp.residual(v_f, y) <= VRP_TOL))
 
 
 def _graph_error(cons: StepConstraints, v: np.ndarray, lam: np.ndarray) -> np.ndarray:
@@ -175,14 +236,21 @@ def _graph_error(cons: StepConstraints, v: np.ndarray, lam: np.ndarray) -> np.nd
 
 
 def _branch_and_bound(node: _NodeProgram, cons: StepConstraints, rel_gap: float,
-                      time_limit: float, t_start: float) -> SolveResult:
+                      time_limit: float, t_start: float, return_x: bool = False):
+    """Best-first branch and bound; the SolveResult, and with `return_x` also the best x."""
+    res, x = _branch_and_bound_x(node, cons, rel_gap, time_limit, t_start)
+    return (res, x) if return_x else res
+
+
+def _branch_and_bound_x(node: _NodeProgram, cons: StepConstraints, rel_gap: float,
+                        time_limit: float, t_start: float) -> tuple[SolveResult, np.ndarray]:
     m, L = node.m, node.L
-    root = [(0, L - 1)] * (m - 1)
+    root = [(0, L - 1)] * max(m - 1, 0)
     ok, bound, v, lam = node.solve(root)
     solved = 1
     if not ok:
         return SolveResult("infeasible", np.full((m, 3), np.nan), np.inf, np.inf,
-                           _ms(t_start), solved)
+                           _ms(t_start), solved), v
     best_val, best_v = np.inf, None
 
     def consider(val: float, v_node: np.ndarray, lam_node: np.ndarray) -> bool:
@@ -230,11 +298,13 @@ def _branch_and_bound(node: _NodeProgram, cons: StepConstraints, rel_gap: float,
                 counter += 1
     if best_v is None:
         status = "time_limit" if heap else "infeasible"
-        return SolveResult(status, np.full((m, 3), np.nan), np.inf, np.inf, _ms(t_start), solved)
+        return (SolveResult(status, np.full((m, 3), np.nan), np.inf, np.inf, _ms(t_start),
+                            solved), v)
     lower = min(lower, best_val) if heap else best_val
     gap = max(0.0, (best_val - lower) / max(1.0, abs(best_val)))
     status = "optimal" if gap <= rel_gap else "time_limit"
-    return SolveResult(status, best_v.reshape(m, 3), best_val, gap, _ms(t_start), solved)
+    return (SolveResult(status, best_v[:3 * m].reshape(m, 3), best_val, gap, _ms(t_start),
+                        solved), best_v)
 
 
 def _ms(t_start: float) -> float:

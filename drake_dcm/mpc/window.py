@@ -54,6 +54,14 @@ class MpcWindow:
         P_fixed: (4S, 2) the rest of the end conditions in x and y (P_s plus
             the fixed feet): v_y,s = M (P_fixed[:, a] + F_dec p_a) on axis a.
         plan: the plan in effect (executed steps as adjusted, the rest nominal).
+        feet_weights: (N, F) weight of each foot of the plan ([initial_left,
+            initial_right, steps...]) in the reference CoP at t_k (eq. 19 without
+            the offsets): 1 for the stance foot in single support, the
+            minimum-jerk interpolation fraction in double support.
+        feet: (F, 3) [x, y, yaw] of those feet in `plan` (decision steps nominal);
+            feet_sides: their sides; decision_cols: the columns of the decision steps.
+        swing_time_left: time (s) from t0 to the touchdown of the first decision
+            step if it is swinging at t0, else None.
     """
 
     t0: float
@@ -72,6 +80,11 @@ class MpcWindow:
     F_dec: np.ndarray
     P_fixed: np.ndarray
     plan: FootstepPlan
+    feet_weights: np.ndarray | None = None
+    feet: np.ndarray | None = None
+    feet_sides: tuple[str, ...] = ()
+    decision_cols: tuple[int, ...] = ()
+    swing_time_left: float | None = None
 
     @property
     def num_samples(self) -> int:
@@ -145,11 +158,18 @@ def build_window(
     for row in nominal_steps:
         row[2] = previous + wrap_angle(row[2] - previous)
         previous = row[2]
+    all_feet = [plan.initial_left, plan.initial_right, *plan.steps]
+    phase = nominal.phase_at(t0)
+    swinging = bool(decision) and phase.kind == "single" and phase.step_index == decision[0]
+    M = cop.M(t)
     return MpcWindow(
         t0=float(t0), dt=dt, t=t, b=omega.sample(t).b, x0=x0, xi_f=xi_f, xi_dot_f=xi_dot_f,
         step_indices=decision, sides=tuple(nominal.steps[j].side for j in decision),
         nominal=nominal_steps,
         current=np.array([[current.steps[j].x, current.steps[j].y, current.steps[j].yaw]
                           for j in decision]).reshape(-1, 3),
-        stance=stance, M=cop.M(t), F_dec=cop.F_e[:, cols], P_fixed=P_fixed, plan=plan,
+        stance=stance, M=M, F_dec=cop.F_e[:, cols], P_fixed=P_fixed, plan=plan,
+        feet_weights=M @ cop.F_e, feet=np.array([[f.x, f.y, f.yaw] for f in all_feet]),
+        feet_sides=tuple(f.side for f in all_feet), decision_cols=tuple(cols),
+        swing_time_left=plan.touchdown_time(decision[0]) - float(t0) if swinging else None,
     )

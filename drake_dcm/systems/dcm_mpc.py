@@ -18,6 +18,7 @@ from drake_dcm.cop_reference import CopReferenceConfig
 from drake_dcm.footsteps import FootstepPlan
 from drake_dcm.mpc.config import MpcConfig
 from drake_dcm.mpc.dcm_mpc import DcmMpcSolver, MpcSolution
+from drake_dcm.mpc.feasibility import SoleRectangle
 from drake_dcm.omega import OmegaTrajectory
 from drake_dcm.reference import DcmReference, PlanReference
 
@@ -48,7 +49,10 @@ class DcmMpc(LeafSystem):
     """The DCM-MPC as a Drake system.
 
     Inputs: "dcm", "dcm_dot" (3 each, world frame, m and m/s), "footstep_plan"
-    (abstract nominal `FootstepPlan`), "omega" (abstract `OmegaTrajectory`).
+    (abstract nominal `FootstepPlan`), "omega" (abstract `OmegaTrajectory`),
+    and "kinematics" (abstract `WbcKinematics`, optional): the swing foot's
+    sole position and velocity for `mpc.feasibility.swing_reach` (without it
+    the swing reach is not applied).
     Outputs: "adjusted_plan" (abstract `FootstepPlan`), "dcm_reference"
     (abstract 3-D `DcmReference` for the tracker), "steps" (3n: x, y, yaw of
     every step as currently adjusted) and "mpc_stats" (see `STATS`).
@@ -56,9 +60,10 @@ class DcmMpc(LeafSystem):
     """
 
     def __init__(self, config: MpcConfig, nominal: PlanReference,
-                 cop_config: CopReferenceConfig | None = None):
+                 cop_config: CopReferenceConfig | None = None,
+                 sole: SoleRectangle | None = None):
         super().__init__()
-        self._solver = DcmMpcSolver(config, cop_config)
+        self._solver = DcmMpcSolver(config, cop_config, sole)
         self._config = self._solver.config
         self._nominal = nominal
         n = nominal.plan.num_steps
@@ -66,6 +71,7 @@ class DcmMpc(LeafSystem):
         self._dcm_dot = self.DeclareVectorInputPort("dcm_dot", 3)
         self._plan = self.DeclareAbstractInputPort("footstep_plan", Value[object](nominal.plan))
         self._omega = self.DeclareAbstractInputPort("omega", Value[object](nominal.omega))
+        self._kinematics = self.DeclareAbstractInputPort("kinematics", Value[object](None))
         stats = np.array([0, 0, 0.0, STATUS_CODES["none"], np.nan, np.nan, 0])
         initial = MpcState(nominal.plan, nominal.dcm, stats)
         self._state = self.DeclareAbstractState(Value[object](initial))
@@ -110,7 +116,8 @@ class DcmMpc(LeafSystem):
             dcm, dcm_dot = self._dcm.Eval(context), self._dcm_dot.Eval(context)
             x0 = np.array([[dcm[0], dcm_dot[0]], [dcm[1], dcm_dot[1]]])
             omega = self._omega.Eval(context)
-            sol = self._solver.solve(nominal, plan, t, x0, omega)
+            sol = self._solver.solve(nominal, plan, t, x0, omega,
+                                     swing_foot=self._swing_foot(context, nominal, t))
             plan = _with_steps(plan, sol)
             reference = self._reference(sol, omega)
             status = sol.status
@@ -124,6 +131,17 @@ class DcmMpc(LeafSystem):
             stats[1] += 1
         stats[3] = status_code(status)
         state.get_mutable_abstract_state(self._state).set_value(MpcState(plan, reference, stats))
+
+    def _swing_foot(self, context, plan: FootstepPlan, t: float) -> np.ndarray | None:
+        """(2, 2) horizontal position and velocity of the swinging sole, or None."""
+        if not self._config.feasibility.swing_reach or not self._kinematics.HasValue(context):
+            return None
+        phase = plan.phase_at(t)
+        kin = self._kinematics.Eval(context)
+        if phase.kind != "single" or kin is None:
+            return None
+        foot = kin.feet[phase.swing_side]
+        return np.c_[foot.p[:2], foot.V[3:5]]
 
     def _reference(self, sol: MpcSolution, omega: OmegaTrajectory) -> DcmReference:
         """3-D reference: x-y from the MPC window, z from the nominal height plan."""

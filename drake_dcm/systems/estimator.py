@@ -89,6 +89,10 @@ class StateEstimator(LeafSystem):
                                    self.input_port_ticket(self._contacts.get_index()),
                                    self.input_port_ticket(self._force.get_index())})
 
+    @property
+    def robot(self) -> RobotModel:
+        return self._robot
+
     def omega(self, context) -> tuple[float, float]:
         """omega(t) (rad/s) and omegadot(t) (rad/s^2) of the reference."""
         t = context.get_time()

@@ -1,0 +1,38 @@
+# Fig. 9 gait and push (six 1.5 s steps, 0.45 s double support, 0.2 m; 200 N lateral on the torso for
+# 0.1 s midway through the third step) with the MPC's feasibility features on, m = 2: the planned
+# CoP stays on the soles (1 cm margin), the swinging step stays within what the swing foot can reach
+# (10 m/s^2), and steps may come as close as 0.17 m beside the stance foot (the feet's collision
+# spheres then keep 1 cm apart; tests/test_mpc_cop.py checks it on the plant's collision geometry).
+# Run: drake-dcm simulate diagrams/fig9_recovery.yaml --out out/fig9_recovery   (edit push: to probe)
+name: fig9_recovery
+robot:
+  reachability: {x_min: -0.2, x_max: 0.4, y_min: 0.17, y_max: 0.35, yaw_min: -0.4, yaw_max: 0.4}
+plan:
+  walk:
+    num_steps: 6
+    step_length: 0.2
+    step_width: 0.25
+    total_yaw: 0.0
+    step_duration: 1.5
+    double_support_duration: 0.45
+reference:
+  com_height: 0.925
+  cop:
+    cop_inward_offset: 0.02
+mpc:
+  enabled: true
+  num_steps: 2
+  num_segments: 5
+  weights_preset: simulation
+  reachability: {x_min: -0.2, x_max: 0.4, y_min: 0.17, y_max: 0.35, yaw_min: -0.4, yaw_max: 0.4}
+  feasibility:
+    cop_constraints: true
+    cop_margin: 0.01
+    swing_reach: true
+    swing_max_acc: 10.0
+push:
+  force: [0.0, 200.0, 0.0]  # N, world frame (+x forward, +y left)
+  step: 3        # the third step (its left foot swings)
+  phase: 0.5     # midway through its single support
+  duration: 0.1
+  body: torso

@@ -1,0 +1,189 @@
+"""CoP feasibility and swing reach of the DCM-MPC (beyond the paper's eqs. 21-23).
+
+**The VRP in the support polygon.** The planned VRP of eq. 9 is affine in the
+DCM accelerations u and the state x0; with a zero angular momentum rate it is
+the CoP (section IV.C). Constraints on it make u no longer free, so the exact
+elimination of `condense` no longer applies. We keep the DCM states and
+accelerations as variables (`program.add_dcm_states`): xi, xidot and u per
+axis and sample, the double-integrator dynamics of eq. 8 as sparse equality
+rows, and eq. 20 written over them (the same cost as the condensed one, whose
+QR is not needed here). Every row is local in time (banded), so Clarabel's
+sparse factorisation stays cheap although N reaches ~110 samples, and the VRP
+rows n . (xi_k - xidot_k / b_k - sum_f w_kf f) <= h touch one sample and the
+steps. Every sample is constrained: no move blocking, no subset (constraining
+a subset just moved the excursions to the free samples).
+
+The rows are exact L1 penalties (`mpc.feasibility.cop_penalty` per metre of
+excess per row) rather than hard: when no steps within reach can capture the
+DCM with the CoP on the soles, hard rows leave only plans whose DCM diverges
+exponentially over the window (costs of 1e8 and more, which the solver reports
+as infeasible); the penalty then lets the plan leave the polygon by as little
+as it must. When the rows can be met and the penalty exceeds their
+multipliers, the optimum is that of the hard constraints (the tests check
+the VRP stays inside for the pushes of the fig9 gait).
+
+At sample k the reference CoP of eq. 19 without its offsets is a convex
+combination sum_f w_kf f of the feet in support (`MpcWindow.feet_weights`: 1
+for the stance foot in single support, the minimum-jerk fraction in double
+support). We require d_k = vrp_k - sum_f w_kf f to lie in the sole rectangle
+(shrunk by a margin) of every foot with w_kf > 0, in that foot's frame. Then
+vrp_k = sum_f w_kf (f + d_k) with every f + d_k on sole f: the VRP lies on
+the stance sole in single support and in the convex hull of both soles in
+double support. The polygons move with the decision steps, linearly.
+
+**Yaw: a conservative, yaw-independent inner region.** A decision step's yaw
+is free within nominal +- yaw_range; its rectangle, in the frame of its
+nominal yaw, is the largest centred one that lies inside the sole for every
+yaw in that range: half sizes
+(a', b') with a' + b' sin(D) <= a and b' + a' sin(D) <= b. Fixed feet (the
+stance foot and executed steps) use their exact yaw and the full (margin-
+shrunk) sole. We chose this over the exact piecewise-linear rotation because
+the current stance foot, where the CoP matters most, is exact anyway, and an
+exact rotated polygon would make every VRP row depend on the step's (s, c)
+and so on the binaries: more rows per node and weaker relaxations, for a
+region that differs only on future supports.
+
+**Swing reach.** The step that is swinging at t0 may only land where the
+swing foot can stop in the time left to its touchdown (`reachability.
+swing_reach_interval`, per world axis, a box), or at the target it is already
+heading to (the current adjusted step), so the program stays feasible.
+"""
+
+from __future__ import annotations
+
+import dataclasses as dc
+
+import numpy as np
+
+from drake_dcm.mpc.window import MpcWindow
+from drake_dcm.reachability import swing_reach_interval
+from drake_dcm.validation import ConfigError
+
+WEIGHT_TOL = 1e-9  # a foot with a smaller CoP weight at a sample is not in support
+
+
+@dc.dataclass(frozen=True)
+class SoleRectangle:
+    """Half length and half width (m) of the sole rectangle, centred on the sole frame."""
+
+    half_length: float
+    half_width: float
+
+    @staticmethod
+    def from_size(size: list[float] | tuple[float, float]) -> SoleRectangle:
+        return SoleRectangle(0.5 * float(size[0]), 0.5 * float(size[1]))
+
+    @staticmethod
+    def from_corners(corners: dict[str, np.ndarray]) -> SoleRectangle:
+        """The largest centred rectangle inside both feet's contact points (sole frame, m)."""
+        hl = min(min(c[:, 0].max(), -c[:, 0].min()) for c in corners.values())
+        hw = min(min(c[:, 1].max(), -c[:, 1].min()) for c in corners.values())
+        if hl <= 0 or hw <= 0:
+            raise ConfigError("robot sole contact points do not surround the sole frame: "
+                              "set mpc.feasibility.sole_size")
+        return SoleRectangle(float(hl), float(hw))
+
+    def inner(self, margin: float, yaw_range: float = 0.0) -> tuple[float, float]:
+        """Half sizes shrunk by `margin` and then made valid for any yaw within +-yaw_range."""
+        a, b = self.half_length - margin, self.half_width - margin
+        s = np.sin(min(abs(yaw_range), np.pi / 2 - 1e-6))
+        den = 1.0 - s * s
+        return max((a - b * s) / den, 0.0), max((b - a * s) / den, 0.0)
+
+
+def default_sole() -> SoleRectangle:
+    """The sole of the default robot (`models/humanoid.sdf`), read from its contact points."""
+    from pydrake.systems.framework import DiagramBuilder
+
+    from drake_dcm.robot.config import RobotConfig
+    from drake_dcm.robot.plant import PlantConfig, add_robot_plant
+
+    return SoleRectangle.from_corners(
+        add_robot_plant(DiagramBuilder(), RobotConfig(), PlantConfig()).robot.corners)
+
+
+@dc.dataclass(frozen=True)
+class VrpConstraints:
+    """Rows A_y y + A_p v_f <= ub of the VRP-in-polygon constraints of one window.
+
+    y = [y_x (N), y_y (N)] is the planned VRP at t_1..t_N (eq. 9); v_f = [x, y,
+    yaw] per decision step (yaw columns zero); `sample[r]` is row r's sample.
+    `penalty`: cost per metre of a row's excess (the rows are exact penalties).
+    """
+
+    A_y: np.ndarray
+    A_p: np.ndarray
+    ub: np.ndarray
+    sample: np.ndarray
+    penalty: float = 1e3
+
+    @property
+    def num_rows(self) -> int:
+        return len(self.ub)
+
+    def residual(self, v_f: np.ndarray, vrp: np.ndarray) -> np.ndarray:
+        """A_y y + A_p v_f - ub per row for the VRP `vrp` (N, 2) (> 0 is a violation, m)."""
+        y = np.asarray(vrp, dtype=float).T.reshape(-1)
+        return self.A_y @ y + self.A_p @ np.asarray(v_f, dtype=float) - self.ub
+
+
+def vrp_constraints(window: MpcWindow, sole: SoleRectangle, margin: float,
+                    yaw_range: float, penalty: float = 1e3) -> VrpConstraints:
+    """The polygon rows of the module docstring for one window."""
+    N, m = window.num_samples, window.num_steps
+    dec = list(window.decision_cols)
+    fixed = [f for f in range(len(window.feet)) if f not in dec]
+    wts = window.feet_weights
+    support_fixed = wts[:, fixed] @ window.feet[fixed, :2]  # (N, 2)
+    W_dec = wts[:, dec]  # (N, m)
+    # every (sample, edge normal, bound) of the feet in support; equal normals keep the tightest
+    ks_all, nx_all, ny_all, h_all = [], [], [], []
+    for f in range(len(window.feet)):
+        ks = np.flatnonzero(wts[:, f] > WEIGHT_TOL)
+        if not ks.size:
+            continue
+        yaw = float(window.feet[f, 2])
+        a, b = sole.inner(margin, yaw_range if f in dec else 0.0)
+        c, s = np.cos(yaw), np.sin(yaw)
+        for (nx, ny), h in (((c, s), a), ((-c, -s), a), ((-s, c), b), ((s, -c), b)):
+            ks_all.append(ks)
+            nx_all.append(np.full(len(ks), nx))
+            ny_all.append(np.full(len(ks), ny))
+            h_all.append(np.full(len(ks), h))
+    if not ks_all:
+        return VrpConstraints(np.zeros((0, 2 * N)), np.zeros((0, 3 * m)), np.zeros(0),
+                              np.zeros(0, int), penalty)
+    k, nx, ny, h = (np.concatenate(v) for v in (ks_all, nx_all, ny_all, h_all))
+    order = np.lexsort((h, np.round(ny, 12), np.round(nx, 12), k))
+    k, nx, ny, h = k[order], nx[order], ny[order], h[order]
+    first = np.ones(len(k), dtype=bool)  # the tightest of each (sample, normal) comes first
+    first[1:] = ((k[1:] != k[:-1]) | (np.abs(nx[1:] - nx[:-1]) > 1e-12)
+                 | (np.abs(ny[1:] - ny[:-1]) > 1e-12))
+    k, nx, ny, h = k[first], nx[first], ny[first], h[first]
+    R = len(k)
+    A_y = np.zeros((R, 2 * N))
+    A_y[np.arange(R), k] = nx
+    A_y[np.arange(R), N + k] = ny
+    A_p = np.zeros((R, 3 * m))
+    A_p[:, 0::3] = -nx[:, None] * W_dec[k]
+    A_p[:, 1::3] = -ny[:, None] * W_dec[k]
+    ub = h + nx * support_fixed[k, 0] + ny * support_fixed[k, 1]
+    return VrpConstraints(A_y, A_p, ub, k, penalty)
+
+
+def swing_box(window: MpcWindow, foot: np.ndarray | None, max_acc: float,
+              time_left: float | None = None) -> np.ndarray | None:
+    """World box (2, 2) [[x_lo, y_lo], [x_hi, y_hi]] for the first decision step, or None.
+
+    None unless that step is swinging at t0 and the swing foot's state `foot`
+    (2, 2) (rows x, y; columns position m, velocity m/s) is known. `time_left`
+    (s) overrides the window's time to touchdown (e.g. a candidate timing).
+    """
+    T = window.swing_time_left if time_left is None else time_left
+    if T is None or foot is None or not window.num_steps:
+        return None
+    foot = np.asarray(foot, dtype=float).reshape(2, 2)
+    box = np.array([swing_reach_interval(foot[a, 0], foot[a, 1], T, max_acc)
+                    for a in (0, 1)]).T
+    target = window.current[0, :2]  # the target it is already heading to stays allowed
+    return np.vstack([np.minimum(box[0], target), np.maximum(box[1], target)])
