@@ -1,0 +1,220 @@
+"""MPC feasibility features: the VRP on the soles, the swing reach, the paper form unchanged,
+SCIP on the new program, the narrowest step beside the stance foot on the collision geometry."""
+
+import dataclasses as dc
+
+import numpy as np
+import pytest
+from pydrake.systems.framework import DiagramBuilder
+
+from drake_dcm.footsteps import WalkConfig, generate_walk, rot2
+from drake_dcm.mpc import reference_solvers as rs
+from drake_dcm.mpc.config import FeasibilityConfig, MpcConfig
+from drake_dcm.mpc.dcm_mpc import DcmMpcSolver
+from drake_dcm.mpc.feasibility import SoleRectangle
+from drake_dcm.mpc.program import build_program
+from drake_dcm.mpc.solver import _NodeProgram
+from drake_dcm.reachability import ReachabilityConfig, swing_reach_interval
+from drake_dcm.reference import plan_reference
+from drake_dcm.robot.config import RobotConfig
+from drake_dcm.robot.plant import PlantConfig, add_robot_plant
+from drake_dcm.robot.posture import nominal_posture
+from drake_dcm.simulation import load_simulation_scenario
+from drake_dcm.validation import ConfigError
+
+MASS = 77.5
+PLAN = generate_walk(WalkConfig(num_steps=8, step_length=0.2, step_duration=1.5,
+                                double_support_duration=0.45))  # the fig9 gait
+REF = plan_reference(PLAN)
+SOLE = SoleRectangle(0.125, 0.07)  # models/humanoid.sdf's contact points
+COP = FeasibilityConfig(cop_constraints=True)
+
+
+def pushed(t0, force, angle_deg):
+    s = REF.dcm.sample(t0)
+    a = np.radians(angle_deg)
+    dxi = force * 0.1 / MASS / s.omega * np.array([np.cos(a), np.sin(a)])
+    return np.c_[s.dcm[:2] + dxi, s.dcm_dot[:2] + s.b * dxi]
+
+
+def mid_swing(step, phase=0.5):
+    return PLAN.liftoff_time(step) + phase * PLAN.single_support_duration(step)
+
+
+def test_sole_from_the_robot_contact_points():
+    robot = add_robot_plant(DiagramBuilder(), RobotConfig(), PlantConfig()).robot
+    assert SoleRectangle.from_corners(robot.corners) == SOLE
+
+
+def test_features_off_give_the_paper_form_bit_for_bit():
+    """Disabled features with other settings, a swing foot given: identical arrays."""
+    paper = DcmMpcSolver(MpcConfig(num_steps=2))
+    off = DcmMpcSolver(MpcConfig(num_steps=2, feasibility=FeasibilityConfig(
+        cop_margin=0.03, swing_max_acc=1.0, sole_size=[0.2, 0.1])), sole=SOLE)
+    for t0, f, a in ((mid_swing(2), 250, 90), (mid_swing(3, 0.2), 300, 200), (3.0, 0, 0),
+                     (mid_swing(2, 0.9), 150, 270)):
+        x0 = pushed(t0, f, a)
+        s1 = paper.solve(PLAN, PLAN, t0, x0, REF.omega)
+        s2 = off.solve(PLAN, PLAN, t0, x0, REF.omega, swing_foot=np.zeros((2, 2)))
+        for field in ("steps", "dcm", "dcm_dot", "u", "vrp", "vrp_steps"):
+            assert np.array_equal(getattr(s1, field), getattr(s2, field)), field
+        assert s1.objective == s2.objective and s1.nodes == s2.nodes
+
+
+def test_feasible_paper_optimum_is_returned_unchanged():
+    """Without a push the paper's plan keeps the CoP on the soles: the same plan, bit for bit."""
+    paper = DcmMpcSolver(MpcConfig(num_steps=2))
+    new = DcmMpcSolver(MpcConfig(num_steps=2, feasibility=COP), sole=SOLE)
+    for t0 in (2.0, mid_swing(2), PLAN.touchdown_time(3) + 0.1):
+        x0 = pushed(t0, 0.0, 0.0)
+        s1, s2 = (s.solve(PLAN, PLAN, t0, x0, REF.omega) for s in (paper, new))
+        _, _, vrp = new.programs(s1.window)
+        assert vrp.residual(s1.steps.reshape(-1), s1.vrp).max() <= 0.0
+        assert np.array_equal(s1.steps, s2.steps) and np.array_equal(s1.u, s2.u)
+
+
+def test_full_form_cost_equals_the_condensed_cost():
+    """The program over DCM states (used when the VRP rows bind) is eq. 20 as condensed."""
+    solver = DcmMpcSolver(MpcConfig(num_steps=1, feasibility=COP), sole=SOLE)
+    t0 = mid_swing(2)
+    window = solver.window(PLAN, PLAN, t0, pushed(t0, 100, 30), REF.omega)
+    cost, cons, vrp = solver.programs(window)
+    loose = dc.replace(vrp, ub=vrp.ub + 10.0)  # no row binds: the paper's optimum
+    node = _NodeProgram(1, 0, False, (window, solver.weights, loose))
+    node.load(cost, cons)
+    ok, value, x, _ = node.solve([])
+    free = np.linalg.solve(cost.H, -cost.g)
+    assert ok and cons.violation(free) <= 0.0
+    assert abs(value - cost.cost(free)) <= 1e-7 * abs(cost.cost(free))
+    assert np.allclose(x[:3], free, atol=1e-6)
+    u = cost.accelerations(free.reshape(1, 3)[:, :2])
+    assert np.allclose(x[3:].reshape(-1, 2), u, atol=1e-4 * np.abs(u).max())
+
+
+@pytest.mark.parametrize("t0,force,angle,binds", [
+    (mid_swing(2), 300, 180, True), (mid_swing(2), 100, 90, False),
+    (mid_swing(2), 120, 270, True), (mid_swing(3, 0.3), 150, 0, False),
+    (PLAN.touchdown_time(2) + 0.2, 100, 135, False)])
+def test_returned_plans_keep_the_vrp_on_the_soles(t0, force, angle, binds):
+    """At every sample: on the stance sole in single support, in the hull of both in double."""
+    solver = DcmMpcSolver(MpcConfig(num_steps=2, feasibility=COP), sole=SOLE)
+    paper = DcmMpcSolver(MpcConfig(num_steps=2))
+    x0 = pushed(t0, force, angle)
+    sol = solver.solve(PLAN, PLAN, t0, x0, REF.omega)
+    assert sol.ok
+    w = sol.window
+    feet = w.feet.copy()
+    feet[list(w.decision_cols), :2] = sol.steps[:, :2]
+    a, b = SOLE.inner(COP.cop_margin)
+    worst = -np.inf
+    for k in range(w.num_samples):
+        support = np.flatnonzero(w.feet_weights[k] > 1e-9)
+        centre = w.feet_weights[k] @ feet[:, :2]
+        for f in support:  # the offset from the weighted feet lies in every support sole
+            d = rot2(feet[f, 2]).T @ (sol.vrp[k] - centre)
+            worst = max(worst, abs(d[0]) - a, abs(d[1]) - b)
+    assert worst <= 1e-6
+    # the paper form leaves the soles (by mm to cm) for the pushed cases: the rows did something
+    if binds:
+        ps = paper.solve(PLAN, PLAN, t0, x0, REF.omega)
+        _, _, vrp = solver.programs(ps.window)
+        assert vrp.residual(ps.steps.reshape(-1), ps.vrp).max() > 1e-3
+
+
+def test_swing_reach_interval_is_bang_bang():
+    for p0, v0, T, acc in ((0.1, 0.0, 0.3, 10.0), (0.0, 0.5, 0.2, 8.0), (0.0, -0.4, 0.5, 4.0)):
+        lo, hi = swing_reach_interval(p0, v0, T, acc)
+        for end, sign in ((hi, 1.0), (lo, -1.0)):  # accelerate toward the end, then brake
+            t1 = 0.5 * (T - sign * v0 / acc)
+            ts = np.linspace(0.0, T, 20001)
+            a = np.where(ts < t1, sign * acc, -sign * acc)
+            v = v0 + np.concatenate([[0.0], np.cumsum(0.5 * (a[1:] + a[:-1]) * np.diff(ts))])
+            p = p0 + np.concatenate([[0.0], np.cumsum(0.5 * (v[1:] + v[:-1]) * np.diff(ts))])
+            assert abs(v[-1]) < 1e-3 and abs(p[-1] - end) < 1e-4
+        assert lo < p0 + v0 * T < hi
+    lo, hi = swing_reach_interval(0.0, 2.0, 0.1, 10.0)  # cannot stop: full braking
+    assert lo == hi == pytest.approx(2.0 * 0.1 - 0.5 * 10.0 * 0.01)
+
+
+def test_late_push_stays_within_the_swing_reach():
+    """A push at phase 0.9: the step lands where the swing can stop, not where the paper puts it."""
+    t0 = mid_swing(2, 0.9)
+    x0 = pushed(t0, 300, 90)
+    reach = FeasibilityConfig(swing_reach=True, swing_max_acc=10.0)
+    solver = DcmMpcSolver(MpcConfig(num_steps=2, feasibility=reach))
+    paper = DcmMpcSolver(MpcConfig(num_steps=2))
+    window = solver.window(PLAN, PLAN, t0, x0, REF.omega)
+    target = window.current[0, :2]
+    foot = np.c_[target - np.array([0.01, 0.0]), [0.1, 0.0]]  # nearly there, moving forward
+    sol = solver.solve(PLAN, PLAN, t0, x0, REF.omega, swing_foot=foot)
+    assert sol.ok
+    T = window.swing_time_left
+    assert T == pytest.approx(0.1 * PLAN.single_support_duration(2))
+    for a in (0, 1):
+        lo, hi = swing_reach_interval(foot[a, 0], foot[a, 1], T, 10.0)
+        lo, hi = min(lo, target[a]), max(hi, target[a])
+        assert lo - 1e-7 <= sol.steps[0, a] <= hi + 1e-7
+    free = paper.solve(PLAN, PLAN, t0, x0, REF.omega)
+    hi_y = max(swing_reach_interval(foot[1, 0], foot[1, 1], T, 10.0)[1], target[1])
+    assert free.steps[0, 1] > hi_y + 0.02  # the paper form asks for more than the swing can do
+    # a retimed plan: the time left is what the solver is given
+    late = solver.solve(PLAN, PLAN, t0, x0, REF.omega, swing_foot=foot, swing_time_left=0.5)
+    assert late.steps[0, 1] > sol.steps[0, 1] + 0.01
+
+
+@pytest.mark.parametrize("m,force,angle", [(1, 150, 45), (2, 200, 90)])
+def test_scip_agrees_on_the_new_program(m, force, angle):
+    solver = DcmMpcSolver(MpcConfig(num_steps=m, feasibility=COP), sole=SOLE)
+    t0 = mid_swing(2)
+    sol = solver.solve(PLAN, PLAN, t0, pushed(t0, force, angle), REF.omega)
+    assert sol.ok and sol.u is not None
+    cost, cons, vrp = solver.programs(sol.window)
+    mp = build_program(sol.window, cost, cons, solver.weights, vrp=vrp)
+    out = rs.solve_with_scip(mp.prog, rel_gap=1e-9, abs_gap=1e-9, feas_tol=1e-7,
+                             params={"presolving/maxrounds": 0})
+    assert out.status == "optimal"
+    assert abs(sol.objective - out.objective) <= 1e-6 * abs(out.objective)
+
+
+@pytest.mark.parametrize("field,value,name", [
+    ("cop_margin", -0.01, "mpc.feasibility.cop_margin"),
+    ("swing_max_acc", 0.0, "mpc.feasibility.swing_max_acc"),
+    ("cop_penalty", 0.0, "mpc.feasibility.cop_penalty"),
+    ("sole_size", [0.2], "mpc.feasibility.sole_size"),
+])
+def test_config_errors_name_the_field(field, value, name):
+    with pytest.raises(ConfigError, match=name.replace(".", r"\.")):
+        MpcConfig(feasibility=FeasibilityConfig(**{field: value})).validate()
+
+
+def leg_clearance(width: float) -> float:
+    """Smallest signed distance (m) between the legs' collision geometries, feet `width` apart."""
+    config = RobotConfig(nominal_step_width=width,
+                         reachability=ReachabilityConfig(y_min=min(width, 0.175)))
+    builder = DiagramBuilder()
+    rp = add_robot_plant(builder, config, PlantConfig())
+    diagram = builder.Build()
+    plant = rp.plant
+    context = diagram.CreateDefaultContext()
+    plant.SetPositions(plant.GetMyMutableContextFromRoot(context), nominal_posture(rp.robot))
+    query = rp.scene_graph.get_query_output_port().Eval(
+        rp.scene_graph.GetMyContextFromRoot(context))
+
+    def geometries(side):
+        hip = plant.GetJointByName(f"{side[0]}_hip_yaw").index()
+        return [g for body in plant.GetBodiesKinematicallyAffectedBy([hip])
+                for g in plant.GetCollisionGeometriesForBody(plant.get_body(body))]
+
+    return min(query.ComputeSignedDistancePairClosestPoints(a, b).distance
+               for a in geometries("left") for b in geometries("right"))
+
+
+def test_fig9_recovery_narrowest_step_keeps_the_legs_clear():
+    """fig9_recovery's y_min: the legs 1 cm apart; 1.5 cm narrower they would collide."""
+    scenario = load_simulation_scenario("diagrams/fig9_recovery.yaml")
+    y_min = scenario.mpc.reachability.y_min
+    assert y_min < ReachabilityConfig().y_min
+    assert leg_clearance(y_min) >= 0.009
+    assert leg_clearance(y_min - 0.015) < 0.0
+    assert scenario.mpc.feasibility.cop_constraints and scenario.mpc.feasibility.swing_reach
+    assert scenario.mpc.num_steps == 2
