@@ -75,7 +75,8 @@ def cmd_bench_mpc(args: argparse.Namespace) -> int:
     if solves < 1:
         raise ConfigError(f"--solves = {solves}: must be >= 1")
     report = run_mpc_bench(Path(args.out), horizons=tuple(args.m), solves=solves,
-                           quick=args.quick, use_gurobi=not args.no_gurobi)
+                           quick=args.quick, use_gurobi=not args.no_gurobi,
+                           forms=tuple(args.forms), cop_scip_checks=2 if args.quick else 20)
     print(format_table(report))
     print(f"wrote {Path(args.out) / 'bench.json'}")
     return 0
@@ -165,6 +166,8 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--m", type=int, nargs="+", default=[1, 2, 3, 4, 6],
                    help="numbers of optimised steps")
     p.add_argument("--no-gurobi", action="store_true", help="skip the Gurobi reference")
+    p.add_argument("--forms", nargs="+", choices=["paper", "cop"], default=["paper", "cop"],
+                   help="the paper's form and/or the one with the CoP on the soles")
     p.set_defaults(func=cmd_bench_mpc)
     add_bench_arguments(bench_sub.add_parser("wbc", help="whole-body controller tick time"),
                         bench_sub.add_parser("sim", help="closed-loop real-time factor"))

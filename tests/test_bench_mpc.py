@@ -20,4 +20,8 @@ def test_bench_mpc_quick_writes_json_and_table(tmp_path):
         for key in ("median_ms", "p90_ms", "p99_ms", "max_ms", "scip_median_ms"):
             assert e[key] > 0
         assert e["max_rel_gap"] <= 1e-6
-    assert "max_rel_gap" in proc.stdout
+        c = report["per_m_cop"][m]
+        assert c["solves"] == 4 and c["status"] == {"optimal": 4}
+        assert c["with_window"]["median_ms"] >= c["median_ms"] > 0
+        assert c["max_rel_gap"] is None or c["max_rel_gap"] <= 1e-6
+    assert "max_rel_gap" in proc.stdout and "new form" in proc.stdout

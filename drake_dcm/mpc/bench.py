@@ -5,6 +5,12 @@ support, 0.2 m steps), each hit by an impulsive push of random size (0-350 N
 for 0.1 s) and direction. For each m, our exact solver and the reference
 solvers (SCIP; Gurobi where its licence allows) solve the same condensed
 programs in the same run.
+
+The paper's form (eq. 20 with unconstrained DCM accelerations) and the form
+with the CoP on the soles (`mpc.feasibility.cop_constraints`, the fig9_recovery
+settings without the swing reach, which needs a swing foot state) are solved
+on the same instances side by side. SCIP solves the new form's whole program
+(DCM states as variables) on the first `cop_scip_checks` instances of each m.
 """
 
 from __future__ import annotations
@@ -18,8 +24,9 @@ import numpy as np
 
 from drake_dcm.footsteps import WalkConfig, generate_walk
 from drake_dcm.mpc.condense import condense
-from drake_dcm.mpc.config import MpcConfig
+from drake_dcm.mpc.config import FeasibilityConfig, MpcConfig
 from drake_dcm.mpc.dcm_mpc import DcmMpcSolver
+from drake_dcm.mpc.feasibility import default_sole
 from drake_dcm.mpc.program import build_program, step_constraints
 from drake_dcm.reference import DcmReference, plan_reference
 
@@ -50,8 +57,51 @@ def _constrained(ours: list[float], nodes: list[int]) -> dict:
     return {"count": len(times), **(_stats(times) if times else {})}
 
 
+def _cop_form(m: int, instances: list, plan, ref, scip_checks: int) -> dict:
+    """The new form on the paper form's instances: times, status, and the gap to SCIP."""
+    from drake_dcm.mpc import reference_solvers as rs
+
+    solver = DcmMpcSolver(MpcConfig(num_steps=m, feasibility=FeasibilityConfig(
+        cop_constraints=True)), sole=default_sole())
+    solver.solve(plan, plan, 1.0, pushed_dcm_state(ref.dcm, 1.0, np.zeros(2)), ref.omega)
+    ours, total, nodes, statuses, gaps, scip_ms, scip_status = [], [], [], {}, [], [], {}
+    for i, (t0, x0) in enumerate(instances):
+        sol = solver.solve(plan, plan, t0, x0, ref.omega)
+        statuses[sol.status] = statuses.get(sol.status, 0) + 1
+        ours.append(sol.solve_ms)
+        total.append(sol.solve_ms + sol.window_ms)
+        nodes.append(sol.nodes)
+        if i < scip_checks:
+            cost, cons, vrp = solver.programs(sol.window)
+            if vrp is None or not vrp.num_rows:
+                continue
+            prog = build_program(sol.window, cost, cons, solver.weights, vrp=vrp).prog
+            scip = rs.solve_with_scip(prog, rel_gap=1e-9, abs_gap=1e-9, feas_tol=1e-7,
+                                      time_limit_s=SCIP_COP_TIME_LIMIT,
+                                      params={"presolving/maxrounds": 0})
+            scip_status[scip.status] = scip_status.get(scip.status, 0) + 1
+            scip_ms.append(scip.solve_ms)
+            if scip.status == "optimal" and sol.ok:
+                gaps.append(abs(sol.objective - scip.objective) / abs(scip.objective))
+            elif scip.status == "time_limit" and np.isfinite(scip.objective) and sol.ok:
+                # SCIP's incumbent can only confirm that it found nothing better than ours
+                gaps.append(max(0.0, (sol.objective - scip.objective) / abs(scip.objective)))
+    return {"m": m, "solves": len(instances), **_stats(ours),
+            "with_window": _stats(total),
+            "nodes_median": float(np.median(nodes)), "nodes_max": int(np.max(nodes)),
+            "shortcut_fraction": float(np.mean(np.asarray(nodes) == 0)),
+            "branch_and_bound": _constrained(ours, nodes), "status": statuses,
+            "scip_checks": len(scip_ms), "scip_status": scip_status,
+            "max_rel_gap": float(np.max(gaps)) if gaps else None,
+            "scip_median_ms": float(np.median(scip_ms)) if scip_ms else None}
+
+
+SCIP_COP_TIME_LIMIT = 30.0  # s per SCIP check of the new form
+
+
 def run_mpc_bench(out_dir: Path, *, horizons=(1, 2, 3, 4, 6), solves: int = 200,
-                  quick: bool = False, seed: int = 0, use_gurobi: bool = True) -> dict:
+                  quick: bool = False, seed: int = 0, use_gurobi: bool = True,
+                  forms: tuple[str, ...] = ("paper", "cop"), cop_scip_checks: int = 20) -> dict:
     """Run the benchmark, write `out_dir/bench.json`, and return its content."""
     from drake_dcm.mpc import reference_solvers as rs
 
@@ -59,7 +109,7 @@ def run_mpc_bench(out_dir: Path, *, horizons=(1, 2, 3, 4, 6), solves: int = 200,
                                     double_support_duration=0.45))
     ref = plan_reference(plan)
     rng = np.random.default_rng(seed)
-    results = {}
+    results, results_cop = {}, {}
     for m in horizons:
         solver = DcmMpcSolver(MpcConfig(num_steps=m))
         t_max = plan.liftoff_time(plan.num_steps - m - 2)  # m steps ahead stay in the plan
@@ -68,10 +118,16 @@ def run_mpc_bench(out_dir: Path, *, horizons=(1, 2, 3, 4, 6), solves: int = 200,
         angles = rng.uniform(0.0, 2 * np.pi, solves)
         # warm-up: builds the node program for this m
         solver.solve(plan, plan, 1.0, pushed_dcm_state(ref.dcm, 1.0, np.zeros(2)), ref.omega)
+        instances = [(float(t0), pushed_dcm_state(ref.dcm, float(t0),
+                                                  f * np.array([np.cos(a), np.sin(a)])))
+                     for t0, f, a in zip(times, forces, angles, strict=True)]
+        if "cop" in forms:
+            results_cop[str(m)] = _cop_form(m, instances, plan, ref, cop_scip_checks)
+        if "paper" not in forms:
+            continue
         ours, windows, nodes, gaps, scip_ms, gurobi_ms, statuses = [], [], [], [], [], [], {}
         gurobi_status: dict[str, int] = {}
-        for t0, f, a in zip(times, forces, angles, strict=True):
-            x0 = pushed_dcm_state(ref.dcm, float(t0), f * np.array([np.cos(a), np.sin(a)]))
+        for t0, x0 in instances:
             sol = solver.solve(plan, plan, float(t0), x0, ref.omega)
             statuses[sol.status] = statuses.get(sol.status, 0) + 1
             ours.append(sol.solve_ms)
@@ -95,6 +151,7 @@ def run_mpc_bench(out_dir: Path, *, horizons=(1, 2, 3, 4, 6), solves: int = 200,
         entry = {"m": m, "solves": solves, **_stats(ours),
                  "max_rel_gap": float(np.max(gaps)),
                  "window_median_ms": float(np.median(windows)),
+                 "with_window": _stats([a + b for a, b in zip(ours, windows, strict=True)]),
                  "nodes_median": float(np.median(nodes)), "nodes_max": int(np.max(nodes)),
                  "shortcut_fraction": float(np.mean(np.asarray(nodes) == 0)),
                  "branch_and_bound": _constrained(ours, nodes),
@@ -116,6 +173,8 @@ def run_mpc_bench(out_dir: Path, *, horizons=(1, 2, 3, 4, 6), solves: int = 200,
         "machine": {"python": platform.python_version(), "processor": platform.machine()},
         "timestamp": time.strftime("%Y-%m-%dT%H:%M:%S"),
         "per_m": results,
+        "cop_form": "mpc.feasibility.cop_constraints: true (1 cm margin), same instances",
+        "per_m_cop": results_cop,
     }
     out_dir.mkdir(parents=True, exist_ok=True)
     (out_dir / "bench.json").write_text(json.dumps(report, indent=2))
@@ -123,7 +182,28 @@ def run_mpc_bench(out_dir: Path, *, horizons=(1, 2, 3, 4, 6), solves: int = 200,
 
 
 def format_table(report: dict) -> str:
-    """The per-m table of a report, as text."""
+    """The per-m tables of a report (paper form, then the new form), as text."""
+    lines = [_paper_table(report)] if report["per_m"] else []
+    if report.get("per_m_cop"):
+        head = (f"{'m':>2} {'solves':>6} {'median':>8} {'p99':>8} {'max':>8} {'+window med':>11} "
+                f"{'+window p99':>11} {'max_rel_gap':>11} {'scip':>12} {'nodes':>9}")
+        lines += ["new form (CoP on the soles):", head, "-" * len(head)]
+        for e in report["per_m_cop"].values():
+            w = e["with_window"]
+            gap = "-" if e["max_rel_gap"] is None else f"{e['max_rel_gap']:.1e}"
+            scip = f"{e['scip_status'].get('optimal', 0)}/{e['scip_checks']} opt"
+            lines.append(
+                f"{e['m']:>2} {e['solves']:>6} {e['median_ms']:>8.2f} {e['p99_ms']:>8.2f} "
+                f"{e['max_ms']:>8.2f} {w['median_ms']:>11.2f} {w['p99_ms']:>11.2f} {gap:>11} "
+                f"{scip:>12} "
+                f"{e['nodes_median']:>4.0f}/{e['nodes_max']:<4d}")
+        lines.append("scip: checks where SCIP proved optimality; max_rel_gap also counts SCIP "
+                     "incumbents at its time limit (how much better than ours they are)")
+    return "\n".join(lines)
+
+
+def _paper_table(report: dict) -> str:
+    """The per-m table of the paper form, as text."""
     head = (f"{'m':>2} {'solves':>6} {'median':>8} {'p90':>8} {'p99':>8} {'max':>8} "
             f"{'max_rel_gap':>11} {'scip_med':>9} {'gurobi_med':>10} {'nodes':>9}")
     lines = [head, "-" * len(head)]
