@@ -19,7 +19,7 @@ from drake_dcm.reference import plan_reference
 from drake_dcm.robot.config import RobotConfig
 from drake_dcm.robot.plant import PlantConfig, add_robot_plant
 from drake_dcm.robot.posture import nominal_posture
-from drake_dcm.simulation import load_simulation_scenario
+from drake_dcm.simulation import load_simulation_scenario, run_scenario
 from drake_dcm.validation import ConfigError
 
 MASS = 77.5
@@ -218,3 +218,13 @@ def test_fig9_recovery_narrowest_step_keeps_the_legs_clear():
     assert leg_clearance(y_min - 0.015) < 0.0
     assert scenario.mpc.feasibility.cop_constraints and scenario.mpc.feasibility.swing_reach
     assert scenario.mpc.num_steps == 2
+
+
+def test_fig9_recovery_survives_its_push_with_the_features_on(tmp_path):
+    """The new scenario in closed loop: 200 N lateral at mid swing of step 3, m = 2."""
+    scenario = load_simulation_scenario("diagrams/fig9_recovery.yaml")
+    summary = run_scenario(scenario, tmp_path, progress=False)
+    assert not summary["fell"], summary["fall_reason"]
+    assert summary["steps_taken"] == 6 and summary["wbc_failures"] == 0
+    assert summary["mpc_failures"] == 0
+    assert summary["step_adjustments"][2]["dy"] > 0.05  # step 3 lands outward

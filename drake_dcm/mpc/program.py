@@ -13,6 +13,7 @@ from __future__ import annotations
 import dataclasses as dc
 
 import numpy as np
+import scipy.sparse as sp
 from pydrake.solvers import MathematicalProgram
 
 from drake_dcm.footsteps import rot2
@@ -233,13 +234,14 @@ def add_dcm_states(prog: MathematicalProgram, window: MpcWindow, weights: MpcWei
     E[3 * N, 4 * N] = -1.0
     E[3 * N + 1, 2 * N - 1] = sF * ib[-1]  # sqrt(F)/b_N xid_N - rf_1 = sqrt(F)/b_N xid_f
     E[3 * N + 1, 4 * N + 1] = -1.0
+    E_sparse = sp.csc_matrix(E)
     for a in (0, 1):
         x0, v0 = window.x0[a]
         rhs = np.zeros(3 * N + 2)
         rhs[0], rhs[N] = x0 + dt * v0, v0
         rhs[3 * N] = sF * window.xi_f[a]
         rhs[3 * N + 1] = sF * ib[-1] * window.xi_dot_f[a]
-        prog.AddLinearEqualityConstraint(E, rhs, np.concatenate(
+        prog.AddLinearEqualityConstraint(E_sparse, rhs, np.concatenate(
             [xi[:, a], xd[:, a], u[:, a], q[:, a], rf[:, a], v_f[a::3]]))
         prog.AddQuadraticCost(w.R * np.eye(N), np.zeros(N), 0.0, u[:, a], is_convex=True)
         prog.AddQuadraticCost(w.D * np.eye(N), np.zeros(N), 0.0, xd[:, a], is_convex=True)
@@ -257,8 +259,9 @@ def add_dcm_states(prog: MathematicalProgram, window: MpcWindow, weights: MpcWei
     if vrp.num_rows:  # y_a = xi_a - xid_a / b; rows A y + A_p v_f - excess <= ub
         R = vrp.num_rows
         excess = prog.NewContinuousVariables(R, "excess")
-        A = np.hstack([vrp.A_y[:, :N], -vrp.A_y[:, :N] * ib, vrp.A_y[:, N:],
-                       -vrp.A_y[:, N:] * ib, vrp.A_p, -np.eye(R)])
+        A = sp.hstack([sp.csc_matrix(vrp.A_y[:, :N]), sp.csc_matrix(-vrp.A_y[:, :N] * ib),
+                       sp.csc_matrix(vrp.A_y[:, N:]), sp.csc_matrix(-vrp.A_y[:, N:] * ib),
+                       sp.csc_matrix(vrp.A_p), -sp.identity(R)], format="csc")
         prog.AddLinearConstraint(A, np.full(R, -np.inf), vrp.ub, np.concatenate(
             [xi[:, 0], xd[:, 0], xi[:, 1], xd[:, 1], v_f, excess]))
         prog.AddBoundingBoxConstraint(np.zeros(R), np.full(R, np.inf), excess)

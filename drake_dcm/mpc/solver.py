@@ -16,6 +16,12 @@ on the segments, with three ingredients:
 
 Each node is a small SOCP solved by Clarabel through one reused
 MathematicalProgram whose coefficients and bounds are updated in place.
+
+With `mpc.feasibility.cop_constraints` the program gains the VRP rows of
+`feasibility`. Ingredient 1 becomes: the paper form's optimum (unconstrained,
+or from branch and bound on the condensed program) is optimal if its planned
+VRP keeps the rows. Otherwise the same branch and bound runs on nodes that
+carry the DCM states (`program.add_dcm_states`), built once per window.
 """
 
 from __future__ import annotations
