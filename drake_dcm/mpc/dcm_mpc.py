@@ -83,7 +83,8 @@ class DcmMpcSolver:
         self.sole = sole
         self._exact = ExactSolver()
         if self.config.solver == "exact":
-            self._exact.prepare(self.config.num_steps, self.config.num_segments)
+            for box in {False, feas.swing_reach}:
+                self._exact.prepare(self.config.num_steps, self.config.num_segments, box)
 
     def window(self, nominal: FootstepPlan, current: FootstepPlan, t0: float, x0: np.ndarray,
                omega: OmegaTrajectory) -> MpcWindow:
