@@ -31,6 +31,7 @@ from pydrake.systems.framework import Diagram, DiagramBuilder, OutputPort
 from pydrake.systems.primitives import ConstantValueSource, LogVectorOutput, VectorLogSink
 
 from drake_dcm.footsteps import Footstep, FootstepPlan, rot2, side_sign, wrap_angle
+from drake_dcm.mpc.feasibility import SoleRectangle
 from drake_dcm.omega import GRAVITY, OmegaTrajectory
 from drake_dcm.reference import DcmReference, plan_reference
 from drake_dcm.robot import PlantConfig, RobotConfig, RobotModel, add_robot_plant
@@ -266,8 +267,10 @@ def mpc_plan_source(builder: DiagramBuilder, scenario: SimulationScenario, plan:
         plan, scenario.reference.com_height, period=period, omega_dt=scenario.reference.omega_dt,
         cop_config=scenario.reference.cop))
     timing = scenario.mpc.timing.enabled
+    sole = (SoleRectangle.from_corners(estimator.robot.corners)
+            if scenario.mpc.feasibility.cop_constraints else None)
     mpc = builder.AddNamedSystem("dcm_mpc", DcmMpc(scenario.mpc, nominal, scenario.reference.cop,
-                                                   omega_of=omega.plan if timing else None))
+                                                   sole, omega_of=omega.plan if timing else None))
     # with timing adaptation omega follows the retimed plan (the MPC's outputs are its state)
     omega_plan = mpc.GetOutputPort("adjusted_plan") if timing else planner.get_output_port()
     builder.Connect(omega_plan, omega.GetInputPort("footstep_plan"))
@@ -349,6 +352,9 @@ def build_diagram(scenario: SimulationScenario,
     # one kinematics evaluation per state, shared (the WBC's output depends only on the state)
     builder.Connect(wbc.GetOutputPort("kinematics"), estimator.GetInputPort("kinematics"))
     builder.Connect(wbc.GetOutputPort("kinematics"), sequencer.GetInputPort("kinematics"))
+    if isinstance(source.footstep_plan.get_system(), DcmMpc):  # the swing foot, for its reach
+        builder.Connect(wbc.GetOutputPort("kinematics"),
+                        source.footstep_plan.get_system().GetInputPort("kinematics"))
     fall_detector = builder.AddNamedSystem("fall_detector", FallDetector(
         robot, FALL_CHECK_PERIOD, scenario.run.stop_on_fall))
     builder.Connect(state, fall_detector.GetInputPort("state"))
