@@ -1,5 +1,6 @@
 # Fig. 9 gait and push (six 1.5 s steps, 0.45 s double support, 0.2 m; 200 N lateral on the torso for
-# 0.1 s midway through the third step) with the MPC's feasibility features on, m = 2: the planned
+# 0.1 s midway through the third step) with the push-recovery features on, m = 2: the MPC also
+# chooses when the current swing lands (0.05 s grid down to 0.5 s of single support), the planned
 # CoP stays on the soles (1 cm margin), the swinging step stays within what the swing foot can reach
 # (10 m/s^2), and steps may come as close as 0.17 m beside the stance foot (the feet's collision
 # spheres then keep 1 cm apart; tests/test_mpc_cop.py checks it on the plant's collision geometry).
@@ -25,6 +26,13 @@ mpc:
   num_segments: 5
   weights_preset: simulation
   reachability: {x_min: -0.2, x_max: 0.4, y_min: 0.17, y_max: 0.35, yaw_min: -0.4, yaw_max: 0.4}
+  timing:
+    enabled: true
+    min_single_support: 0.5
+    grid: 0.05
+    weight: 0.5
+    adapt_next: false
+    min_remaining: 0.15
   feasibility:
     cop_constraints: true
     cop_margin: 0.01
