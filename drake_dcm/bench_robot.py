@@ -6,12 +6,12 @@ These measure wall time on the current machine; they are not tests.
 from __future__ import annotations
 
 import argparse
-import json
 import time
 from pathlib import Path
 
 import numpy as np
 
+from drake_dcm.json_output import json_text
 from drake_dcm.robot.config import REPO_ROOT
 from drake_dcm.simulation import build_diagram, load_simulation_scenario, simulate
 
@@ -226,14 +226,14 @@ def cmd_bench_wbc(args: argparse.Namespace) -> int:
     out = bench_wbc(args.scenario, args.duration)
     if args.compare_solvers:
         out["qp_solvers"] = compare_qp_solvers()
-    print(json.dumps(out, indent=2))
+    print(json_text(out))
     return 0
 
 
 def cmd_bench_sim(args: argparse.Namespace) -> int:
     """`drake-dcm bench sim [--scenario FILE...] [--out DIR]`: every scenario in one run."""
     report = {"benchmark": "sim", "scenarios": [bench_sim(path) for path in args.scenario]}
-    text = json.dumps(report, indent=2)
+    text = json_text(report)
     print(text)
     if args.out:
         Path(args.out).mkdir(parents=True, exist_ok=True)

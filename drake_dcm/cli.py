@@ -3,12 +3,14 @@
 from __future__ import annotations
 
 import argparse
-import json
+import os
 import sys
 from pathlib import Path
 
 import numpy as np
 
+from drake_dcm.json_output import json_text, write_json
+from drake_dcm.output_dir import check_output_dir, output_guard
 from drake_dcm.validation import ConfigError
 
 
@@ -18,7 +20,7 @@ def cmd_reference(args: argparse.Namespace) -> int:
     from drake_dcm.reference import plan_reference
     from drake_dcm.simulation import load_simulation_scenario
 
-    scenario = load_simulation_scenario(args.file)
+    scenario = load_simulation_scenario(args.file, "reference")
     plan = scenario.plan.build()
     ref = plan_reference(plan, scenario.reference)
     out = Path(args.out)
@@ -33,8 +35,8 @@ def cmd_reference(args: argparse.Namespace) -> int:
         footsteps=feet, footstep_sides=np.array([s.side for s in plan.steps]),
     )
     plot_reference(ref, out / "reference.png")
-    print(json.dumps({"scenario": scenario.name, "duration_s": plan.duration,
-                      "num_steps": plan.num_steps, "out": str(out)}))
+    print(json_text({"scenario": scenario.name, "duration_s": plan.duration,
+                      "num_steps": plan.num_steps, "out": str(out)}, indent=None))
     return 0
 
 
@@ -44,7 +46,7 @@ def cmd_plan(args: argparse.Namespace) -> int:
     from drake_dcm.plotting import plot_mpc_plan
     from drake_dcm.simulation import load_simulation_scenario
 
-    scenario = load_simulation_scenario(args.file)
+    scenario = load_simulation_scenario(args.file, "plan")
     result = plan_from_rest(scenario)
     sol = result.adjusted
     out = Path(args.out)
@@ -61,9 +63,10 @@ def cmd_plan(args: argparse.Namespace) -> int:
         "gap": sol.gap,
         "nodes": sol.nodes,
     }
-    (out / "plan.json").write_text(json.dumps(summary, indent=2))
+    write_json(out / "plan.json", summary)
     plot_mpc_plan(result, out / "plan.png")
-    print(json.dumps({k: summary[k] for k in ("scenario", "status", "objective", "solve_ms")}))
+    print(json_text({k: summary[k] for k in ("scenario", "status", "objective", "solve_ms")},
+                    indent=None))
     return 0
 
 
@@ -98,9 +101,7 @@ def cmd_diagram(args: argparse.Namespace) -> int:
 
     from drake_dcm.simulation import build_diagram, load_simulation_scenario
 
-    scenario = load_simulation_scenario(args.file)
-    if args.no_mpc:
-        scenario.mpc.enabled = False
+    scenario = load_simulation_scenario(args.file, "diagram", mpc=False if args.no_mpc else None)
     diagram, _ = build_diagram(scenario)
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
@@ -114,12 +115,12 @@ def cmd_diagram(args: argparse.Namespace) -> int:
     else:
         print("graphviz 'dot' not found: wrote the .dot only (apt-get install graphviz)",
               file=sys.stderr)
-    print(json.dumps({"scenario": scenario.name, "written": written}))
+    print(json_text({"scenario": scenario.name, "written": written}, indent=None))
     return 0
 
 
 def build_parser() -> argparse.ArgumentParser:
-    parser = argparse.ArgumentParser(
+    parser = _Parser(
         prog="drake-dcm",
         description="Time-varying DCM MPC with footstep adjustment for a Drake humanoid.",
     )
@@ -171,14 +172,52 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
+class _Parser(argparse.ArgumentParser):
+    """An argument parser whose errors are one line on stderr and exit code 2."""
+
+    def error(self, message: str) -> None:
+        self.exit(2, f"{self.prog}: error: {one_line(message)} (see {self.prog} --help)\n")
+
+
+#: longest error line printed (the values it echoes are shortened already)
+MAX_ERROR_CHARS = 2000
+
+
+def one_line(message: object) -> str:
+    """`message` on one line, at most `MAX_ERROR_CHARS` long."""
+    text = " ".join(str(message).split())
+    return text if len(text) <= MAX_ERROR_CHARS else text[:MAX_ERROR_CHARS - 3] + "..."
+
+
 def main(argv: list[str] | None = None) -> int:
+    """Run a subcommand. Every input error, in the files or on the command line, ends in one
+    line on stderr and exit code 2, with nothing of the failed run left in `--out`; another
+    failure ends in one line and exit code 1 (`DRAKE_DCM_TRACEBACK=1` shows the traceback)."""
     parser = build_parser()
     args = parser.parse_args(argv)
+    prefix = f"drake-dcm {args.command}: error:"
     try:
-        return args.func(args)
-    except (ConfigError, FileNotFoundError) as err:
-        print(f"drake-dcm {args.command}: error: {err}", file=sys.stderr)
+        out = getattr(args, "out", None)
+        if out is not None:
+            check_output_dir(out)
+        with output_guard(out):
+            return args.func(args)
+    except ConfigError as err:
+        print(f"{prefix} {one_line(err)}", file=sys.stderr)
         return 2
+    except OSError as err:
+        where = f"{err.filename}: " if err.filename else ""
+        print(f"{prefix} {one_line(where + (err.strerror or str(err)))}", file=sys.stderr)
+        return 2
+    except KeyboardInterrupt:
+        print(f"{prefix} interrupted", file=sys.stderr)
+        return 130
+    except Exception as err:
+        if os.environ.get("DRAKE_DCM_TRACEBACK"):
+            raise
+        print(f"{prefix} internal error: {type(err).__name__}: {one_line(err)} (set "
+              "DRAKE_DCM_TRACEBACK=1 for the traceback)", file=sys.stderr)
+        return 1
 
 
 if __name__ == "__main__":

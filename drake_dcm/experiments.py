@@ -9,13 +9,14 @@ survive. Runs are independent and deterministic, so they run in parallel.
 from __future__ import annotations
 
 import dataclasses as dc
-import json
 from concurrent.futures import ProcessPoolExecutor
 from pathlib import Path
 
 import numpy as np
 
-from drake_dcm.validation import ConfigError
+from drake_dcm.json_output import write_json
+from drake_dcm.systems.push import MAX_PUSH_FORCE
+from drake_dcm.validation import ConfigError, check_range
 
 
 def _run_one(job: tuple[str, float, bool, str]) -> dict:
@@ -39,11 +40,11 @@ def push_sweep(path: str, magnitudes: list[float], out_dir: Path, jobs: int = 2)
     """Run the sweep, write `out_dir/sweep.json`, and return it."""
     from drake_dcm.simulation import load_simulation_scenario
 
-    scenario = load_simulation_scenario(path)
-    if scenario.push is None or not np.any(scenario.push.force):
-        raise ConfigError(f"{path}: push-sweep needs a scenario with a non-zero push")
-    if not magnitudes or min(magnitudes) <= 0:
-        raise ConfigError("--forces: give one or more magnitudes > 0 (N)")
+    scenario = load_simulation_scenario(path, "push-sweep")
+    if not magnitudes:
+        raise ConfigError("--forces: give one or more magnitudes (N)")
+    for i, f in enumerate(magnitudes):
+        check_range(f"--forces[{i}]", f, 0.0, MAX_PUSH_FORCE, lo_open=True, unit="N")
     runs = [(path, float(f), mpc, str(out_dir / f"{'mpc' if mpc else 'fixed'}_{f:g}N"))
             for f in sorted(magnitudes) for mpc in (True, False)]
     with ProcessPoolExecutor(max_workers=jobs) as pool:
@@ -64,7 +65,7 @@ def push_sweep(path: str, magnitudes: list[float], out_dir: Path, jobs: int = 2)
         "smallest_failed_fixed_survived_mpc_N": only_mpc[0] if only_mpc else None,
     }
     out_dir.mkdir(parents=True, exist_ok=True)
-    (out_dir / "sweep.json").write_text(json.dumps(report, indent=2))
+    write_json(out_dir / "sweep.json", report)
     return report
 
 

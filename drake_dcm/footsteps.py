@@ -25,12 +25,16 @@ import numpy as np
 from drake_dcm.validation import (
     ConfigError,
     check_choice,
-    check_finite,
-    check_positive,
     check_range,
 )
 
 SIDES = ("left", "right")
+MAX_POSITION = 100.0  #: m: how far from the world origin a foot or a walk's start may be
+MAX_HEIGHT = 10.0  #: m: how far above or below the ground (z = 0) a foot may be
+MAX_YAW = 4 * math.pi  #: rad: the largest yaw of a foot (two turns either way)
+MAX_STEP_DURATION = 10.0  #: s: the longest step (single plus double support)
+MAX_STAND_DURATION = 60.0  #: s: the longest initial double support
+MAX_STEPS = 200  #: the most steps of a plan
 
 
 def other_side(side: str) -> str:
@@ -66,8 +70,9 @@ class Footstep:
 
     def validate(self, name: str = "footstep") -> None:
         check_choice(f"{name}.side", self.side, SIDES)
-        for field in ("x", "y", "z", "yaw"):
-            check_finite(f"{name}.{field}", getattr(self, field))
+        for field, limit, unit in (("x", MAX_POSITION, "m"), ("y", MAX_POSITION, "m"),
+                                   ("z", MAX_HEIGHT, "m"), ("yaw", MAX_YAW, "rad")):
+            check_range(f"{name}.{field}", getattr(self, field), -limit, limit, unit=unit)
 
     @property
     def xy(self) -> np.ndarray:
@@ -131,14 +136,17 @@ class FootstepPlan:
                 f"{name}.initial_right.side = {self.initial_right.side!r}: must be 'right'"
             )
         n = len(self.steps)
+        if n > MAX_STEPS:
+            raise ConfigError(f"{name}.steps has {n} entries: must have at most {MAX_STEPS}")
         for field in ("step_durations", "double_support_durations"):
             if len(getattr(self, field)) != n:
                 raise ConfigError(
                     f"{name}.{field} has {len(getattr(self, field))} entries: must have one per "
                     f"step ({n})"
                 )
-        check_positive(f"{name}.initial_double_support_duration",
-                       self.initial_double_support_duration, "s")
+        check_range(f"{name}.initial_double_support_duration",
+                    self.initial_double_support_duration, 0.0, MAX_STAND_DURATION, lo_open=True,
+                    unit="s")
         for i, step in enumerate(self.steps):
             step.validate(f"{name}.steps[{i}]")
             if i > 0 and step.side == self.steps[i - 1].side:
@@ -146,7 +154,8 @@ class FootstepPlan:
                     f"{name}.steps[{i}].side = {step.side!r}: steps must alternate feet "
                     f"(steps[{i - 1}] is also {step.side!r})"
                 )
-            total = check_positive(f"{name}.step_durations[{i}]", self.step_durations[i], "s")
+            total = check_range(f"{name}.step_durations[{i}]", self.step_durations[i], 0.0,
+                                MAX_STEP_DURATION, lo_open=True, unit="s")
             check_range(f"{name}.double_support_durations[{i}]", self.double_support_durations[i],
                         0.0, total, lo_open=True, hi_open=True, unit="s")
 
@@ -252,21 +261,25 @@ class WalkConfig:
     step_heights: list[float] = dc.field(default_factory=list)
 
     def validate(self, name: str = "walk") -> None:
-        if int(self.num_steps) != self.num_steps or not 1 <= self.num_steps <= 200:
+        if int(self.num_steps) != self.num_steps or not 1 <= self.num_steps <= MAX_STEPS:
             raise ConfigError(
-                f"{name}.num_steps = {self.num_steps}: must be an integer in [1, 200]"
+                f"{name}.num_steps = {self.num_steps}: must be an integer in [1, {MAX_STEPS}]"
             )
         check_range(f"{name}.step_length", self.step_length, -1.0, 1.0, unit="m")
         check_range(f"{name}.step_width", self.step_width, 0.0, 1.0, lo_open=True, unit="m")
         check_range(f"{name}.total_yaw", self.total_yaw, -2 * math.pi, 2 * math.pi, unit="rad")
-        total = check_positive(f"{name}.step_duration", self.step_duration, "s")
+        total = check_range(f"{name}.step_duration", self.step_duration, 0.0, MAX_STEP_DURATION,
+                            lo_open=True, unit="s")
         check_range(f"{name}.double_support_duration", self.double_support_duration, 0.0, total,
                     lo_open=True, hi_open=True, unit="s")
-        check_positive(f"{name}.initial_double_support_duration",
-                       self.initial_double_support_duration, "s")
+        check_range(f"{name}.initial_double_support_duration",
+                    self.initial_double_support_duration, 0.0, MAX_STAND_DURATION, lo_open=True,
+                    unit="s")
         check_choice(f"{name}.first_side", self.first_side, SIDES)
-        for field in ("start_x", "start_y", "start_yaw", "ground_z"):
-            check_finite(f"{name}.{field}", getattr(self, field))
+        for field, limit, unit in (("start_x", MAX_POSITION, "m"), ("start_y", MAX_POSITION, "m"),
+                                   ("start_yaw", 2 * math.pi, "rad"),
+                                   ("ground_z", MAX_HEIGHT, "m")):
+            check_range(f"{name}.{field}", getattr(self, field), -limit, limit, unit=unit)
         if self.step_heights and len(self.step_heights) != self.num_steps:
             raise ConfigError(f"{name}.step_heights has {len(self.step_heights)} entries: must "
                               f"be empty or have one per step ({self.num_steps})")

@@ -34,8 +34,8 @@ class ReferenceConfig:
     def validate(self, name: str = "reference") -> None:
         check_range(f"{name}.com_height", self.com_height, 0.0, 3.0, lo_open=True, unit="m")
         self.cop.validate(f"{name}.cop")
-        check_range(f"{name}.dt", self.dt, 0.0, 0.1, lo_open=True, unit="s")
-        check_range(f"{name}.omega_dt", self.omega_dt, 0.0, 0.1, lo_open=True, unit="s")
+        check_range(f"{name}.dt", self.dt, 1e-4, 0.1, unit="s")
+        check_range(f"{name}.omega_dt", self.omega_dt, 1e-4, 0.1, unit="s")
 
 
 @dc.dataclass(frozen=True)

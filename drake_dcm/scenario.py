@@ -9,11 +9,16 @@ needs. Unknown keys are errors.
 from __future__ import annotations
 
 import dataclasses as dc
+import re
 
 from drake_dcm.footsteps import PlanConfig, WalkConfig
 from drake_dcm.mpc.config import MpcConfig
 from drake_dcm.reference import ReferenceConfig
 from drake_dcm.validation import ConfigError
+from drake_dcm.yaml_input import show
+
+#: a scenario's name names its output files (`NAME.dot`)
+NAME_PATTERN = re.compile(r"[A-Za-z0-9_\-][A-Za-z0-9_.\-]{0,99}")
 
 
 @dc.dataclass
@@ -26,8 +31,9 @@ class Scenario:
     mpc: MpcConfig = dc.field(default_factory=MpcConfig)
 
     def validate(self) -> None:
-        if not self.name or any(c in self.name for c in "/\\"):
-            raise ConfigError(f"name = {self.name!r}: must be a non-empty file-name-safe string")
+        if not isinstance(self.name, str) or not NAME_PATTERN.fullmatch(self.name):
+            raise ConfigError(f"name = {show(self.name)}: must be a file name of 1 to 100 "
+                              "letters, digits, '_', '-' and '.', not starting with '.'")
         self.plan.validate("plan")
         self.reference.validate("reference")
         self.mpc.validate("mpc")

@@ -16,7 +16,6 @@ plant's applied-spatial-force input.
 from __future__ import annotations
 
 import dataclasses as dc
-import json
 import math
 import sys
 import time
@@ -31,6 +30,7 @@ from pydrake.systems.framework import Diagram, DiagramBuilder, OutputPort
 from pydrake.systems.primitives import ConstantValueSource, LogVectorOutput, VectorLogSink
 
 from drake_dcm.footsteps import Footstep, FootstepPlan, rot2, side_sign, wrap_angle
+from drake_dcm.json_output import json_text, write_json
 from drake_dcm.omega import GRAVITY, OmegaTrajectory
 from drake_dcm.reference import DcmReference, plan_reference
 from drake_dcm.robot import PlantConfig, RobotConfig, RobotModel, add_robot_plant
@@ -46,6 +46,7 @@ from drake_dcm.systems.fixed_plan import FixedPlanSource
 from drake_dcm.systems.omega_planner import OmegaPlanner
 from drake_dcm.systems.push import PushConfig, PushSource
 from drake_dcm.systems.wbc import WholeBodyController
+from drake_dcm.terrain import terrain_height
 from drake_dcm.tracker import TrackerConfig
 from drake_dcm.validation import ConfigError, check_range, load_yaml
 from drake_dcm.wbc.config import WbcConfig
@@ -121,7 +122,91 @@ class SimulationScenario(Scenario):
         if self.control.period < self.plant.time_step - 1e-12:
             raise ConfigError(f"control.period = {self.control.period} s: must be >= "
                               f"plant.time_step ({self.plant.time_step} s)")
+        plan = self.plan.build()
+        check_grids(self, plan)
         check_fits_robot(self, robot)
+        check_terrain(self, plan)
+        if self.push is not None:
+            start, end = self.push.start(plan), simulation_duration(self, plan)
+            if start >= end:
+                field = "push.start_time" if self.push.start_time is not None else "push.step"
+                raise ConfigError(f"{field}: the push starts at {start:g} s: must start before "
+                                  f"the run ends ({end:g} s)")
+
+
+#: commands that run the MPC whatever `mpc.enabled` says, and those that need steps
+MPC_COMMANDS = ("plan", "push-sweep")
+STEP_COMMANDS = ("reference", "plan", "push-sweep")
+
+
+def check_scenario(scenario: SimulationScenario, command: str) -> None:
+    """Every check of the scenario that applies to `command` (a `drake-dcm` subcommand):
+    `validate()`, which covers the robot, the plan, the grids, the terrain and the push,
+    then what the command needs: the MPC's reach for a command that runs the MPC (`plan`
+    and `push-sweep` do whatever `mpc.enabled` says), a plan with steps, a push."""
+    scenario.validate()
+    runs_mpc = command in MPC_COMMANDS or (command != "reference" and scenario.mpc.enabled)
+    if runs_mpc:
+        check_mpc_reach(scenario, scenario.robot_config())
+    if (command in STEP_COMMANDS or runs_mpc) and not scenario.plan.build().steps:
+        why = "the MPC plans steps" if runs_mpc else f"`{command}` plans a walk"
+        raise ConfigError(f"plan: has no steps: {why} (set mpc.enabled: false and use "
+                          "`simulate` to stand)")
+    if command == "push-sweep" and (scenario.push is None or not any(scenario.push.force)):
+        raise ConfigError("push: push-sweep needs a scenario with a non-zero push.force")
+
+
+#: the most samples a planning grid may have (reference, omega, one MPC window)
+MAX_GRID_SAMPLES = 200_000
+MAX_MPC_SAMPLES = 2_000
+
+
+def check_grids(scenario: SimulationScenario, plan: FootstepPlan) -> None:
+    """Bound every sampled grid before anything allocates it: the reference and omega
+    grids over the plan, and one MPC window (its decision steps and the step after)."""
+    duration = plan.duration
+    for field, dt in (("reference.dt", scenario.reference.dt),
+                      ("reference.omega_dt", scenario.reference.omega_dt)):
+        if duration / dt > MAX_GRID_SAMPLES:
+            raise ConfigError(f"{field} = {dt:g} s: the plan's {duration:g} s would take "
+                              f"{duration / dt:.3g} samples: must be >= "
+                              f"{duration / MAX_GRID_SAMPLES:.3g} s (at most "
+                              f"{MAX_GRID_SAMPLES} samples)")
+    longest = sorted(plan.step_durations, reverse=True)[:scenario.mpc.num_steps + 1]
+    window = plan.initial_double_support_duration + math.fsum(longest)
+    if window / scenario.mpc.dt > MAX_MPC_SAMPLES:
+        raise ConfigError(f"mpc.dt = {scenario.mpc.dt:g} s: an MPC window of up to {window:g} s "
+                          f"would take {window / scenario.mpc.dt:.3g} samples: must be >= "
+                          f"{window / MAX_MPC_SAMPLES:.3g} s (at most {MAX_MPC_SAMPLES} samples)")
+
+
+#: m: how far the initial soles may be from the terrain under them
+STANCE_HEIGHT_TOLERANCE = 0.01
+#: m: the largest height between a step and the foot it steps from
+MAX_STEP_RISE = 0.5
+
+
+def check_terrain(scenario: SimulationScenario, plan: FootstepPlan) -> None:
+    """The initial feet must stand level on the terrain (the ground or a box's top, not
+    inside a box), and no step may rise or drop more than `MAX_STEP_RISE`."""
+    left, right = plan.initial_left, plan.initial_right
+    field = "plan.walk.ground_z" if scenario.plan.walk is not None else \
+        "plan.footsteps.initial_left/initial_right"
+    if abs(left.z - right.z) > STANCE_HEIGHT_TOLERANCE:
+        raise ConfigError(f"{field}: the initial feet stand at z = {left.z:g} and {right.z:g} "
+                          "m: must stand level")
+    for foot in (left, right):
+        ground = terrain_height(scenario.plant.terrain, foot.xy)
+        if abs(foot.z - ground) > STANCE_HEIGHT_TOLERANCE:
+            raise ConfigError(f"{field}: the initial {foot.side} sole is at z = {foot.z:g} m, "
+                              f"the terrain under it (plant.terrain and the ground) at "
+                              f"{ground:g} m: must stand on it (within "
+                              f"{STANCE_HEIGHT_TOLERANCE} m)")
+    for i, step in enumerate(plan.steps):
+        rise = step.z - plan.stance_foot(i).z
+        if abs(rise) > MAX_STEP_RISE:
+            raise ConfigError(f"plan step {i + 1} ({step.side}) lands {rise:g} m above the foot "
+                              f"it steps from: must be within +-{MAX_STEP_RISE} m")
 
 
 #: m: how far the reference's CoM height may be from the robot's nominal posture
@@ -154,13 +239,7 @@ def check_fits_robot(scenario: SimulationScenario, robot: RobotConfig) -> None:
                           f"{where}.nominal_step_width ({robot.nominal_step_width} m)")
     reach = robot.reachability
     if scenario.mpc.enabled:
-        box = scenario.mpc.reachability
-        for field in ("x_min", "y_min", "yaw_min", "x_max", "y_max", "yaw_max"):
-            value, limit = getattr(box, field), getattr(reach, field)
-            if (value < limit - 1e-9) if field.endswith("min") else (value > limit + 1e-9):
-                bound = ">=" if field.endswith("min") else "<="
-                raise ConfigError(f"mpc.reachability.{field} = {value:g}: must be {bound} "
-                                  f"{where}.reachability.{field} ({limit:g}), the robot's reach")
+        check_mpc_reach(scenario, robot)
     for i, step in enumerate(plan.steps):
         x, y, yaw = step_from_stance(plan.stance_foot(i), step)
         if not (reach.x_min - 1e-9 <= x <= reach.x_max + 1e-9
@@ -178,6 +257,18 @@ def check_fits_robot(scenario: SimulationScenario, robot: RobotConfig) -> None:
                               f"{robot.model_path} (bodies: {', '.join(sorted(bodies))})")
 
 
+def check_mpc_reach(scenario: SimulationScenario, robot: RobotConfig) -> None:
+    """The MPC's reachability box must lie within the robot's reach."""
+    where = f"robot ({scenario.robot})" if isinstance(scenario.robot, str) else "robot"
+    box, reach = scenario.mpc.reachability, robot.reachability
+    for field in ("x_min", "y_min", "yaw_min", "x_max", "y_max", "yaw_max"):
+        value, limit = getattr(box, field), getattr(reach, field)
+        if (value < limit - 1e-9) if field.endswith("min") else (value > limit + 1e-9):
+            bound = ">=" if field.endswith("min") else "<="
+            raise ConfigError(f"mpc.reachability.{field} = {value:g}: must be {bound} "
+                              f"{where}.reachability.{field} ({limit:g}), the robot's reach")
+
+
 def step_from_stance(stance: Footstep, step: Footstep) -> tuple[float, float, float]:
     """A step's x, y (m) and yaw (rad) in the frame of the foot it steps from, mirrored for a
     right step as the reachability region is (y > 0 away from the stance foot)."""
@@ -186,9 +277,24 @@ def step_from_stance(stance: Footstep, step: Footstep) -> tuple[float, float, fl
     return float(xy[0]), float(sign * xy[1]), sign * wrap_angle(step.yaw - stance.yaw)
 
 
-def load_simulation_scenario(path: str | Path) -> SimulationScenario:
-    """Load and validate a simulation scenario YAML file."""
-    return load_yaml(SimulationScenario, path)
+def load_simulation_scenario(path: str | Path, command: str | None = None,
+                             mpc: bool | None = None,
+                             duration: float | None = None) -> SimulationScenario:
+    """Load and validate a simulation scenario YAML file; with a `command`, also run
+    `check_scenario` for it after the command line's overrides (`mpc` sets mpc.enabled,
+    `duration` run.duration). Errors name the file."""
+    scenario = load_yaml(SimulationScenario, path)
+    if mpc is not None:
+        scenario.mpc.enabled = mpc
+    if duration is not None:
+        scenario.run.duration = check_range("--duration", duration, 0.0, 600.0, lo_open=True,
+                                            unit="s")
+    if command is not None:
+        try:
+            check_scenario(scenario, command)
+        except ConfigError as err:
+            raise ConfigError(f"{path}: {err}") from err
+    return scenario
 
 
 # -- references ---------------------------------------------------------------------------
@@ -452,13 +558,13 @@ def run_scenario(scenario: SimulationScenario, out_dir: str | Path,
     """Build, simulate and write `log.npz`, `summary.json` and figures; returns the summary."""
     from drake_dcm.sim_output import summarize, write_figures, write_log
 
+    diagram, handles = build_diagram(scenario, plan_source, push_source)
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
-    diagram, handles = build_diagram(scenario, plan_source, push_source)
     result = simulate(diagram, handles, progress)
     log = write_log(handles, result, out)
     summary = summarize(handles, result, log)
-    (out / "summary.json").write_text(json.dumps(summary, indent=2) + "\n")
+    write_json(out / "summary.json", summary)
     if scenario.run.figures:
         write_figures(handles, log, out)
     return summary
@@ -466,15 +572,13 @@ def run_scenario(scenario: SimulationScenario, out_dir: str | Path,
 
 def cmd_simulate(args) -> int:
     """`drake-dcm simulate FILE.yaml --out DIR [--no-mpc] [--duration S] [--no-figures]`."""
-    scenario = load_simulation_scenario(args.file)
-    if getattr(args, "no_mpc", False):
-        scenario.mpc.enabled = False
-    if getattr(args, "duration", None):
-        scenario.run.duration = args.duration
+    scenario = load_simulation_scenario(
+        args.file, "simulate", mpc=False if getattr(args, "no_mpc", False) else None,
+        duration=getattr(args, "duration", None))
     if getattr(args, "no_figures", False):
         scenario.run.figures = False
     summary = run_scenario(scenario, args.out, progress=not getattr(args, "quiet", False))
-    print(json.dumps(summary, indent=2))
+    print(json_text(summary))
     return 1 if summary["fell"] else 0
 
 

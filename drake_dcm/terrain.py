@@ -21,6 +21,8 @@ import numpy as np
 from drake_dcm.validation import ConfigError, check_range
 
 GROUND_HEIGHT = 0.0  # m: top of the ground half-space
+MAX_TERRAIN_EXTENT = 100.0  #: m: how far from the world origin a box's centre may be
+MAX_TERRAIN_HEIGHT = 10.0  #: m: how far above or below the ground a box's centre and top may be
 
 
 @dc.dataclass
@@ -39,9 +41,13 @@ class TerrainBox:
                 raise ConfigError(f"{name}.{field} has {len(getattr(self, field))} entries: "
                                   "must have 3")
         for i, c in enumerate(self.center):
-            check_range(f"{name}.center[{i}]", c, -1e3, 1e3, unit="m")
+            limit = MAX_TERRAIN_HEIGHT if i == 2 else MAX_TERRAIN_EXTENT
+            check_range(f"{name}.center[{i}]", c, -limit, limit, unit="m")
         for i, s in enumerate(self.size):
-            check_range(f"{name}.size[{i}]", s, 0.0, 1e3, lo_open=True, unit="m")
+            limit = 2 * MAX_TERRAIN_HEIGHT if i == 2 else 2 * MAX_TERRAIN_EXTENT
+            check_range(f"{name}.size[{i}]", s, 0.0, limit, lo_open=True, unit="m")
+        check_range(f"{name}: top (center[2] + size[2]/2)", self.top, -MAX_TERRAIN_HEIGHT,
+                    MAX_TERRAIN_HEIGHT, unit="m")
         check_range(f"{name}.yaw", self.yaw, -2 * math.pi, 2 * math.pi, unit="rad")
         check_range(f"{name}.friction", self.friction, 0.0, 3.0, lo_open=True)
 

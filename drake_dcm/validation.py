@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import dataclasses as dc
 import math
+import numbers
 import typing
 from collections.abc import Sequence
 from pathlib import Path
@@ -18,9 +19,26 @@ class ConfigError(ValueError):
     """A configuration or input value outside its allowed range."""
 
 
+def _as_float(name: str, value: object) -> float:
+    """`value` as a float, or raise naming `name` if it is not a real number."""
+    if isinstance(value, bool) or not isinstance(value, numbers.Real):
+        raise ConfigError(f"{name} = {_show(value)}: must be a number")
+    try:
+        return float(value)
+    except OverflowError as err:
+        raise ConfigError(f"{name} = {_show(value)}: is too large, must be a finite "
+                          "number") from err
+
+
+def _show(value: object) -> str:
+    from drake_dcm.yaml_input import show
+
+    return show(value)
+
+
 def check_finite(name: str, value: float) -> float:
-    """Return `value` as float, or raise if it is NaN or infinite."""
-    value = float(value)
+    """Return `value` as float, or raise if it is not a number, NaN or infinite."""
+    value = _as_float(name, value)
     if not math.isfinite(value):
         raise ConfigError(f"{name} = {value}: must be a finite number")
     return value
@@ -39,9 +57,9 @@ def check_range(
     """Return `value` as float if it lies in the interval, else raise naming the interval.
 
     The interval is [lo, hi], with either end open when `lo_open`/`hi_open`.
-    Infinite ends are always open. NaN is always rejected.
+    Infinite ends are always open. NaN and non-numbers are always rejected.
     """
-    value = float(value)
+    value = _as_float(name, value)
     lo_open = lo_open or math.isinf(lo)
     hi_open = hi_open or math.isinf(hi)
     below = value <= lo if lo_open else value < lo
@@ -63,8 +81,8 @@ def check_positive(name: str, value: float, unit: str = "") -> float:
 
 def check_choice(name: str, value: str, choices: Sequence[str]) -> str:
     """Return `value` if it is one of `choices`."""
-    if value not in choices:
-        raise ConfigError(f"{name} = {value!r}: must be one of {list(choices)}")
+    if not isinstance(value, str) or value not in choices:
+        raise ConfigError(f"{name} = {_show(value)}: must be one of {list(choices)}")
     return value
 
 
@@ -96,18 +114,31 @@ def _resolve_field_types(schema: object, seen: set | None = None) -> None:
 def load_yaml(schema: type[T], path: str | Path | None = None, *, text: str | None = None) -> T:
     """Load a dataclass config with `yaml_load_typed`, then run its `validate()`.
 
-    Unknown keys, wrong types and out-of-range values raise `ConfigError` that
-    names the file and the field. A mapping in the YAML replaces the default
-    mapping rather than merging into it (a robot's joint seeds must not inherit
+    The text, its YAML syntax and the document's shape are checked first
+    (`drake_dcm.yaml_input`), so unknown keys, wrong types and shapes,
+    syntax errors and out-of-range values all raise `ConfigError` naming the
+    file and the field. A mapping in the YAML replaces the default mapping
+    rather than merging into it (a robot's joint seeds must not inherit
     another robot's).
     """
+    from drake_dcm.yaml_input import check_shape, parse_yaml, read_yaml_text
+
     if (path is None) == (text is None):
         raise ValueError("load_yaml needs exactly one of path or text")
     where = str(path) if path is not None else "<text>"
-    data = Path(path).read_text() if path is not None else text
+    if path is not None:
+        text = read_yaml_text(path)
+    document = parse_yaml(text, where)
+    if document is None:
+        raise ConfigError(f"{where}: the file is empty: must be a mapping of the "
+                          f"{schema.__name__} fields")
     _resolve_field_types(schema)
     try:
-        config = yaml_load_typed(schema=schema, data=data, retain_map_defaults=False)
+        check_shape(document, schema)
+    except ConfigError as err:
+        raise ConfigError(f"{where}: {err}") from err
+    try:
+        config = yaml_load_typed(schema=schema, data=text, retain_map_defaults=False)
     except (RuntimeError, ValueError, TypeError) as err:
         raise ConfigError(f"{where}: {err}") from err
     validate = getattr(config, "validate", None)

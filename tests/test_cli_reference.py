@@ -31,7 +31,7 @@ def test_bad_scenario_is_a_clear_error(tmp_path):
     bad.write_text("plan:\n  walk:\n    step_duration: -1\n")
     proc = run_cli("reference", str(bad), "--out", str(tmp_path))
     assert proc.returncode == 2
-    assert "plan.walk.step_duration = -1.0 s: must be in (0, inf) s" in proc.stderr
+    assert "plan.walk.step_duration = -1.0 s: must be in (0, 10] s" in proc.stderr
     assert "Traceback" not in proc.stderr
 
 

@@ -13,7 +13,8 @@ import tomllib
 
 from drake_dcm.robot.config import REPO_ROOT
 
-DISTRIBUTION = {"pydrake": "drake"}  # import name -> distribution name, where they differ
+# import name -> distribution name, where they differ
+DISTRIBUTION = {"pydrake": "drake", "yaml": "pyyaml"}
 
 
 def module_level_imports(path) -> set[str]:

@@ -40,7 +40,7 @@ def test_exactly_one_start():
         PushConfig(force=[0, 1, 0]).validate()
     with pytest.raises(ConfigError, match="exactly one"):
         PushConfig(force=[0, 1, 0], start_time=1.0, step=2).validate()
-    with pytest.raises(ConfigError, match=r"push.force\[1\] = nan: must be a finite number"):
+    with pytest.raises(ConfigError, match=r"push.force\[1\] = nan N: must be in \[-5000, 5000\] N"):
         PushConfig(force=[0, float("nan"), 0], start_time=1.0).validate()
 
 

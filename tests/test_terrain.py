@@ -26,12 +26,14 @@ TOP = TerrainBox(center=[1.0, 0.0, 0.15], size=[0.4, 1.2, 0.1])
 
 nan_or_inf = st.sampled_from([math.nan, math.inf, -math.inf])
 bad_values = {
-    "center": st.one_of(nan_or_inf, st.floats(1000.001, 1e9), st.floats(-1e9, -1000.001)),
-    "size": st.one_of(nan_or_inf, st.floats(-1e9, 0.0), st.floats(1000.001, 1e9)),
+    "center": st.one_of(nan_or_inf, st.floats(100.001, 1e9), st.floats(-1e9, -100.001)),
+    "size": st.one_of(nan_or_inf, st.floats(-1e9, 0.0), st.floats(200.001, 1e9)),
     "yaw": st.one_of(nan_or_inf, st.floats(2 * math.pi + 1e-6, 1e6)),
     "friction": st.one_of(nan_or_inf, st.floats(-10.0, 0.0), st.floats(3.0001, 100.0)),
 }
-ranges = {"center": r"\[-1000, 1000\] m", "size": r"\(0, 1000\] m",
+# centre and size across (x, y) and up (z): within 100 m of the origin, 10 m of the ground
+ranges = {"center": (r"\[-100, 100\] m", r"\[-10, 10\] m"),
+          "size": (r"\(0, 200\] m", r"\(0, 20\] m"),
           "yaw": r"\[-6.28319, 6.28319\] rad", "friction": r"\(0, 3\]"}
 
 
@@ -46,7 +48,8 @@ def test_bad_terrain_box_names_the_field_and_range(case):
     else:
         setattr(box, field, value)
         name = rf"plant\.terrain\[1\]\.{field}"
-    with pytest.raises(ConfigError, match=rf"{name} = .*: must be in {ranges[field]}"):
+    allowed = ranges[field][i == 2] if field in ("center", "size") else ranges[field]
+    with pytest.raises(ConfigError, match=rf"{name} = .*: must be in {allowed}"):
         PlantConfig(terrain=[TerrainBox(), box]).validate()
 
 
@@ -63,7 +66,7 @@ def test_terrain_from_yaml():
                       "  - {center: [1.0, 0.0, 0.05], size: [1.0, 1.2, 0.1], friction: 0.8}\n"
                       "  - {center: [1.0, 0.0, 0.15], size: [0.4, 1.2, 0.1], yaw: 0.3}\n")
     assert plant.terrain[0] == STEP and plant.terrain[1].yaw == 0.3
-    with pytest.raises(ConfigError, match=r"\['height'\] were unknown"):
+    with pytest.raises(ConfigError, match=r"<text>: terrain\[0\]\.height: unknown key"):
         load_yaml(PlantConfig, text="terrain:\n  - {center: [0, 0, 0], height: 0.1}\n")
     with pytest.raises(ConfigError, match=r"<text>: plant\.terrain\[0\]\.size\[2\] = -0\.1 m"):
         load_yaml(PlantConfig, text="terrain:\n  - {size: [1.0, 1.0, -0.1]}\n")

@@ -17,7 +17,7 @@ bad_durations = st.one_of(st.floats(max_value=0.0), st.just(math.nan), st.just(-
 
 @given(bad_durations)
 def test_non_positive_step_duration(value):
-    with pytest.raises(ConfigError, match=r"walk.step_duration = .*must be in \(0, inf\) s"):
+    with pytest.raises(ConfigError, match=r"walk.step_duration = .*must be in \(0, 10\] s"):
         WalkConfig(step_duration=value).validate()
 
 
@@ -40,7 +40,7 @@ def test_double_support_not_shorter_than_step(value):
 def test_nan_positions(field, value):
     plan = generate_walk(WalkConfig(num_steps=2))
     setattr(plan.steps[0], field, value)
-    with pytest.raises(ConfigError, match=rf"steps\[0\].{field} = .*must be a finite number"):
+    with pytest.raises(ConfigError, match=rf"steps\[0\].{field} = .*: must be in \[-"):
         plan.validate()
 
 
@@ -50,24 +50,23 @@ def test_com_height_must_be_above_ground(value):
         plan_reference(generate_walk(WalkConfig(num_steps=2)), ReferenceConfig(com_height=value))
 
 
-# Drake's YAML reader ignores keys that start with "_" (used for anchors), so keys start
-# with a letter here.
-@given(st.from_regex(r"[a-z][a-z_0-9]{2,11}", fullmatch=True))
+# keys starting with "_" are unknown keys too (Drake's own reader would drop them)
+@given(st.from_regex(r"[a-z_][a-z_0-9]{2,11}", fullmatch=True))
 def test_unknown_yaml_keys_are_named(key):
     if key in {"name", "plan", "reference", "mpc"} | {
         f.name for f in dataclasses.fields(WalkConfig)
     }:
         return
-    with pytest.raises(ConfigError, match=rf"\['{key}'\] were unknown"):
+    with pytest.raises(ConfigError, match=rf"<text>: {key}: unknown key: must be one of"):
         load_yaml(Scenario, text=f"name: s\n{key}: 1\n")
-    with pytest.raises(ConfigError, match=rf"\['{key}'\] were unknown"):
+    with pytest.raises(ConfigError, match=rf"<text>: plan.walk.{key}: unknown key"):
         load_yaml(Scenario, text=f"plan:\n  walk:\n    {key}: 1\n")
 
 
 def test_yaml_values_are_validated_after_loading():
     with pytest.raises(ConfigError, match=r"<text>: plan.walk.num_steps = 0"):
         load_yaml(Scenario, text="plan:\n  walk:\n    num_steps: 0\n")
-    with pytest.raises(ConfigError, match="could not convert"):
+    with pytest.raises(ConfigError, match=r"plan\.walk\.step_length = 'abc': must be a number"):
         load_yaml(Scenario, text="plan:\n  walk:\n    step_length: abc\n")
 
 

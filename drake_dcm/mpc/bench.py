@@ -9,7 +9,6 @@ programs in the same run.
 
 from __future__ import annotations
 
-import json
 import platform
 import time
 from pathlib import Path
@@ -17,6 +16,7 @@ from pathlib import Path
 import numpy as np
 
 from drake_dcm.footsteps import WalkConfig, generate_walk
+from drake_dcm.json_output import write_json
 from drake_dcm.mpc.condense import condense
 from drake_dcm.mpc.config import MpcConfig
 from drake_dcm.mpc.dcm_mpc import DcmMpcSolver
@@ -118,7 +118,7 @@ def run_mpc_bench(out_dir: Path, *, horizons=(1, 2, 3, 4, 6), solves: int = 200,
         "per_m": results,
     }
     out_dir.mkdir(parents=True, exist_ok=True)
-    (out_dir / "bench.json").write_text(json.dumps(report, indent=2))
+    write_json(out_dir / "bench.json", report)
     return report
 
 

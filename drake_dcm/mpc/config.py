@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import dataclasses as dc
+import importlib.util
 import math
 
 from drake_dcm.reachability import ReachabilityConfig
@@ -31,6 +32,15 @@ class MpcWeights:
         for field in ("D", "F", "Q", "R", "T", "V"):
             check_range(f"{name}.{field}", getattr(self, field), 0.0, 1e12, unit="")
         check_range(f"{name}.R", self.R, 0.0, 1e12, lo_open=True)
+
+
+#: The package each reference solver needs (both come with `pip install drake_dcm[reference]`).
+SOLVER_PACKAGES = {"scip": "pyscipopt", "gurobi": "gurobipy"}
+
+
+def solver_installed(solver: str) -> bool:
+    """Whether the package of reference solver `solver` can be imported (not importing it)."""
+    return importlib.util.find_spec(SOLVER_PACKAGES[solver]) is not None
 
 
 #: Table I of the paper.
@@ -78,7 +88,7 @@ class MpcConfig:
             raise ConfigError(
                 f"{name}.num_segments = {self.num_segments}: must be an integer in [1, 32]"
             )
-        check_range(f"{name}.dt", self.dt, 0.0, 0.5, lo_open=True, unit="s")
+        check_range(f"{name}.dt", self.dt, 1e-3, 0.5, unit="s")
         check_range(f"{name}.update_period", self.update_period, 0.0, 1.0, lo_open=True, unit="s")
         check_range(f"{name}.freeze_time", self.freeze_time, 0.0, 1.0, unit="s")
         check_range(f"{name}.yaw_range", self.yaw_range, 0.0, math.pi / 2, lo_open=True,
@@ -91,7 +101,11 @@ class MpcConfig:
                                   f"{sorted(known)}")
         self.resolved_weights().validate(f"{name}.weights")
         self.reachability.validate(f"{name}.reachability")
-        check_choice(f"{name}.solver", self.solver, ["exact", "scip", "gurobi"])
+        check_choice(f"{name}.solver", self.solver, ["exact", *SOLVER_PACKAGES])
+        if self.solver != "exact" and not solver_installed(self.solver):
+            raise ConfigError(f"{name}.solver = {self.solver!r}: needs the package "
+                              f"{SOLVER_PACKAGES[self.solver]}, which is not installed: pip "
+                              "install drake_dcm[reference], or use solver: exact")
         check_range(f"{name}.rel_gap", self.rel_gap, 0.0, 0.1, lo_open=True)
         check_range(f"{name}.time_limit", self.time_limit, 0.0, 3600.0, lo_open=True, unit="s")
 

@@ -17,6 +17,7 @@ from pydrake.multibody.plant import MultibodyPlant
 
 from drake_dcm.reachability import ReachabilityConfig
 from drake_dcm.validation import ConfigError, check_choice, check_range, load_yaml
+from drake_dcm.yaml_input import check_path_text, show
 
 REPO_ROOT = Path(__file__).resolve().parents[2]
 
@@ -64,6 +65,7 @@ class RobotConfig:
 
     def validate(self, name: str = "robot") -> None:
         """Ranges of the values, then the names and seeds against the model file."""
+        check_path_text(f"{name}.model_path", self.model_path)
         if not self.resolved_model_path().is_file():
             raise ConfigError(f"{name}.model_path = {self.model_path!r}: file not found")
         check_range(f"{name}.nominal_com_height", self.nominal_com_height, 0.3, 2.0, unit="m")
@@ -95,6 +97,10 @@ class RobotConfig:
             if body not in model.bodies:
                 raise ConfigError(f"{name}.{field} = {body!r}: no body of that name {where} "
                                   f"(bodies: {', '.join(sorted(model.bodies))})")
+        if self.pelvis_body not in model.floating:
+            raise ConfigError(f"{name}.pelvis_body = {self.pelvis_body!r}: must be the model's "
+                              f"floating base body ({', '.join(sorted(model.floating)) or 'none'} "
+                              f"{where})")
         if self.left_foot_body == self.right_foot_body:
             raise ConfigError(f"{name}.right_foot_body = {self.right_foot_body!r}: must differ "
                               f"from {name}.left_foot_body")
@@ -139,18 +145,20 @@ def resolve_path(path: str | Path) -> Path:
 
 def load_robot_config(path: str | Path) -> RobotConfig:
     """A `RobotConfig` YAML file (absolute or relative to the repository root), validated."""
-    resolved = resolve_path(path)
+    resolved = resolve_path(check_path_text("robot", str(path)))
     if not resolved.is_file():
-        raise ConfigError(f"robot = {str(path)!r}: file not found")
+        raise ConfigError(f"robot = {show(str(path))}: file not found (a path absolute or "
+                          "relative to the repository root, or a robot section)")
     return load_yaml(RobotConfig, resolved)
 
 
 @dc.dataclass(frozen=True)
 class ModelContents:
-    """What a model file offers to be named: bodies, frames (-> the body each is on) and
-    1-DoF joints (-> their position limits, rad)."""
+    """What a model file offers to be named: bodies, the floating base bodies, frames (-> the
+    body each is on) and 1-DoF joints (-> their position limits, rad)."""
 
     bodies: frozenset[str]
+    floating: frozenset[str]
     frames: dict[str, str]
     joints: dict[str, tuple[float, float]]
 
@@ -173,6 +181,7 @@ def _model_contents(path: str, mtime_ns: int) -> ModelContents:
     plant.Finalize()
     (instance,) = instances
     bodies = frozenset(plant.get_body(i).name() for i in plant.GetBodyIndices(instance))
+    floating = frozenset(plant.get_body(i).name() for i in plant.GetFloatingBaseBodies())
     frames = {}
     for i in plant.GetFrameIndices(instance):
         frame = plant.get_frame(i)
@@ -183,4 +192,4 @@ def _model_contents(path: str, mtime_ns: int) -> ModelContents:
         if joint.num_positions() == 1:
             joints[joint.name()] = (float(joint.position_lower_limits()[0]),
                                     float(joint.position_upper_limits()[0]))
-    return ModelContents(bodies, frames, joints)
+    return ModelContents(bodies, floating, frames, joints)

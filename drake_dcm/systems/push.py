@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import dataclasses as dc
+import numbers
 
 import numpy as np
 from pydrake.common.value import Value
@@ -11,7 +12,10 @@ from pydrake.multibody.plant import ExternallyAppliedSpatialForce_
 from pydrake.systems.framework import BasicVector, LeafSystem
 
 from drake_dcm.footsteps import FootstepPlan
-from drake_dcm.validation import ConfigError, check_finite, check_range
+from drake_dcm.validation import ConfigError, check_range
+
+MAX_PUSH_FORCE = 5000.0  #: N: the largest push magnitude (25 times the paper's 200 N)
+MAX_PUSH_OFFSET = 2.0  #: m: the farthest point of application from the body's origin
 
 
 @dc.dataclass
@@ -33,18 +37,28 @@ class PushConfig:
     point: list[float] = dc.field(default_factory=lambda: [0.0, 0.0, 0.0])
 
     def validate(self, name: str = "push") -> None:
-        for field in ("force", "point"):
+        for field, limit, unit in (("force", MAX_PUSH_FORCE, "N"), ("point", MAX_PUSH_OFFSET, "m")):
             value = getattr(self, field)
             if len(value) != 3:
                 raise ConfigError(f"{name}.{field} has {len(value)} entries: must have 3")
             for i, v in enumerate(value):
-                check_finite(f"{name}.{field}[{i}]", v)
+                check_range(f"{name}.{field}[{i}]", v, -limit, limit, unit=unit)
+            norm = float(np.linalg.norm(value))
+            if norm > limit:
+                raise ConfigError(f"{name}.{field} = {list(value)}: its magnitude {norm:g} "
+                                  f"{unit} must be at most {limit:g} {unit}")
         check_range(f"{name}.duration", self.duration, 0.0, 10.0, lo_open=True, unit="s")
         check_range(f"{name}.phase", self.phase, 0.0, 1.0)
         if (self.start_time is None) == (self.step is None):
             raise ConfigError(f"{name}: give exactly one of 'start_time' or 'step'")
         if self.start_time is not None:
             check_range(f"{name}.start_time", self.start_time, 0.0, 1e4, unit="s")
+        if self.step is not None and (isinstance(self.step, bool)
+                                      or not isinstance(self.step, numbers.Integral)):
+            raise ConfigError(f"{name}.step = {self.step!r}: must be an integer (a step of the "
+                              "plan, counted from 1)")
+        if not self.body:
+            raise ConfigError(f"{name}.body: must be a non-empty body name")
 
     def start(self, plan: FootstepPlan) -> float:
         """Start time (s) of the push along `plan`."""
