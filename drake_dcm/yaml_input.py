@@ -166,7 +166,7 @@ def _fits(value: object, schema: object) -> bool:
     if typing.get_origin(schema) is list:
         return isinstance(value, list)
     if schema in (float, int):
-        return isinstance(value, (int, float)) and not isinstance(value, bool)
+        return isinstance(value, (int, float, str)) and not isinstance(value, bool)
     return isinstance(value, schema) if isinstance(schema, type) else True
 
 
@@ -212,6 +212,14 @@ def check_shape(value: object, schema: object, path: str = "") -> None:
         (item_type,) = typing.get_args(schema)
         for i, item in enumerate(value):
             check_shape(item, item_type, f"{path}[{i}]")
+    elif schema in (float, int) and isinstance(value, str):
+        # YAML 1.1 reads 1e7 as a string; Drake's loader converts it with float() or int()
+        try:
+            number = schema(value)
+        except ValueError:
+            raise ConfigError(f"{here} = {show(value)}: must be {describe(schema)}") from None
+        if not math.isfinite(number) or abs(number) > (1e300 if schema is float else MAX_INTEGER):
+            raise ConfigError(f"{here} = {show(value)}: must be a finite number")
     elif schema is float:
         if isinstance(value, int) and abs(value) > 1e300:
             raise ConfigError(f"{here} = {show(value)}: is too large, must be a finite number")

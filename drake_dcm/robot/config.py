@@ -146,6 +146,8 @@ def resolve_path(path: str | Path) -> Path:
 def load_robot_config(path: str | Path) -> RobotConfig:
     """A `RobotConfig` YAML file (absolute or relative to the repository root), validated."""
     resolved = resolve_path(check_path_text("robot", str(path)))
+    if resolved.is_dir():
+        raise ConfigError(f"robot = {show(str(path))}: is a directory, must be a robot YAML file")
     if not resolved.is_file():
         raise ConfigError(f"robot = {show(str(path))}: file not found (a path absolute or "
                           "relative to the repository root, or a robot section)")
