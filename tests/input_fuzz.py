@@ -115,7 +115,8 @@ def mutate_data(draw, doc: object) -> tuple[object, str]:
     elif kind == "wrap":
         parent[key] = draw(st.sampled_from([[old], {"value": old}, [old, old]]))
     elif kind == "scale":
-        parent[key] = _scale(old, draw(st.sampled_from([-1.0, 0.0, 1e-9, 1e3, 1e6, 1e300])))
+        parent[key] = _scale(old, draw(st.sampled_from([-1.0, 0.0, 1e-9, 0.5, 0.9, 1.1, 2.0,
+                                                        1e3, 1e6, 1e300])))
     elif kind == "nest":
         value = old
         for _ in range(draw(st.sampled_from([5, 60]))):
@@ -228,11 +229,12 @@ def check_case(case: dict, deep: bool = False) -> str:
     """Load the case for its command: "ok", or "error" for a clean ConfigError; raise
     AssertionError for an unclean error (or let an unexpected exception through).
 
-    With `deep`, a case that loads for `reference` or `plan` also plans its reference (and
-    solves the MPC once, for `plan`), as the command does before writing anything."""
+    With `deep`, a case that loads also does what its command does before writing anything:
+    `reference` plans the reference, `plan` solves the MPC once, `diagram` builds the
+    diagram (`simulate` and `push-sweep` are not run: a simulation takes seconds)."""
     from drake_dcm.mpc.planning import plan_from_rest
     from drake_dcm.reference import plan_reference
-    from drake_dcm.simulation import load_simulation_scenario
+    from drake_dcm.simulation import build_diagram, load_simulation_scenario
     from drake_dcm.validation import ConfigError
 
     path = WORK / case["scenario"]
@@ -243,6 +245,8 @@ def check_case(case: dict, deep: bool = False) -> str:
             plan_reference(scenario.plan.build(), scenario.reference)
         elif deep and case["command"] == "plan":
             plan_from_rest(scenario)
+        elif deep and case["command"] == "diagram":
+            build_diagram(scenario)
     except ConfigError as err:
         message = str(err)
         assert "\n" not in message, f"{case['what']}: multi-line error {message!r}"

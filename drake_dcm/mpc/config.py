@@ -31,7 +31,9 @@ class MpcWeights:
     def validate(self, name: str = "mpc.weights") -> None:
         for field in ("D", "F", "Q", "R", "T", "V"):
             check_range(f"{name}.{field}", getattr(self, field), 0.0, 1e12, unit="")
-        check_range(f"{name}.R", self.R, 0.0, 1e12, lo_open=True)
+        # R and V are the only weights on the DCM accelerations and the step yaws
+        for field in ("R", "V"):
+            check_range(f"{name}.{field}", getattr(self, field), 0.0, 1e12, lo_open=True)
 
 
 #: The package each reference solver needs (both come with `pip install drake_dcm[reference]`).
