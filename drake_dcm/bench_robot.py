@@ -14,6 +14,7 @@ import numpy as np
 from drake_dcm.json_output import json_text
 from drake_dcm.robot.config import REPO_ROOT
 from drake_dcm.simulation import build_diagram, load_simulation_scenario, simulate
+from drake_dcm.validation import check_range
 
 DEFAULT_SCENARIO = str(REPO_ROOT / "diagrams" / "walk_fixed.yaml")
 #: `bench sim` by default: issue 4's fixed-footstep walk and issue 5's push scenario.
@@ -223,6 +224,7 @@ def bench_sim(scenario_path: str = DEFAULT_SCENARIO) -> dict:
 
 def cmd_bench_wbc(args: argparse.Namespace) -> int:
     """`drake-dcm bench wbc [--scenario FILE] [--duration S] [--compare-solvers]`."""
+    check_range("--duration", args.duration, 0.0, 600.0, lo_open=True, unit="s")
     out = bench_wbc(args.scenario, args.duration)
     if args.compare_solvers:
         out["qp_solvers"] = compare_qp_solvers()

@@ -11,7 +11,8 @@ import numpy as np
 
 from drake_dcm.json_output import json_text, write_json
 from drake_dcm.output_dir import check_output_dir, output_guard
-from drake_dcm.validation import ConfigError
+from drake_dcm.validation import ConfigError, check_integer
+from drake_dcm.yaml_input import shorten_quoted
 
 
 def cmd_reference(args: argparse.Namespace) -> int:
@@ -75,8 +76,9 @@ def cmd_bench_mpc(args: argparse.Namespace) -> int:
     from drake_dcm.mpc.bench import format_table, run_mpc_bench
 
     solves = args.solves if args.solves is not None else (20 if args.quick else 200)
-    if solves < 1:
-        raise ConfigError(f"--solves = {solves}: must be >= 1")
+    check_integer("--solves", solves, 1, 100_000)
+    for i, m in enumerate(args.m):
+        check_integer(f"--m[{i}]", m, 1, 12)
     report = run_mpc_bench(Path(args.out), horizons=tuple(args.m), solves=solves,
                            quick=args.quick, use_gurobi=not args.no_gurobi)
     print(format_table(report))
@@ -88,6 +90,7 @@ def cmd_push_sweep(args: argparse.Namespace) -> int:
     """Push magnitudes with and without the MPC: which survive."""
     from drake_dcm.experiments import format_sweep, push_sweep
 
+    check_integer("--jobs", args.jobs, 1, 64)
     report = push_sweep(args.file, args.forces, Path(args.out), jobs=args.jobs)
     print(format_sweep(report))
     print(f"wrote {Path(args.out) / 'sweep.json'}")
@@ -101,6 +104,7 @@ def cmd_diagram(args: argparse.Namespace) -> int:
 
     from drake_dcm.simulation import build_diagram, load_simulation_scenario
 
+    check_integer("--depth", args.depth, 0, 100)
     scenario = load_simulation_scenario(args.file, "diagram", mpc=False if args.no_mpc else None)
     diagram, _ = build_diagram(scenario)
     out = Path(args.out)
@@ -192,7 +196,8 @@ def one_line(message: object) -> str:
 def main(argv: list[str] | None = None) -> int:
     """Run a subcommand. Every input error, in the files or on the command line, ends in one
     line on stderr and exit code 2, with nothing of the failed run left in `--out`; another
-    failure ends in one line and exit code 1 (`DRAKE_DCM_TRACEBACK=1` shows the traceback)."""
+    failure ends in one line and exit code 3 (`DRAKE_DCM_TRACEBACK=1` shows the traceback).
+    `simulate` exits 1 when the robot falls."""
     parser = build_parser()
     args = parser.parse_args(argv)
     prefix = f"drake-dcm {args.command}: error:"
@@ -203,7 +208,7 @@ def main(argv: list[str] | None = None) -> int:
         with output_guard(out):
             return args.func(args)
     except ConfigError as err:
-        print(f"{prefix} {one_line(err)}", file=sys.stderr)
+        print(f"{prefix} {one_line(shorten_quoted(str(err)))}", file=sys.stderr)
         return 2
     except OSError as err:
         where = f"{err.filename}: " if err.filename else ""
@@ -217,7 +222,7 @@ def main(argv: list[str] | None = None) -> int:
             raise
         print(f"{prefix} internal error: {type(err).__name__}: {one_line(err)} (set "
               "DRAKE_DCM_TRACEBACK=1 for the traceback)", file=sys.stderr)
-        return 1
+        return 3
 
 
 if __name__ == "__main__":

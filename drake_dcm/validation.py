@@ -79,6 +79,13 @@ def check_positive(name: str, value: float, unit: str = "") -> float:
     return check_range(name, value, 0.0, math.inf, lo_open=True, unit=unit)
 
 
+def check_integer(name: str, value: int, lo: int, hi: int) -> int:
+    """Return `value` if it is an integer in [lo, hi]."""
+    if isinstance(value, bool) or not isinstance(value, numbers.Integral) or not lo <= value <= hi:
+        raise ConfigError(f"{name} = {_show(value)}: must be an integer in [{lo}, {hi}]")
+    return int(value)
+
+
 def check_choice(name: str, value: str, choices: Sequence[str]) -> str:
     """Return `value` if it is one of `choices`."""
     if not isinstance(value, str) or value not in choices:
@@ -121,7 +128,7 @@ def load_yaml(schema: type[T], path: str | Path | None = None, *, text: str | No
     rather than merging into it (a robot's joint seeds must not inherit
     another robot's).
     """
-    from drake_dcm.yaml_input import check_shape, parse_yaml, read_yaml_text
+    from drake_dcm.yaml_input import check_shape, parse_yaml, read_yaml_text, shorten_quoted
 
     if (path is None) == (text is None):
         raise ValueError("load_yaml needs exactly one of path or text")
@@ -146,5 +153,5 @@ def load_yaml(schema: type[T], path: str | Path | None = None, *, text: str | No
         try:
             validate()
         except ConfigError as err:
-            raise ConfigError(f"{where}: {err}") from err
+            raise ConfigError(f"{where}: {shorten_quoted(str(err))}") from err
     return config

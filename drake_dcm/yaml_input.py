@@ -14,6 +14,7 @@ from __future__ import annotations
 
 import dataclasses as dc
 import math
+import re
 import types
 import typing
 from collections.abc import Mapping
@@ -42,8 +43,19 @@ def show(value: object, limit: int = SHOW_CHARS) -> str:
         return f"an integer of {len(str(value)) if value.bit_length() < 10_000 else 'many'} digits"
     text = repr(value)
     if len(text) > limit:
+        if isinstance(value, str):  # keep the quotes paired
+            return f"{repr(value[:limit - 5])[:-1]}...' ({len(value)} characters)"
         text = f"{text[:limit - 3]}... ({len(text)} characters)"
     return text
+
+
+_LONG_QUOTED = re.compile(rf"'([^'\n]{{{SHOW_CHARS + 1},}})'")
+
+
+def shorten_quoted(message: str) -> str:
+    """`message` with every quoted value longer than `SHOW_CHARS` shortened (as `show` does):
+    a net under the messages that echo names with `!r`."""
+    return _LONG_QUOTED.sub(lambda m: show(m.group(1)), message)
 
 
 def check_path_text(name: str, value: object) -> str:

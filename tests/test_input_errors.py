@@ -89,7 +89,7 @@ CASES = {
     "float not a list": (_fig9(push__force=1.5), r"push\.force = 1\.5: must be a list of numbers"),
     "digit string": (_fig9(push__force="123"), r"push\.force = '123': must be a list of numbers"),
     "list index": (_fig9(push__force=[0, "x", 0]), r"push\.force\[1\] = 'x': must be a number"),
-    "long value": (_fig9(name="x" * 100_000), r"name = 'xxx.*\.\.\. \(100002 characters\): is"),
+    "long value": (_fig9(name="x" * 100_000), r"name = 'xxx.*\.\.\.' \(100000 characters\): is"),
     # robot paths
     "robot number": (_fig9(robot=5), r"robot = 5: must be a mapping"),
     "robot bool": (_fig9(robot=True), r"robot = true: must be a mapping"),

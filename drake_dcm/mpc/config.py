@@ -8,6 +8,7 @@ import math
 
 from drake_dcm.reachability import ReachabilityConfig
 from drake_dcm.validation import ConfigError, check_choice, check_range
+from drake_dcm.yaml_input import show
 
 
 @dc.dataclass
@@ -99,7 +100,7 @@ class MpcConfig:
         known = {f.name for f in dc.fields(MpcWeights)}
         for key in self.weights:
             if key not in known:
-                raise ConfigError(f"{name}.weights.{key}: unknown weight, must be one of "
+                raise ConfigError(f"{name}.weights[{show(key)}]: unknown weight, must be one of "
                                   f"{sorted(known)}")
         self.resolved_weights().validate(f"{name}.weights")
         self.reachability.validate(f"{name}.reachability")
