@@ -110,6 +110,7 @@ def cmd_diagram(args: argparse.Namespace) -> int:
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
     dot = out / f"{scenario.name}.dot"
+    dot.with_suffix(".svg").unlink(missing_ok=True)  # not an earlier run's picture
     dot.write_text(diagram.GetGraphvizString(max_depth=args.depth))
     written = [str(dot)]
     if shutil.which("dot"):

@@ -552,6 +552,11 @@ class ProgressBar:
             sys.stderr.flush()
 
 
+#: the files `run_scenario` writes (summary.json last but for the figures)
+RUN_OUTPUTS = ("summary.json", "log.npz", "signals.csv", "mpc.csv", "dcm.png", "com.png",
+               "footsteps.png")
+
+
 def run_scenario(scenario: SimulationScenario, out_dir: str | Path,
                  plan_source: PlanSourceFactory | None = None,
                  push_source: PushSourceFactory | None = None, progress: bool = True) -> dict:
@@ -561,6 +566,8 @@ def run_scenario(scenario: SimulationScenario, out_dir: str | Path,
     diagram, handles = build_diagram(scenario, plan_source, push_source)
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
+    for name in RUN_OUTPUTS:  # an earlier run's files must not pass for this run's
+        (out / name).unlink(missing_ok=True)
     result = simulate(diagram, handles, progress)
     log = write_log(handles, result, out)
     summary = summarize(handles, result, log)
