@@ -127,11 +127,7 @@ class SimulationScenario(Scenario):
         check_fits_robot(self, robot)
         check_terrain(self, plan)
         if self.push is not None:
-            start, end = self.push.start(plan), simulation_duration(self, plan)
-            if start >= end:
-                field = "push.start_time" if self.push.start_time is not None else "push.step"
-                raise ConfigError(f"{field}: the push starts at {start:g} s: must start before "
-                                  f"the run ends ({end:g} s)")
+            self.push.start(plan)  # a step of the plan
 
 
 #: commands that run the MPC whatever `mpc.enabled` says, and those that need steps
@@ -143,7 +139,8 @@ def check_scenario(scenario: SimulationScenario, command: str) -> None:
     """Every check of the scenario that applies to `command` (a `drake-dcm` subcommand):
     `validate()`, which covers the robot, the plan, the grids, the terrain and the push,
     then what the command needs: the MPC's reach for a command that runs the MPC (`plan`
-    and `push-sweep` do whatever `mpc.enabled` says), a plan with steps, a push."""
+    and `push-sweep` do whatever `mpc.enabled` says), a plan with steps, a push, and a
+    push that starts before the run, as the file sets it, ends."""
     scenario.validate()
     runs_mpc = command in MPC_COMMANDS or (command != "reference" and scenario.mpc.enabled)
     if runs_mpc:
@@ -154,6 +151,14 @@ def check_scenario(scenario: SimulationScenario, command: str) -> None:
                           "`simulate` to stand)")
     if command == "push-sweep" and (scenario.push is None or not any(scenario.push.force)):
         raise ConfigError("push: push-sweep needs a scenario with a non-zero push.force")
+    if scenario.push is not None:
+        plan = scenario.plan.build()
+        start, end = scenario.push.start(plan), simulation_duration(scenario, plan)
+        if start >= end:
+            field = "push.start_time" if scenario.push.start_time is not None else "push.step"
+            raise ConfigError(f"{field}: the push starts at {start:g} s: must start before the "
+                              f"run ends ({end:g} s, run.duration or the plan's end plus "
+                              "run.settle_time)")
 
 
 #: the most samples a planning grid may have (reference, omega, one MPC window)
@@ -281,19 +286,20 @@ def load_simulation_scenario(path: str | Path, command: str | None = None,
                              mpc: bool | None = None,
                              duration: float | None = None) -> SimulationScenario:
     """Load and validate a simulation scenario YAML file; with a `command`, also run
-    `check_scenario` for it after the command line's overrides (`mpc` sets mpc.enabled,
-    `duration` run.duration). Errors name the file."""
+    `check_scenario` for it. The command line's overrides: `mpc` sets mpc.enabled before
+    the check, `duration` run.duration after it (a shorter run may stop before the push).
+    Errors name the file."""
     scenario = load_yaml(SimulationScenario, path)
     if mpc is not None:
         scenario.mpc.enabled = mpc
-    if duration is not None:
-        scenario.run.duration = check_range("--duration", duration, 0.0, 600.0, lo_open=True,
-                                            unit="s")
     if command is not None:
         try:
             check_scenario(scenario, command)
         except ConfigError as err:
             raise ConfigError(f"{path}: {err}") from err
+    if duration is not None:
+        scenario.run.duration = check_range("--duration", duration, 0.0, 600.0, lo_open=True,
+                                            unit="s")
     return scenario
 
 

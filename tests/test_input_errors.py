@@ -132,7 +132,8 @@ CASES = {
     "start_x": (_fig9(plan__walk__start_x=1e300), r"start_x = 1e\+300 m: must be in \[-100, 100"),
     "push after the end": (_fig9(push__step=..., push__start_time=100.0),
                            r"push\.start_time: the push starts at 100 s: must start before the "
-                           r"run ends \(11 s\)"),
+                           r"run ends \(11 s, run\.duration or the plan's end plus "
+                           r"run\.settle_time\)"),
     "terrain around the feet": (_fig9(plant__terrain=[{"center": [0, 0, 0.5],
                                                         "size": [1, 1, 1]}]),
                                 r"initial left sole is at z = 0 m, the terrain under it .* at 1 m"),
@@ -274,3 +275,10 @@ def test_mutated_shipped_files_load_or_fail_cleanly(case):
 @given(cases())
 def test_many_mutated_shipped_files_load_or_fail_cleanly(case):
     assert check_case(case, deep=True) in ("ok", "error")
+
+
+def test_a_shorter_run_from_the_command_line_may_stop_before_the_push():
+    fig9 = DIAGRAMS / "fig9_lateral_push.yaml"
+    assert load_simulation_scenario(fig9, "simulate", duration=2.0).run.duration == 2.0
+    with pytest.raises(ConfigError, match=r"--duration = 1000\.0 s: must be in \(0, 600\] s"):
+        load_simulation_scenario(fig9, "simulate", duration=1e3)
