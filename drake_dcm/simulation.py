@@ -29,9 +29,10 @@ from pydrake.systems.analysis import Simulator
 from pydrake.systems.framework import Diagram, DiagramBuilder, OutputPort
 from pydrake.systems.primitives import ConstantValueSource, LogVectorOutput, VectorLogSink
 
+from drake_dcm.cop_reference import build_cop_reference
 from drake_dcm.footsteps import Footstep, FootstepPlan, rot2, side_sign, wrap_angle
 from drake_dcm.json_output import json_text, write_json
-from drake_dcm.omega import GRAVITY, OmegaTrajectory
+from drake_dcm.omega import GRAVITY, ComHeightPlan, OmegaTrajectory, plan_omega
 from drake_dcm.reference import DcmReference, plan_reference
 from drake_dcm.robot import PlantConfig, RobotConfig, RobotModel, add_robot_plant
 from drake_dcm.robot.config import load_robot_config, model_contents
@@ -139,26 +140,43 @@ def check_scenario(scenario: SimulationScenario, command: str) -> None:
     """Every check of the scenario that applies to `command` (a `drake-dcm` subcommand):
     `validate()`, which covers the robot, the plan, the grids, the terrain and the push,
     then what the command needs: the MPC's reach for a command that runs the MPC (`plan`
-    and `push-sweep` do whatever `mpc.enabled` says), a plan with steps, a push, and a
-    push that starts before the run, as the file sets it, ends."""
+    and `push-sweep` do whatever `mpc.enabled` says), a plan with steps, a push, a
+    feasible CoM height plan, and a push that starts before the run, as the file sets it,
+    ends."""
     scenario.validate()
     runs_mpc = command in MPC_COMMANDS or (command != "reference" and scenario.mpc.enabled)
     if runs_mpc:
         check_mpc_reach(scenario, scenario.robot_config())
     if (command in STEP_COMMANDS or runs_mpc) and not scenario.plan.build().steps:
-        why = "the MPC plans steps" if runs_mpc else f"`{command}` plans a walk"
-        raise ConfigError(f"plan: has no steps: {why} (set mpc.enabled: false and use "
-                          "`simulate` to stand)")
+        why = "the MPC adjusts steps" if runs_mpc else f"`{command}` plans a walk"
+        raise ConfigError(f"plan: has no steps: {why}: give plan.walk or "
+                          "plan.footsteps.steps (`simulate` with mpc.enabled: false stands)")
     if command == "push-sweep" and (scenario.push is None or not any(scenario.push.force)):
         raise ConfigError("push: push-sweep needs a scenario with a non-zero push.force")
+    plan = scenario.plan.build()
+    if plan.steps:
+        check_height_plan(scenario, plan)
     if scenario.push is not None:
-        plan = scenario.plan.build()
         start, end = scenario.push.start(plan), simulation_duration(scenario, plan)
         if start >= end:
             field = "push.start_time" if scenario.push.start_time is not None else "push.step"
             raise ConfigError(f"{field}: the push starts at {start:g} s: must start before the "
                               f"run ends ({end:g} s, run.duration or the plan's end plus "
                               "run.settle_time)")
+
+
+def check_height_plan(scenario: SimulationScenario, plan: FootstepPlan) -> None:
+    """The CoM height plan over the steps' heights must be one the feet can push: omega(t)
+    is planned from it (note 2) by every command that walks."""
+    fields = "plan.walk.step_heights" if scenario.plan.walk is not None else \
+        "plan.footsteps.steps[].z"
+    ref = scenario.reference
+    try:
+        plan_omega(ComHeightPlan(build_cop_reference(plan, ref.cop), ref.com_height),
+                   dt=ref.omega_dt)
+    except ConfigError as err:
+        raise ConfigError(f"{fields} and the step timing: {err} (smaller height changes or "
+                          "slower steps)") from err
 
 
 #: the most samples a planning grid may have (reference, omega, one MPC window)
