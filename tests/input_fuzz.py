@@ -8,11 +8,13 @@ encodings, bad robot paths. `check_case` loads it for a command in process
 first) and returns "error" for a clean one-line `ConfigError` that names the
 file, or "ok" for a normal load; anything else fails.
 
-Run at scale: `python tests/input_fuzz.py 3000 [--deep]` (prints the counts).
+Run at scale: `python tests/input_fuzz.py 3000 [--deep] [--seed=N]` (prints the counts;
+without a seed the cases are those of a derandomized run).
 """
 
 from __future__ import annotations
 
+import copy
 import math
 import re
 import sys
@@ -94,6 +96,11 @@ def documents(draw) -> tuple[str, dict | list | None, str | None]:
     return path.name, doc, None
 
 
+def _replacement(draw) -> object:
+    """A value from REPLACEMENTS, copied (a later mutation may change it in place)."""
+    return copy.deepcopy(draw(st.sampled_from(REPLACEMENTS)))
+
+
 def mutate_data(draw, doc: object) -> tuple[object, str]:
     """One data-level mutation of `doc` (in place where possible); returns (doc, what)."""
     paths = _paths(doc)
@@ -101,19 +108,19 @@ def mutate_data(draw, doc: object) -> tuple[object, str]:
     kind = draw(st.sampled_from(["replace", "replace", "replace", "delete", "insert", "wrap",
                                  "scale", "nest", "stringify"]))
     if not path:
-        return (draw(st.sampled_from(REPLACEMENTS)) if kind == "replace" else doc), f"root {kind}"
+        return (_replacement(draw) if kind == "replace" else doc), f"root {kind}"
     parent, key = _get(doc, path[:-1]), path[-1]
     old = parent[key]
     if kind == "replace":
-        parent[key] = draw(st.sampled_from(REPLACEMENTS))
+        parent[key] = _replacement(draw)
     elif kind == "delete":
         del parent[key]
     elif kind == "insert":
         target = old if isinstance(old, dict) else parent if isinstance(parent, dict) else None
         if target is not None:
-            target[draw(st.sampled_from(UNKNOWN_KEYS))] = draw(st.sampled_from(REPLACEMENTS))
+            target[draw(st.sampled_from(UNKNOWN_KEYS))] = _replacement(draw)
     elif kind == "wrap":
-        parent[key] = draw(st.sampled_from([[old], {"value": old}, [old, old]]))
+        parent[key] = draw(st.sampled_from([[old], {"value": old}, [old, copy.deepcopy(old)]]))
     elif kind == "scale":
         parent[key] = _scale(old, draw(st.sampled_from([-1.0, 0.0, 1e-9, 0.5, 0.9, 1.1, 2.0,
                                                         1e3, 1e6, 1e300])))
@@ -211,7 +218,7 @@ def cases(draw) -> dict:
         data = yaml.safe_dump(scenario).encode()
     else:
         if how == "robot_path" and isinstance(doc, dict):
-            doc["robot"] = draw(st.sampled_from(ROBOT_PATHS))
+            doc["robot"] = copy.deepcopy(draw(st.sampled_from(ROBOT_PATHS)))
             what.append(f"robot = {str(doc['robot'])[:20]!r}")
         text = yaml.safe_dump(doc, allow_unicode=True)
         data = text.encode()
@@ -259,15 +266,16 @@ def check_case(case: dict, deep: bool = False) -> str:
     return "ok"
 
 
-def main(n: int, deep: bool = False) -> None:
+def main(n: int, deep: bool = False, seed: int | None = None) -> None:
     """Run `n` cases and print the counts of clean errors, normal loads and anything else."""
     from collections import Counter
 
+    import hypothesis
     from hypothesis import HealthCheck, given, settings
 
     counts, failures = Counter(), []
 
-    @settings(max_examples=n, deadline=None, database=None, derandomize=True,
+    @settings(max_examples=n, deadline=None, database=None, derandomize=seed is None,
               suppress_health_check=list(HealthCheck))
     @given(cases())
     def run(case):
@@ -278,6 +286,8 @@ def main(n: int, deep: bool = False) -> None:
             failures.append(f"{case['what']} ({case['scenario']}, {case['command']}): "
                             f"{type(err).__name__}: {str(err)[:300]}")
 
+    if seed is not None:
+        run = hypothesis.seed(seed)(run)
     run()
     print(dict(counts), f"total {sum(counts.values())}")
     for f in failures[:50]:
@@ -286,4 +296,6 @@ def main(n: int, deep: bool = False) -> None:
 
 if __name__ == "__main__":
     sys.path.insert(0, str(REPO))
-    main(int(sys.argv[1]) if len(sys.argv) > 1 else 1000, deep="--deep" in sys.argv)
+    seeds = [int(a.removeprefix("--seed=")) for a in sys.argv if a.startswith("--seed=")]
+    main(int(sys.argv[1]) if len(sys.argv) > 1 else 1000, deep="--deep" in sys.argv,
+         seed=seeds[0] if seeds else None)
