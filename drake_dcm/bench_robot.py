@@ -6,14 +6,15 @@ These measure wall time on the current machine; they are not tests.
 from __future__ import annotations
 
 import argparse
-import json
 import time
 from pathlib import Path
 
 import numpy as np
 
+from drake_dcm.json_output import json_text
 from drake_dcm.robot.config import REPO_ROOT
 from drake_dcm.simulation import build_diagram, load_simulation_scenario, simulate
+from drake_dcm.validation import check_range
 
 DEFAULT_SCENARIO = str(REPO_ROOT / "diagrams" / "walk_fixed.yaml")
 #: `bench sim` by default: issue 4's fixed-footstep walk and issue 5's push scenario.
@@ -247,10 +248,11 @@ def bench_sim(scenario_path: str = DEFAULT_SCENARIO, repeats: int = REPEATS) -> 
 
 def cmd_bench_wbc(args: argparse.Namespace) -> int:
     """`drake-dcm bench wbc [--scenario FILE] [--duration S] [--compare-solvers]`."""
+    check_range("--duration", args.duration, 0.0, 600.0, lo_open=True, unit="s")
     out = bench_wbc(args.scenario, args.duration)
     if args.compare_solvers:
         out["qp_solvers"] = compare_qp_solvers()
-    print(json.dumps(out, indent=2))
+    print(json_text(out))
     return 0
 
 
@@ -259,7 +261,7 @@ def cmd_bench_sim(args: argparse.Namespace) -> int:
     one run."""
     report = {"benchmark": "sim",
               "scenarios": [bench_sim(path, args.repeats) for path in args.scenario]}
-    text = json.dumps(report, indent=2)
+    text = json_text(report)
     print(text)
     if args.out:
         Path(args.out).mkdir(parents=True, exist_ok=True)

@@ -37,6 +37,7 @@ import warnings
 from collections.abc import Callable, Generator, Iterable
 from pathlib import Path
 
+from drake_dcm.json_output import write_json
 from drake_dcm.validation import ConfigError
 
 #: Dask's loggers, quieted to warnings.
@@ -224,7 +225,7 @@ class Engine:
         out.mkdir(parents=True, exist_ok=True)
         if error is None:
             (out / "error.txt").unlink(missing_ok=True)
-            (out / "summary.json").write_text(json.dumps(summary, indent=2) + "\n")
+            write_json(out / "summary.json", summary)
         else:
             (out / "error.txt").write_text(error + "\n")
         return Outcome(run.key, str(out), summary=summary, error=error)

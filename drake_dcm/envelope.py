@@ -27,7 +27,6 @@ from __future__ import annotations
 import copy
 import csv
 import dataclasses as dc
-import json
 import math
 from collections.abc import Generator
 from pathlib import Path
@@ -35,6 +34,7 @@ from pathlib import Path
 import numpy as np
 
 from drake_dcm.engine import Chain, Engine, Outcome, Run, run_job
+from drake_dcm.json_output import write_json
 from drake_dcm.validation import ConfigError, check_range
 
 CONTROLLERS = ("mpc", "replan", "fixed")
@@ -236,7 +236,7 @@ def run_envelope(path: str, out_dir: str | Path, opts: EnvelopeOptions,
     from drake_dcm.simulation import load_simulation_scenario
 
     opts.validate()
-    base = load_simulation_scenario(path)
+    base = load_simulation_scenario(path, "envelope")
     check_scenario(base, opts, path)
     duration = opts.duration if opts.duration is not None else base.push.duration
     cases = make_cases(base, opts)
@@ -272,7 +272,7 @@ def run_envelope(path: str, out_dir: str | Path, opts: EnvelopeOptions,
         "drake_dcm_version": __version__,
         "cases": [case_record(c, duration) for c in cases],
     }
-    (out / "envelope.json").write_text(json.dumps(report, indent=2) + "\n")
+    write_json(out / "envelope.json", report)
     write_csv(report, out / "envelope.csv")
     plot_envelope(report, out / "envelope.png")
     if interrupted:

@@ -11,13 +11,14 @@ from __future__ import annotations
 
 import copy
 import dataclasses as dc
-import json
 from pathlib import Path
 
 import numpy as np
 
 from drake_dcm.engine import Engine, Outcome, Run, run_job
-from drake_dcm.validation import ConfigError
+from drake_dcm.json_output import write_json
+from drake_dcm.systems.push import MAX_PUSH_FORCE
+from drake_dcm.validation import ConfigError, check_range
 
 
 def _sweep_scenario(base, magnitude: float, mpc: bool):
@@ -44,11 +45,13 @@ def push_sweep(path: str, magnitudes: list[float], out_dir: Path,
     """Run the sweep on the engine, write `out_dir/sweep.json`, and return it."""
     from drake_dcm.simulation import load_simulation_scenario
 
-    scenario = load_simulation_scenario(path)
+    scenario = load_simulation_scenario(path, "push-sweep")
     if scenario.push is None or not np.any(scenario.push.force):
         raise ConfigError(f"{path}: push-sweep needs a scenario with a non-zero push")
-    if not magnitudes or min(magnitudes) <= 0:
-        raise ConfigError("--forces: give one or more magnitudes > 0 (N)")
+    if not magnitudes:
+        raise ConfigError("--forces: give one or more magnitudes (N)")
+    for i, f in enumerate(magnitudes):
+        check_range(f"--forces[{i}]", f, 0.0, MAX_PUSH_FORCE, lo_open=True, unit="N")
     cases = [(float(f), mpc) for f in sorted(magnitudes) for mpc in (True, False)]
     runs = [Run.of(_sweep_scenario(scenario, f, mpc)) for f, mpc in cases]
     with Engine(Path(out_dir) / "runs", scheduler, workers, job) as engine:
@@ -72,7 +75,7 @@ def push_sweep(path: str, magnitudes: list[float], out_dir: Path,
         "smallest_failed_fixed_survived_mpc_N": only_mpc[0] if only_mpc else None,
     }
     out_dir.mkdir(parents=True, exist_ok=True)
-    (out_dir / "sweep.json").write_text(json.dumps(report, indent=2))
+    write_json(out_dir / "sweep.json", report)
     return report
 
 
