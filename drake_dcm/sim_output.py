@@ -15,6 +15,7 @@ from pathlib import Path
 import numpy as np
 
 from drake_dcm.footsteps import Footstep, FootstepPlan, rot2
+from drake_dcm.mpc.stats import STATS, STATUS_CODES
 from drake_dcm.reference import DcmReference
 from drake_dcm.run_metrics import (
     EDGE_TOLERANCE,
@@ -31,7 +32,6 @@ from drake_dcm.run_metrics import (
     step_adjustment,
     support_polygons,
 )
-from drake_dcm.systems.dcm_mpc import STATS, STATUS_CODES
 
 MPC_LOGS = ("steps_adjusted", "mpc_stats")  # logged once per MPC update, on their own clock
 VIDEO_LOGS = ("q_video",)  # logged at run.video_period, on their own clock

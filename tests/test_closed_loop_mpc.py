@@ -146,9 +146,9 @@ def test_diagram_command_writes_graphviz(tmp_path):
 
 def test_mpc_runs_are_deterministic():
     """Same scenario, same logs: all but the wall-clock timings (WBC tick, MPC solve)."""
+    from drake_dcm.mpc.stats import STATS
     from drake_dcm.sim_output import collect_log
     from drake_dcm.simulation import simulate
-    from drake_dcm.systems.dcm_mpc import STATS
 
     scenario = load_simulation_scenario(DIAGRAMS / "fig9_lateral_push.yaml")
     scenario.run.duration = 4.8  # through the push at 4.525 s

@@ -9,10 +9,11 @@ from pydrake.systems.primitives import ConstantValueSource, ConstantVectorSource
 
 from drake_dcm.footsteps import WalkConfig, generate_walk
 from drake_dcm.mpc.config import MpcConfig
+from drake_dcm.mpc.stats import STATS, STATUS_CODES
 from drake_dcm.mpc.window import first_adjustable_step
 from drake_dcm.reachability import ReachabilityConfig
 from drake_dcm.reference import plan_reference
-from drake_dcm.systems.dcm_mpc import STATS, STATUS_CODES, DcmMpc
+from drake_dcm.systems.dcm_mpc import DcmMpc
 from drake_dcm.systems.omega_planner import OmegaPlanner
 
 PLAN = generate_walk(WalkConfig(num_steps=6))

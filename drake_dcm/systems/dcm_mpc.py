@@ -20,15 +20,13 @@ from drake_dcm.footsteps import FootstepPlan
 from drake_dcm.mpc.config import MpcConfig
 from drake_dcm.mpc.dcm_mpc import DcmMpcSolver, MpcSolution
 from drake_dcm.mpc.feasibility import SoleRectangle
+from drake_dcm.mpc.stats import STATS, STATUS_CODES
 from drake_dcm.mpc.timing import OmegaForTiming, search_timing
 from drake_dcm.omega import OmegaTrajectory
 from drake_dcm.reference import DcmReference, PlanReference
 
 LOG = logging.getLogger("drake_dcm.mpc")
 
-#: Codes of the "mpc_stats" status entry.
-STATUS_CODES = {"none": -1, "optimal": 0, "infeasible": 1, "time_limit": 2, "error": 3}
-STATS = ("updates", "failures", "solve_ms", "status", "objective", "gap", "nodes")
 
 
 @dc.dataclass(frozen=True)
