@@ -20,6 +20,7 @@ from drake_dcm.footsteps import FootstepPlan
 from drake_dcm.interpolation import hermite_interpolate
 from drake_dcm.omega import ComHeightPlan, OmegaTrajectory, plan_omega
 from drake_dcm.validation import check_range
+from drake_dcm.wbc.grid import grid_row, grid_times
 
 
 @dc.dataclass
@@ -84,7 +85,7 @@ class DcmReference:
         return ReferenceSample(dcm, dcm_dot, vrp, np.asarray(w.omega), np.asarray(w.omega_dot))
 
     def table(self, dt: float, t: float):
-        """(table, row): a `drake_dcm.tracker.ReferenceTable` every dt (s) and the row of
+        """(table, row): a `ReferenceTable` every dt (s) and the row of
         time t in it; the last table built if it holds t, else `TABLE_SPAN` seconds from t.
 
         The reference stays immutable: its tables are a pure function of it,
@@ -93,8 +94,6 @@ class DcmReference:
         table = self._tables.get(dt)
         k = None if table is None else table.index(t)
         if k is None:
-            from drake_dcm.tracker import ReferenceTable
-
             n = max(math.ceil(self.TABLE_SPAN / dt - 1e-9), 1)
             table, k = ReferenceTable.build(self, t, dt, n), 0
             self._tables[dt] = table
@@ -105,6 +104,37 @@ class DcmReference:
         vrp = np.array([np.interp(t, self.t, self.vrp[:, i]) for i in range(3)])
         w = self.omega.sample(t)
         return ReferenceSample(dcm[0], dcm_dot[0], vrp, float(w.omega[0]), float(w.omega_dot[0]))
+
+
+
+@dc.dataclass(frozen=True)
+class ReferenceTable:
+    """A DCM reference sampled on a regular time grid, for O(1) lookups at the control rate.
+
+    Rows k hold the reference at t0 + k dt: DCM (m), its rate (m/s), VRP (m),
+    omega (rad/s) and omegadot (rad/s^2), as `DcmReference.sample` gives them
+    (end values held outside the reference's time span).
+    """
+
+    t0: float
+    dt: float
+    dcm: np.ndarray  # (K, 3)
+    dcm_dot: np.ndarray
+    vrp: np.ndarray
+    omega: np.ndarray  # (K,)
+    omega_dot: np.ndarray
+
+    @staticmethod
+    def build(reference: DcmReference, t0: float, dt: float, n: int) -> ReferenceTable:
+        """Sample a `DcmReference` at t0 + k dt (s), k = 0 .. n - 1
+        (`grid_times`)."""
+        times = grid_times(t0, dt, n)
+        s = reference.sample_many(times)
+        return ReferenceTable(float(times[0]), dt, s.dcm, s.dcm_dot, s.vrp, s.omega, s.omega_dot)
+
+    def index(self, t: float) -> int | None:
+        """The row at time t, or None if t is not on the grid or outside it."""
+        return grid_row(self.t0, self.dt, len(self.omega), t)
 
 
 @dc.dataclass(frozen=True)

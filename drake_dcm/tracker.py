@@ -21,7 +21,6 @@ import dataclasses as dc
 import numpy as np
 
 from drake_dcm.validation import check_range
-from drake_dcm.wbc.grid import grid_row, grid_times
 
 
 @dc.dataclass
@@ -63,33 +62,3 @@ def integrate_error(config: TrackerConfig, integral: np.ndarray, error: np.ndarr
     """Forward-Euler update of the error integral, clamped to +-integral_limit per axis."""
     limit = config.integral_limit
     return np.minimum(np.maximum(integral + dt * error, -limit), limit)
-
-
-@dc.dataclass(frozen=True)
-class ReferenceTable:
-    """A DCM reference sampled on a regular time grid, for O(1) lookups at the control rate.
-
-    Rows k hold the reference at t0 + k dt: DCM (m), its rate (m/s), VRP (m),
-    omega (rad/s) and omegadot (rad/s^2), as `DcmReference.sample` gives them
-    (end values held outside the reference's time span).
-    """
-
-    t0: float
-    dt: float
-    dcm: np.ndarray  # (K, 3)
-    dcm_dot: np.ndarray
-    vrp: np.ndarray
-    omega: np.ndarray  # (K,)
-    omega_dot: np.ndarray
-
-    @staticmethod
-    def build(reference, t0: float, dt: float, n: int) -> ReferenceTable:
-        """Sample a `drake_dcm.reference.DcmReference` at t0 + k dt (s), k = 0 .. n - 1
-        (`grid_times`)."""
-        times = grid_times(t0, dt, n)
-        s = reference.sample_many(times)
-        return ReferenceTable(float(times[0]), dt, s.dcm, s.dcm_dot, s.vrp, s.omega, s.omega_dot)
-
-    def index(self, t: float) -> int | None:
-        """The row at time t, or None if t is not on the grid or outside it."""
-        return grid_row(self.t0, self.dt, len(self.omega), t)
