@@ -48,7 +48,7 @@ def cmd_plan(args: argparse.Namespace) -> int:
     from drake_dcm.simulation import load_simulation_scenario
 
     scenario = load_simulation_scenario(args.file, "plan")
-    result = plan_from_rest(scenario)
+    result = plan_from_rest(scenario.plan.build(), scenario.reference, scenario.mpc)
     sol = result.adjusted
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)

@@ -251,7 +251,7 @@ def check_case(case: dict, deep: bool = False) -> str:
         if deep and case["command"] == "reference":
             plan_reference(scenario.plan.build(), scenario.reference)
         elif deep and case["command"] == "plan":
-            plan_from_rest(scenario)
+            plan_from_rest(scenario.plan.build(), scenario.reference, scenario.mpc)
         elif deep and case["command"] == "diagram":
             build_diagram(scenario)
     except ConfigError as err:

@@ -6,10 +6,11 @@ import dataclasses as dc
 
 import numpy as np
 
+from drake_dcm.footsteps import FootstepPlan
 from drake_dcm.mpc.condense import condense
+from drake_dcm.mpc.config import MpcConfig
 from drake_dcm.mpc.dcm_mpc import DcmMpcSolver, MpcSolution
-from drake_dcm.reference import PlanReference, plan_reference
-from drake_dcm.scenario import Scenario
+from drake_dcm.reference import PlanReference, ReferenceConfig, plan_reference
 
 
 @dc.dataclass(frozen=True)
@@ -29,11 +30,12 @@ class PlanComparison:
         return steps
 
 
-def plan_from_rest(scenario: Scenario, t0: float = 0.0) -> PlanComparison:
-    """Solve the scenario's MPC at t0 with the DCM at rest over the initial feet midpoint."""
-    plan = scenario.plan.build()
-    ref = plan_reference(plan, scenario.reference)
-    solver = DcmMpcSolver(scenario.mpc, scenario.reference.cop)
+def plan_from_rest(plan: FootstepPlan, reference: ReferenceConfig, mpc: MpcConfig,
+                   t0: float = 0.0) -> PlanComparison:
+    """Solve the MPC at t0 (s) on the plan's reverse-time reference, with the DCM at rest
+    over the midpoint of the initial feet."""
+    ref = plan_reference(plan, reference)
+    solver = DcmMpcSolver(mpc, reference.cop)
     mid = 0.5 * (plan.initial_left.xy + plan.initial_right.xy)
     x0 = np.c_[mid, np.zeros(2)]
     sol = solver.solve(plan, plan, t0, x0, ref.omega)
