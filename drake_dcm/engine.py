@@ -61,7 +61,7 @@ def run_job(text: str, out_dir: str) -> dict:
     summary. Progress is off; BLAS is single-threaded as in the main process."""
     from drake_dcm.blas import limit_blas_threads
     from drake_dcm.simulation import SimulationScenario, run_scenario
-    from drake_dcm.validation import load_yaml
+    from drake_dcm.yaml_input import load_yaml
 
     limit_blas_threads(1)
     scenario = load_yaml(SimulationScenario, text=text)
@@ -87,7 +87,7 @@ class Run:
     def check(self) -> None:
         """Load and validate the text as a worker will (ConfigError naming the field)."""
         from drake_dcm.simulation import SimulationScenario
-        from drake_dcm.validation import load_yaml
+        from drake_dcm.yaml_input import load_yaml
 
         load_yaml(SimulationScenario, text=self.text)
 

@@ -16,8 +16,8 @@ import shutil
 from collections.abc import Iterator
 from pathlib import Path
 
-from drake_dcm.validation import ConfigError
-from drake_dcm.yaml_input import check_path_text, show
+from drake_dcm.validation import ConfigError, show
+from drake_dcm.yaml_input import check_path_text
 
 
 def check_output_dir(out: str | Path, name: str = "--out") -> Path:

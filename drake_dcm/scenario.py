@@ -14,8 +14,7 @@ import re
 from drake_dcm.footsteps import PlanConfig, WalkConfig
 from drake_dcm.mpc.config import MpcConfig
 from drake_dcm.reference import ReferenceConfig
-from drake_dcm.validation import ConfigError
-from drake_dcm.yaml_input import show
+from drake_dcm.validation import ConfigError, show
 
 #: a scenario's name names its output files (`NAME.dot`)
 NAME_PATTERN = re.compile(r"[A-Za-z0-9_\-][A-Za-z0-9_.\-]{0,99}")

@@ -50,9 +50,10 @@ from drake_dcm.systems.push import PushConfig, PushSource
 from drake_dcm.systems.wbc import WholeBodyController
 from drake_dcm.terrain import terrain_height
 from drake_dcm.tracker import TrackerConfig
-from drake_dcm.validation import ConfigError, check_range, load_yaml
+from drake_dcm.validation import ConfigError, check_range
 from drake_dcm.wbc.config import WbcConfig
 from drake_dcm.wbc.contact import ContactConfig
+from drake_dcm.yaml_input import load_yaml
 
 FALL_CHECK_PERIOD = 0.01  # s between fall checks (pelvis height and ground contacts)
 

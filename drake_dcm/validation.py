@@ -2,17 +2,9 @@
 
 from __future__ import annotations
 
-import dataclasses as dc
 import math
 import numbers
-import typing
 from collections.abc import Sequence
-from pathlib import Path
-from typing import TypeVar
-
-from pydrake.common.yaml import yaml_load_typed
-
-T = TypeVar("T")
 
 
 class ConfigError(ValueError):
@@ -22,18 +14,31 @@ class ConfigError(ValueError):
 def _as_float(name: str, value: object) -> float:
     """`value` as a float, or raise naming `name` if it is not a real number."""
     if isinstance(value, bool) or not isinstance(value, numbers.Real):
-        raise ConfigError(f"{name} = {_show(value)}: must be a number")
+        raise ConfigError(f"{name} = {show(value)}: must be a number")
     try:
         return float(value)
     except OverflowError as err:
-        raise ConfigError(f"{name} = {_show(value)}: is too large, must be a finite "
+        raise ConfigError(f"{name} = {show(value)}: is too large, must be a finite "
                           "number") from err
 
 
-def _show(value: object) -> str:
-    from drake_dcm.yaml_input import show
+SHOW_CHARS = 60  #: longer values are shortened when echoed in an error
 
-    return show(value)
+
+def show(value: object, limit: int = SHOW_CHARS) -> str:
+    """`value` as YAML-ish text for an error message, shortened beyond `limit` characters."""
+    if value is None:
+        return "null"
+    if isinstance(value, bool):
+        return "true" if value else "false"
+    if isinstance(value, int) and value.bit_length() > 200:
+        return f"an integer of {len(str(value)) if value.bit_length() < 10_000 else 'many'} digits"
+    text = repr(value)
+    if len(text) > limit:
+        if isinstance(value, str):  # keep the quotes paired
+            return f"{repr(value[:limit - 5])[:-1]}...' ({len(value)} characters)"
+        text = f"{text[:limit - 3]}... ({len(text)} characters)"
+    return text
 
 
 def check_finite(name: str, value: float) -> float:
@@ -82,14 +87,14 @@ def check_positive(name: str, value: float, unit: str = "") -> float:
 def check_integer(name: str, value: int, lo: int, hi: int) -> int:
     """Return `value` if it is an integer in [lo, hi]."""
     if isinstance(value, bool) or not isinstance(value, numbers.Integral) or not lo <= value <= hi:
-        raise ConfigError(f"{name} = {_show(value)}: must be an integer in [{lo}, {hi}]")
+        raise ConfigError(f"{name} = {show(value)}: must be an integer in [{lo}, {hi}]")
     return int(value)
 
 
 def check_choice(name: str, value: str, choices: Sequence[str]) -> str:
     """Return `value` if it is one of `choices`."""
     if not isinstance(value, str) or value not in choices:
-        raise ConfigError(f"{name} = {_show(value)}: must be one of {list(choices)}")
+        raise ConfigError(f"{name} = {show(value)}: must be one of {list(choices)}")
     return value
 
 
@@ -99,59 +104,3 @@ def _fmt(x: float) -> str:
     return f"{x:g}"
 
 
-def _resolve_field_types(schema: object, seen: set | None = None) -> None:
-    """Replace string annotations (from `from __future__ import annotations`) with types.
-
-    `yaml_load_typed` reads `dataclasses.fields(schema)[i].type`, which is a
-    string under postponed evaluation; resolve them once, recursively.
-    """
-    seen = set() if seen is None else seen
-    if schema in seen:
-        return
-    if dc.is_dataclass(schema) and isinstance(schema, type):
-        seen.add(schema)
-        hints = typing.get_type_hints(schema)
-        for field in dc.fields(schema):
-            field.type = hints[field.name]
-            _resolve_field_types(field.type, seen)
-    for arg in typing.get_args(schema):
-        _resolve_field_types(arg, seen)
-
-
-def load_yaml(schema: type[T], path: str | Path | None = None, *, text: str | None = None) -> T:
-    """Load a dataclass config with `yaml_load_typed`, then run its `validate()`.
-
-    The text, its YAML syntax and the document's shape are checked first
-    (`drake_dcm.yaml_input`), so unknown keys, wrong types and shapes,
-    syntax errors and out-of-range values all raise `ConfigError` naming the
-    file and the field. A mapping in the YAML replaces the default mapping
-    rather than merging into it (a robot's joint seeds must not inherit
-    another robot's).
-    """
-    from drake_dcm.yaml_input import check_shape, parse_yaml, read_yaml_text, shorten_quoted
-
-    if (path is None) == (text is None):
-        raise ValueError("load_yaml needs exactly one of path or text")
-    where = str(path) if path is not None else "<text>"
-    if path is not None:
-        text = read_yaml_text(path)
-    document = parse_yaml(text, where)
-    if document is None:
-        raise ConfigError(f"{where}: the file is empty: must be a mapping of the "
-                          f"{schema.__name__} fields")
-    _resolve_field_types(schema)
-    try:
-        check_shape(document, schema)
-    except ConfigError as err:
-        raise ConfigError(f"{where}: {err}") from err
-    try:
-        config = yaml_load_typed(schema=schema, data=text, retain_map_defaults=False)
-    except (RuntimeError, ValueError, TypeError) as err:
-        raise ConfigError(f"{where}: {err}") from err
-    validate = getattr(config, "validate", None)
-    if validate is not None:
-        try:
-            validate()
-        except ConfigError as err:
-            raise ConfigError(f"{where}: {shorten_quoted(str(err))}") from err
-    return config

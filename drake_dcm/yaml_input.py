@@ -7,7 +7,8 @@ and complex keys. `check_shape` walks the parsed document along the schema's
 field types before Drake's typed loader sees it, so every wrong type, wrong
 shape, unknown key (including keys starting with "_") and unrepresentable
 number is reported with its field path, list indices included
-(`push.force[1]`). Values are echoed shortened (`show`).
+(`push.force[1]`). Values are echoed shortened (`show`). `load_yaml` runs
+these checks, Drake's `yaml_load_typed` and the config's `validate()`.
 """
 
 from __future__ import annotations
@@ -19,10 +20,14 @@ import types
 import typing
 from collections.abc import Mapping
 from pathlib import Path
+from typing import TypeVar
 
 import yaml
+from pydrake.common.yaml import yaml_load_typed
 
-from drake_dcm.validation import ConfigError
+from drake_dcm.validation import SHOW_CHARS, ConfigError, show
+
+T = TypeVar("T")
 
 MAX_FILE_BYTES = 1_000_000  #: a scenario or robot file is a few kB
 MAX_PATH_CHARS = 1024  #: characters of a path given in a file or on the command line
@@ -30,23 +35,6 @@ MAX_NAME_CHARS = 255  #: characters of one path component (the file system's lim
 MAX_STRING_CHARS = 1024  #: characters of any string value
 MAX_LIST_ENTRIES = 10_000  #: entries of any list or mapping value
 MAX_INTEGER = 2**53  #: larger integers do not survive the conversion to float
-SHOW_CHARS = 60  #: longer values are shortened when echoed in an error
-
-
-def show(value: object, limit: int = SHOW_CHARS) -> str:
-    """`value` as YAML-ish text for an error message, shortened beyond `limit` characters."""
-    if value is None:
-        return "null"
-    if isinstance(value, bool):
-        return "true" if value else "false"
-    if isinstance(value, int) and value.bit_length() > 200:
-        return f"an integer of {len(str(value)) if value.bit_length() < 10_000 else 'many'} digits"
-    text = repr(value)
-    if len(text) > limit:
-        if isinstance(value, str):  # keep the quotes paired
-            return f"{repr(value[:limit - 5])[:-1]}...' ({len(value)} characters)"
-        text = f"{text[:limit - 3]}... ({len(text)} characters)"
-    return text
 
 
 _LONG_QUOTED = re.compile(rf"'([^'\n]{{{SHOW_CHARS + 1},}})'")
@@ -249,3 +237,59 @@ def check_shape(value: object, schema: object, path: str = "") -> None:
                               f"be at most {MAX_STRING_CHARS}")
         if "\x00" in value:
             raise ConfigError(f"{here} = {show(value)}: must not contain NUL characters")
+
+
+def _resolve_field_types(schema: object, seen: set | None = None) -> None:
+    """Replace string annotations (from `from __future__ import annotations`) with types.
+
+    `yaml_load_typed` reads `dataclasses.fields(schema)[i].type`, which is a
+    string under postponed evaluation; resolve them once, recursively.
+    """
+    seen = set() if seen is None else seen
+    if schema in seen:
+        return
+    if dc.is_dataclass(schema) and isinstance(schema, type):
+        seen.add(schema)
+        hints = typing.get_type_hints(schema)
+        for field in dc.fields(schema):
+            field.type = hints[field.name]
+            _resolve_field_types(field.type, seen)
+    for arg in typing.get_args(schema):
+        _resolve_field_types(arg, seen)
+
+
+def load_yaml(schema: type[T], path: str | Path | None = None, *, text: str | None = None) -> T:
+    """Load a dataclass config with `yaml_load_typed`, then run its `validate()`.
+
+    The text, its YAML syntax and the document's shape are checked first
+    (`drake_dcm.yaml_input`), so unknown keys, wrong types and shapes,
+    syntax errors and out-of-range values all raise `ConfigError` naming the
+    file and the field. A mapping in the YAML replaces the default mapping
+    rather than merging into it (a robot's joint seeds must not inherit
+    another robot's).
+    """
+    if (path is None) == (text is None):
+        raise ValueError("load_yaml needs exactly one of path or text")
+    where = str(path) if path is not None else "<text>"
+    if path is not None:
+        text = read_yaml_text(path)
+    document = parse_yaml(text, where)
+    if document is None:
+        raise ConfigError(f"{where}: the file is empty: must be a mapping of the "
+                          f"{schema.__name__} fields")
+    _resolve_field_types(schema)
+    try:
+        check_shape(document, schema)
+    except ConfigError as err:
+        raise ConfigError(f"{where}: {err}") from err
+    try:
+        config = yaml_load_typed(schema=schema, data=text, retain_map_defaults=False)
+    except (RuntimeError, ValueError, TypeError) as err:
+        raise ConfigError(f"{where}: {err}") from err
+    validate = getattr(config, "validate", None)
+    if validate is not None:
+        try:
+            validate()
+        except ConfigError as err:
+            raise ConfigError(f"{where}: {shorten_quoted(str(err))}") from err
+    return config

@@ -14,10 +14,11 @@ from pydrake.systems.framework import DiagramBuilder
 from drake_dcm.robot import PlantConfig, RobotConfig, add_robot_plant, nominal_posture
 from drake_dcm.robot.config import REPO_ROOT, load_robot_config
 from drake_dcm.simulation import SimulationScenario, load_simulation_scenario, run_scenario
-from drake_dcm.validation import ConfigError, load_yaml
+from drake_dcm.validation import ConfigError
 from drake_dcm.wbc.config import WbcConfig
 from drake_dcm.wbc.controller import WholeBodyControl
 from drake_dcm.wbc.tasks import WbcReference
+from drake_dcm.yaml_input import load_yaml
 
 SMALL = "models/small_humanoid.yaml"
 DIAGRAMS = REPO_ROOT / "diagrams"

@@ -146,7 +146,7 @@ def test_cmd_simulate_short(tmp_path, capsys):
 ])
 def test_scenario_errors_name_the_field(text, field):
     from drake_dcm.simulation import SimulationScenario
-    from drake_dcm.validation import load_yaml
+    from drake_dcm.yaml_input import load_yaml
 
     with pytest.raises(ConfigError, match=field.replace(".", r"\.")):
         load_yaml(SimulationScenario, text="name: bad\n" + text)

@@ -19,7 +19,8 @@ from drake_dcm.robot import PlantConfig, RobotConfig, add_robot_plant, fall_reas
 from drake_dcm.robot.fall import ground_contact_bodies, pelvis_height_above_feet
 from drake_dcm.systems.fall_detector import FallDetector
 from drake_dcm.terrain import TerrainBox, footprint_heights, terrain_height
-from drake_dcm.validation import ConfigError, load_yaml
+from drake_dcm.validation import ConfigError
+from drake_dcm.yaml_input import load_yaml
 
 STEP = TerrainBox(center=[1.0, 0.0, 0.05], size=[1.0, 1.2, 0.1], friction=0.8)
 TOP = TerrainBox(center=[1.0, 0.0, 0.15], size=[0.4, 1.2, 0.1])

@@ -10,7 +10,8 @@ from hypothesis import strategies as st
 from drake_dcm.footsteps import Footstep, WalkConfig, generate_walk
 from drake_dcm.reference import ReferenceConfig, plan_reference
 from drake_dcm.scenario import Scenario
-from drake_dcm.validation import ConfigError, check_range, load_yaml
+from drake_dcm.validation import ConfigError, check_range
+from drake_dcm.yaml_input import load_yaml
 
 bad_durations = st.one_of(st.floats(max_value=0.0), st.just(math.nan), st.just(-math.inf))
 

@@ -16,8 +16,8 @@ from pydrake.multibody.parsing import Parser
 from pydrake.multibody.plant import MultibodyPlant
 
 from drake_dcm.reachability import ReachabilityConfig
-from drake_dcm.validation import ConfigError, check_choice, check_range, load_yaml
-from drake_dcm.yaml_input import check_path_text, show
+from drake_dcm.validation import ConfigError, check_choice, check_range, show
+from drake_dcm.yaml_input import check_path_text, load_yaml
 
 REPO_ROOT = Path(__file__).resolve().parents[2]
 
