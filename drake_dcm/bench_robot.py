@@ -5,19 +5,17 @@ These measure wall time on the current machine; they are not tests.
 
 from __future__ import annotations
 
-import argparse
 import time
-from pathlib import Path
 
 import numpy as np
 
-from drake_dcm.json_output import json_text
+from drake_dcm.diagram import build_diagram
 from drake_dcm.robot.config import REPO_ROOT
-from drake_dcm.simulation import build_diagram, load_simulation_scenario, simulate
-from drake_dcm.validation import check_range
+from drake_dcm.runner import simulate
+from drake_dcm.scenario import load_simulation_scenario
 
 DEFAULT_SCENARIO = str(REPO_ROOT / "diagrams" / "walk_fixed.yaml")
-#: `bench sim` by default: issue 4's fixed-footstep walk and issue 5's push scenario.
+#: `bench sim` by default: the fixed-footstep walk and the fig9 push scenario.
 DEFAULT_SIM_SCENARIOS = (DEFAULT_SCENARIO, str(REPO_ROOT / "diagrams" / "fig9_lateral_push.yaml"))
 
 
@@ -244,42 +242,3 @@ def bench_sim(scenario_path: str = DEFAULT_SCENARIO, repeats: int = REPEATS) -> 
             "plant_only_real_time_factor": float(np.median(yardsticks)),
             "plant_only_real_time_factors": yardsticks,
             "plant_only_duration_s": YARDSTICK_DURATION}
-
-
-def cmd_bench_wbc(args: argparse.Namespace) -> int:
-    """`drake-dcm bench wbc [--scenario FILE] [--duration S] [--compare-solvers]`."""
-    check_range("--duration", args.duration, 0.0, 600.0, lo_open=True, unit="s")
-    out = bench_wbc(args.scenario, args.duration)
-    if args.compare_solvers:
-        out["qp_solvers"] = compare_qp_solvers()
-    print(json_text(out))
-    return 0
-
-
-def cmd_bench_sim(args: argparse.Namespace) -> int:
-    """`drake-dcm bench sim [--scenario FILE...] [--repeats N] [--out DIR]`: every scenario in
-    one run."""
-    report = {"benchmark": "sim",
-              "scenarios": [bench_sim(path, args.repeats) for path in args.scenario]}
-    text = json_text(report)
-    print(text)
-    if args.out:
-        Path(args.out).mkdir(parents=True, exist_ok=True)
-        (Path(args.out) / "bench.json").write_text(text + "\n")
-    return 0
-
-
-def add_bench_arguments(wbc: argparse.ArgumentParser, sim: argparse.ArgumentParser) -> None:
-    """Flags of the two bench subcommands (for the lead's `cli.py`)."""
-    wbc.add_argument("--scenario", default=DEFAULT_SCENARIO, help="scenario YAML file")
-    wbc.add_argument("--duration", type=float, default=4.0, help="simulated seconds")
-    wbc.add_argument("--compare-solvers", action="store_true",
-                     help="also time OSQP (direct) and Drake's OSQP/Clarabel on the same QPs")
-    wbc.set_defaults(func=cmd_bench_wbc)
-    sim.add_argument("--scenario", nargs="+", default=list(DEFAULT_SIM_SCENARIOS),
-                     help="scenario YAML files (one with the MPC enabled also runs without it); "
-                          "default: walk_fixed and fig9_lateral_push")
-    sim.add_argument("--repeats", type=int, default=REPEATS,
-                     help="rounds of yardstick and runs; medians are reported")
-    sim.add_argument("--out", default=None, help="also write DIR/bench.json")
-    sim.set_defaults(func=cmd_bench_sim)

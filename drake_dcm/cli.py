@@ -9,9 +9,10 @@ from pathlib import Path
 
 import numpy as np
 
+from drake_dcm.bench_robot import DEFAULT_SCENARIO, DEFAULT_SIM_SCENARIOS, REPEATS
 from drake_dcm.json_output import json_text, write_json
 from drake_dcm.output_dir import check_output_dir, output_guard
-from drake_dcm.validation import ConfigError, check_integer
+from drake_dcm.validation import ConfigError, check_integer, check_range
 from drake_dcm.yaml_input import shorten_quoted
 
 
@@ -19,7 +20,7 @@ def cmd_reference(args: argparse.Namespace) -> int:
     """Plan omega, DCM and VRP for a scenario's footstep plan; write npz + png."""
     from drake_dcm.plotting import plot_reference
     from drake_dcm.reference import plan_reference
-    from drake_dcm.simulation import load_simulation_scenario
+    from drake_dcm.scenario import load_simulation_scenario
 
     scenario = load_simulation_scenario(args.file, "reference")
     plan = scenario.plan.build()
@@ -45,7 +46,7 @@ def cmd_plan(args: argparse.Namespace) -> int:
     """One MPC solve from standing: adjusted vs nominal steps, DCM and VRP (Figs. 4-6)."""
     from drake_dcm.mpc.planning import plan_from_rest
     from drake_dcm.plotting import plot_mpc_plan
-    from drake_dcm.simulation import load_simulation_scenario
+    from drake_dcm.scenario import load_simulation_scenario
 
     scenario = load_simulation_scenario(args.file, "plan")
     result = plan_from_rest(scenario.plan.build(), scenario.reference, scenario.mpc)
@@ -69,6 +70,32 @@ def cmd_plan(args: argparse.Namespace) -> int:
     print(json_text({k: summary[k] for k in ("scenario", "status", "objective", "solve_ms")},
                     indent=None))
     return 0
+
+
+def cmd_simulate(args: argparse.Namespace) -> int:
+    """`drake-dcm simulate FILE.yaml --out DIR [--no-mpc] [--duration S] [--no-figures]
+    [--video FILE]`."""
+    from drake_dcm.render import check_video_path
+    from drake_dcm.runner import run_scenario
+    from drake_dcm.scenario import load_simulation_scenario
+
+    video = getattr(args, "video", None)
+    if video:
+        check_video_path(video, "--video")
+    scenario = load_simulation_scenario(
+        args.file, "simulate", mpc=False if getattr(args, "no_mpc", False) else None,
+        duration=getattr(args, "duration", None))
+    if getattr(args, "no_figures", False):
+        scenario.run.figures = False
+    summary = run_scenario(scenario, args.out, progress=not getattr(args, "quiet", False))
+    print(json_text(summary))
+    if video:
+        from drake_dcm.render import render_run
+
+        report = render_run(args.out, video)
+        print(f"wrote {video} ({report['frames']} frames, {report['wall_s']:.1f} s)",
+              file=sys.stderr)
+    return 1 if summary["fell"] else 0
 
 
 def cmd_bench_mpc(args: argparse.Namespace) -> int:
@@ -123,6 +150,33 @@ def cmd_envelope(args: argparse.Namespace) -> int:
     return 0
 
 
+def cmd_bench_wbc(args: argparse.Namespace) -> int:
+    """`drake-dcm bench wbc [--scenario FILE] [--duration S] [--compare-solvers]`."""
+    check_range("--duration", args.duration, 0.0, 600.0, lo_open=True, unit="s")
+    from drake_dcm.bench_robot import bench_wbc, compare_qp_solvers
+
+    out = bench_wbc(args.scenario, args.duration)
+    if args.compare_solvers:
+        out["qp_solvers"] = compare_qp_solvers()
+    print(json_text(out))
+    return 0
+
+
+def cmd_bench_sim(args: argparse.Namespace) -> int:
+    """`drake-dcm bench sim [--scenario FILE...] [--repeats N] [--out DIR]`: every scenario in
+    one run."""
+    from drake_dcm.bench_robot import bench_sim
+
+    report = {"benchmark": "sim",
+              "scenarios": [bench_sim(path, args.repeats) for path in args.scenario]}
+    text = json_text(report)
+    print(text)
+    if args.out:
+        Path(args.out).mkdir(parents=True, exist_ok=True)
+        (Path(args.out) / "bench.json").write_text(text + "\n")
+    return 0
+
+
 def add_engine_arguments(p: argparse.ArgumentParser) -> None:
     """Where the runs go: a local Dask cluster or an existing scheduler."""
     p.add_argument("--scheduler", default=None, metavar="tcp://HOST:PORT",
@@ -137,7 +191,8 @@ def cmd_diagram(args: argparse.Namespace) -> int:
     import shutil
     import subprocess
 
-    from drake_dcm.simulation import build_diagram, load_simulation_scenario
+    from drake_dcm.diagram import build_diagram
+    from drake_dcm.scenario import load_simulation_scenario
 
     check_integer("--depth", args.depth, 0, 100)
     scenario = load_simulation_scenario(args.file, "diagram", mpc=False if args.no_mpc else None)
@@ -185,11 +240,20 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--out", required=True, help="output directory")
     p.set_defaults(func=cmd_plan)
 
-    from drake_dcm.bench_robot import add_bench_arguments
-    from drake_dcm.simulation import add_simulate_arguments
-
-    add_simulate_arguments(sub.add_parser(
-        "simulate", help="closed-loop simulation of a scenario: log.npz, summary.json, PNGs"))
+    p = sub.add_parser("simulate",
+                       help="closed-loop simulation of a scenario: log.npz, summary.json, PNGs")
+    p.add_argument("file", help="scenario YAML file")
+    p.add_argument("--out", required=True, help="output directory")
+    p.add_argument("--no-mpc", action="store_true",
+                   help="fixed footsteps: the baseline without the MPC (mpc.enabled: false)")
+    p.add_argument("--duration", type=float, default=None,
+                   help="simulated seconds (default: the scenario's)")
+    p.add_argument("--no-figures", action="store_true", help="skip the PNG figures")
+    p.add_argument("--quiet", action="store_true", help="no progress bar")
+    p.add_argument("--video", metavar="FILE", default=None,
+                   help="also render the run to FILE (.mp4 or .gif) with the defaults of "
+                        "`drake-dcm render`")
+    p.set_defaults(func=cmd_simulate)
 
     p = sub.add_parser("diagram", help="export the wired diagram as Graphviz (.dot, .svg)")
     p.add_argument("file", help="scenario YAML file")
@@ -248,8 +312,20 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--forms", nargs="+", choices=["paper", "cop"], default=["paper", "cop"],
                    help="the paper's form and/or the one with the CoP on the soles")
     p.set_defaults(func=cmd_bench_mpc)
-    add_bench_arguments(bench_sub.add_parser("wbc", help="whole-body controller tick time"),
-                        bench_sub.add_parser("sim", help="closed-loop real-time factor"))
+    p = bench_sub.add_parser("wbc", help="whole-body controller tick time")
+    p.add_argument("--scenario", default=DEFAULT_SCENARIO, help="scenario YAML file")
+    p.add_argument("--duration", type=float, default=4.0, help="simulated seconds")
+    p.add_argument("--compare-solvers", action="store_true",
+                   help="also time OSQP (direct) and Drake's OSQP/Clarabel on the same QPs")
+    p.set_defaults(func=cmd_bench_wbc)
+    p = bench_sub.add_parser("sim", help="closed-loop real-time factor")
+    p.add_argument("--scenario", nargs="+", default=list(DEFAULT_SIM_SCENARIOS),
+                   help="scenario YAML files (one with the MPC enabled also runs without it); "
+                        "default: walk_fixed and fig9_lateral_push")
+    p.add_argument("--repeats", type=int, default=REPEATS,
+                   help="rounds of yardstick and runs; medians are reported")
+    p.add_argument("--out", default=None, help="also write DIR/bench.json")
+    p.set_defaults(func=cmd_bench_sim)
     return parser
 
 

@@ -37,8 +37,12 @@ import warnings
 from collections.abc import Callable, Generator, Iterable
 from pathlib import Path
 
+from drake_dcm.blas import limit_blas_threads
 from drake_dcm.json_output import write_json
+from drake_dcm.runner import run_scenario
+from drake_dcm.scenario import SimulationScenario
 from drake_dcm.validation import ConfigError
+from drake_dcm.yaml_input import load_yaml
 
 #: Dask's loggers, quieted to warnings.
 _DASK_LOGGERS = ("distributed", "dask", "tornado", "bokeh")
@@ -59,10 +63,6 @@ def run_key(text: str) -> str:
 def run_job(text: str, out_dir: str) -> dict:
     """Worker side: load the scenario `text`, run it closed loop into `out_dir`, return the
     summary. Progress is off; BLAS is single-threaded as in the main process."""
-    from drake_dcm.blas import limit_blas_threads
-    from drake_dcm.simulation import SimulationScenario, run_scenario
-    from drake_dcm.yaml_input import load_yaml
-
     limit_blas_threads(1)
     scenario = load_yaml(SimulationScenario, text=text)
     return run_scenario(scenario, out_dir, progress=False)
@@ -86,9 +86,6 @@ class Run:
 
     def check(self) -> None:
         """Load and validate the text as a worker will (ConfigError naming the field)."""
-        from drake_dcm.simulation import SimulationScenario
-        from drake_dcm.yaml_input import load_yaml
-
         load_yaml(SimulationScenario, text=self.text)
 
 

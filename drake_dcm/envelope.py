@@ -33,8 +33,10 @@ from pathlib import Path
 
 import numpy as np
 
+from drake_dcm import __version__
 from drake_dcm.engine import Chain, Engine, Outcome, Run, run_job
 from drake_dcm.json_output import write_json
+from drake_dcm.scenario import load_simulation_scenario
 from drake_dcm.validation import ConfigError, check_range
 
 CONTROLLERS = ("mpc", "replan", "fixed")
@@ -232,9 +234,6 @@ def run_envelope(path: str, out_dir: str | Path, opts: EnvelopeOptions,
     """Measure the envelope; write envelope.json, .csv and .png into `out_dir`; return the
     report. On Ctrl-C the partial report is written (`"interrupted": true`) and
     KeyboardInterrupt propagates."""
-    from drake_dcm import __version__
-    from drake_dcm.simulation import load_simulation_scenario
-
     opts.validate()
     base = load_simulation_scenario(path, "envelope")
     check_scenario(base, opts, path)

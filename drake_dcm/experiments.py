@@ -17,6 +17,7 @@ import numpy as np
 
 from drake_dcm.engine import Engine, Outcome, Run, run_job
 from drake_dcm.json_output import write_json
+from drake_dcm.scenario import load_simulation_scenario
 from drake_dcm.systems.push import MAX_PUSH_FORCE
 from drake_dcm.validation import ConfigError, check_range
 
@@ -43,8 +44,6 @@ def push_sweep(path: str, magnitudes: list[float], out_dir: Path,
                scheduler: str | None = None, workers: int | None = None,
                progress: bool = True, job=run_job) -> dict:
     """Run the sweep on the engine, write `out_dir/sweep.json`, and return it."""
-    from drake_dcm.simulation import load_simulation_scenario
-
     scenario = load_simulation_scenario(path, "push-sweep")
     if scenario.push is None or not np.any(scenario.push.force):
         raise ConfigError(f"{path}: push-sweep needs a scenario with a non-zero push")

@@ -18,7 +18,7 @@ from drake_dcm.cop_reference import CopReference, CopReferenceConfig, build_cop_
 from drake_dcm.dcm_reverse import reverse_dcm_trajectory
 from drake_dcm.footsteps import FootstepPlan
 from drake_dcm.interpolation import hermite_interpolate
-from drake_dcm.omega import ComHeightPlan, OmegaTrajectory, plan_omega
+from drake_dcm.omega import GRAVITY, ComHeightPlan, OmegaTrajectory, plan_omega
 from drake_dcm.validation import check_range
 from drake_dcm.wbc.grid import grid_row, grid_times
 
@@ -162,3 +162,22 @@ def plan_reference(plan: FootstepPlan, config: ReferenceConfig | None = None) ->
     dcm = reverse_dcm_trajectory(b, vrp, vrp[-1], config.dt)
     dcm_dot = b[:, None] * (dcm - vrp)  # eq. 3
     return PlanReference(plan, cop, omega, DcmReference(t, dcm, dcm_dot, vrp, omega))
+
+
+def standing_reference(plan: FootstepPlan, com_height: float, duration: float) -> DcmReference:
+    """Constant DCM/VRP above the midpoint of the initial feet (flat ground, constant omega)."""
+    mid = 0.5 * (plan.initial_left.position + plan.initial_right.position)
+    dcm = mid + np.array([0.0, 0.0, com_height])
+    vrp = np.tile(dcm, (2, 1))
+    t = np.array([0.0, duration])
+    return DcmReference(t, vrp.copy(), np.zeros((2, 3)), vrp,
+                        OmegaTrajectory.constant(math.sqrt(GRAVITY / com_height), duration))
+
+
+def nominal_reference(plan: FootstepPlan, config: ReferenceConfig,
+                      duration: float) -> DcmReference:
+    """The plan's reverse-time DCM reference, or a standing one for `duration` (s) for a plan
+    without steps."""
+    if not plan.steps:
+        return standing_reference(plan, config.com_height, duration)
+    return plan_reference(plan, config).dcm

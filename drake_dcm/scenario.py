@@ -1,20 +1,35 @@
-"""The planning sections of a scenario file: footstep plan, reference and MPC.
+"""The scenario file's schema: footstep plan, reference and MPC (`Scenario`), and the
+robot, plant, control, run and push sections of `SimulationScenario`.
 
-`drake_dcm.simulation.SimulationScenario` adds the robot, plant, control, run
-and push sections; every command (`reference`, `plan`, `simulate`, ...) loads
-that one schema with `load_simulation_scenario` and reads the sections it
-needs. Unknown keys are errors.
+Every command (`reference`, `plan`, `simulate`, ...) loads that one schema with
+`load_simulation_scenario` and reads the sections it needs. Unknown keys are
+errors; `validate()` checks every section's ranges and how the sections fit
+together (`drake_dcm.scenario_checks`).
 """
 
 from __future__ import annotations
 
 import dataclasses as dc
 import re
+from pathlib import Path
 
-from drake_dcm.footsteps import PlanConfig, WalkConfig
+from drake_dcm.footsteps import FootstepPlan, PlanConfig, WalkConfig
 from drake_dcm.mpc.config import MpcConfig
 from drake_dcm.reference import ReferenceConfig
-from drake_dcm.validation import ConfigError, show
+from drake_dcm.robot import PlantConfig, RobotConfig
+from drake_dcm.robot.config import load_robot_config
+from drake_dcm.scenario_checks import (
+    check_fits_robot,
+    check_grids,
+    check_scenario,
+    check_terrain,
+)
+from drake_dcm.systems.push import PushConfig
+from drake_dcm.tracker import TrackerConfig
+from drake_dcm.validation import ConfigError, check_range, show
+from drake_dcm.wbc.config import WbcConfig
+from drake_dcm.wbc.contact import ContactConfig
+from drake_dcm.yaml_input import load_yaml
 
 #: a scenario's name names its output files (`NAME.dot`)
 NAME_PATTERN = re.compile(r"[A-Za-z0-9_\-][A-Za-z0-9_.\-]{0,99}")
@@ -36,3 +51,106 @@ class Scenario:
         self.plan.validate("plan")
         self.reference.validate("reference")
         self.mpc.validate("mpc")
+
+
+@dc.dataclass
+class ControlConfig:
+    """Control rate (s) and the settings of the tracker, WBC and contact sequencer."""
+
+    period: float = 1e-3
+    tracker: TrackerConfig = dc.field(default_factory=TrackerConfig)
+    wbc: WbcConfig = dc.field(default_factory=WbcConfig)
+    contact: ContactConfig = dc.field(default_factory=ContactConfig)
+
+    def validate(self, name: str = "control") -> None:
+        check_range(f"{name}.period", self.period, 1e-4, 0.02, unit="s")
+        self.tracker.validate(f"{name}.tracker")
+        self.wbc.validate(f"{name}.wbc")
+        self.contact.validate(f"{name}.contact")
+
+
+@dc.dataclass
+class RunConfig:
+    """How long to simulate and log.
+
+    `duration` 0 means the plan's duration plus `settle_time`. `video_period` (s) is the
+    period of the logged generalised positions that `drake-dcm render` replays.
+    """
+
+    duration: float = 0.0
+    settle_time: float = 1.0
+    log_period: float = 0.01
+    video_period: float = 1.0 / 30.0
+    stop_on_fall: bool = True
+    figures: bool = True
+
+    def validate(self, name: str = "run") -> None:
+        check_range(f"{name}.duration", self.duration, 0.0, 600.0, unit="s")
+        check_range(f"{name}.settle_time", self.settle_time, 0.0, 60.0, unit="s")
+        check_range(f"{name}.log_period", self.log_period, 1e-3, 1.0, unit="s")
+        check_range(f"{name}.video_period", self.video_period, 1e-3, 1.0, unit="s")
+
+
+@dc.dataclass
+class SimulationScenario(Scenario):
+    """A scenario (plan, reference, reachability) plus the robot, plant, control and run.
+
+    `robot` is a `RobotConfig` section or the path of a `RobotConfig` YAML
+    file (absolute or relative to the repository root, as
+    `models/small_humanoid.yaml`). The scenario must fit the robot
+    (`check_fits_robot`).
+    """
+
+    robot: RobotConfig | str = dc.field(default_factory=RobotConfig)
+    plant: PlantConfig = dc.field(default_factory=PlantConfig)
+    control: ControlConfig = dc.field(default_factory=ControlConfig)
+    run: RunConfig = dc.field(default_factory=RunConfig)
+    push: PushConfig | None = None
+
+    def robot_config(self) -> RobotConfig:
+        """The robot section, or the file it names (loaded and validated)."""
+        return load_robot_config(self.robot) if isinstance(self.robot, str) else self.robot
+
+    def validate(self) -> None:
+        super().validate()
+        if self.push is not None:
+            self.push.validate("push")
+        robot = self.robot_config()
+        robot.validate("robot")
+        self.plant.validate("plant")
+        self.control.validate("control")
+        self.run.validate("run")
+        if self.control.period < self.plant.time_step - 1e-12:
+            raise ConfigError(f"control.period = {self.control.period} s: must be >= "
+                              f"plant.time_step ({self.plant.time_step} s)")
+        plan = self.plan.build()
+        check_grids(self, plan)
+        check_fits_robot(self, robot)
+        check_terrain(self, plan)
+        if self.push is not None:
+            self.push.start(plan)  # a step of the plan
+
+    def run_duration(self, plan: FootstepPlan) -> float:
+        """Simulated seconds: `run.duration`, or the plan's end plus `run.settle_time`."""
+        return self.run.duration or plan.duration + self.run.settle_time
+
+
+def load_simulation_scenario(path: str | Path, command: str | None = None,
+                             mpc: bool | None = None,
+                             duration: float | None = None) -> SimulationScenario:
+    """Load and validate a simulation scenario YAML file; with a `command`, also run
+    `check_scenario` for it. The command line's overrides: `mpc` sets mpc.enabled before
+    the check, `duration` run.duration after it (a shorter run may stop before the push).
+    Errors name the file."""
+    scenario = load_yaml(SimulationScenario, path)
+    if mpc is not None:
+        scenario.mpc.enabled = mpc
+    if command is not None:
+        try:
+            check_scenario(scenario, command)
+        except ConfigError as err:
+            raise ConfigError(f"{path}: {err}") from err
+    if duration is not None:
+        scenario.run.duration = check_range("--duration", duration, 0.0, 600.0, lo_open=True,
+                                            unit="s")
+    return scenario

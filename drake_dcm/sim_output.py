@@ -14,9 +14,10 @@ from pathlib import Path
 
 import numpy as np
 
+from drake_dcm.diagram import DiagramHandles
 from drake_dcm.footsteps import Footstep, FootstepPlan, rot2
 from drake_dcm.mpc.stats import STATS, STATUS_CODES
-from drake_dcm.reference import DcmReference
+from drake_dcm.reference import DcmReference, nominal_reference
 from drake_dcm.run_metrics import (
     EDGE_TOLERANCE,
     AdjustmentExtremes,
@@ -46,7 +47,7 @@ def _poses(plan: FootstepPlan) -> np.ndarray:
     return np.array([[s.x, s.y, s.yaw] for s in plan.steps]).reshape(-1, 3)
 
 
-def collect_log(handles, result) -> dict[str, np.ndarray]:
+def collect_log(handles: DiagramHandles, result: dict) -> dict[str, np.ndarray]:
     """Time series from the loggers, planned/adjusted/touched-down feet and MPC records."""
     root = result["context"]
     log: dict[str, np.ndarray] = {}
@@ -109,7 +110,7 @@ def collect_log(handles, result) -> dict[str, np.ndarray]:
     return log
 
 
-def write_log(handles, result, out: Path) -> dict[str, np.ndarray]:
+def write_log(handles: DiagramHandles, result: dict, out: Path) -> dict[str, np.ndarray]:
     """`log.npz` plus `signals.csv` (main signals) and `mpc.csv` (one row per update)."""
     log = collect_log(handles, result)
     np.savez(out / "log.npz", **log)
@@ -135,12 +136,10 @@ def _final_yaw(log: dict[str, np.ndarray]) -> float | None:
     return float(math.atan2(np.mean(np.sin(yaws)), np.mean(np.cos(yaws))))
 
 
-def nominal_dcm_reference(handles) -> DcmReference:
+def nominal_dcm_reference(handles: DiagramHandles) -> DcmReference:
     """The run's nominal, pre-push reference: the nominal plan's reverse-time DCM and its
     omega(t), which the MPC keeps (it moves steps in x, y and yaw, never heights or timing)."""
-    from drake_dcm.simulation import nominal_reference
-
-    return nominal_reference(handles.scenario, handles.plan, handles.duration)
+    return nominal_reference(handles.plan, handles.scenario.reference, handles.duration)
 
 
 @dc.dataclass(frozen=True)
@@ -261,7 +260,7 @@ def taken_step_adjustments(plan: FootstepPlan, log: dict[str, np.ndarray]) -> li
             for i, target in zip(log["touchdown_step"], log["touchdown_targets"], strict=True)]
 
 
-def summarize(handles, result, log: dict[str, np.ndarray]) -> RunSummary:
+def summarize(handles: DiagramHandles, result: dict, log: dict[str, np.ndarray]) -> RunSummary:
     """The run's `RunSummary`: outcome, touchdowns, DCM errors and margins, MPC record, timing."""
     fall = result["fall"]
     t = log["t"]
@@ -357,7 +356,7 @@ def push_label(push) -> str:
     return f"{text}, {push.duration:g} s"
 
 
-def write_figures(handles, log: dict[str, np.ndarray], out: Path) -> list[Path]:
+def write_figures(handles: DiagramHandles, log: dict[str, np.ndarray], out: Path) -> list[Path]:
     """dcm.png (Figs. 7-10 style: DCM estimated vs desired and vs the nominal pre-push plan,
     VRP, CoP, the push, and a panel of DCM errors), footsteps.png (initial stance, nominal vs
     adjusted vs touched-down feet, DCM and CoM paths, the push) and com.png (CoM, the push,

@@ -70,7 +70,7 @@ def _full_scenario(path: Path) -> dict:
     """The scenario with every default spelled out (so every field can be mutated)."""
     from pydrake.common.yaml import yaml_dump_typed
 
-    from drake_dcm.simulation import load_simulation_scenario
+    from drake_dcm.scenario import load_simulation_scenario
 
     data = yaml.safe_load(yaml_dump_typed(load_simulation_scenario(path)))
     return data
@@ -239,9 +239,10 @@ def check_case(case: dict, deep: bool = False) -> str:
     With `deep`, a case that loads also does what its command does before writing anything:
     `reference` plans the reference, `plan` solves the MPC once, `diagram` builds the
     diagram (`simulate` and `push-sweep` are not run: a simulation takes seconds)."""
+    from drake_dcm.diagram import build_diagram
     from drake_dcm.mpc.planning import plan_from_rest
     from drake_dcm.reference import plan_reference
-    from drake_dcm.simulation import build_diagram, load_simulation_scenario
+    from drake_dcm.scenario import load_simulation_scenario
     from drake_dcm.validation import ConfigError
 
     path = WORK / case["scenario"]

@@ -7,8 +7,10 @@ import sys
 import numpy as np
 import pytest
 
+from drake_dcm.diagram import build_diagram
 from drake_dcm.robot.config import REPO_ROOT
-from drake_dcm.simulation import build_diagram, load_simulation_scenario, run_scenario
+from drake_dcm.runner import run_scenario
+from drake_dcm.scenario import load_simulation_scenario
 from drake_dcm.systems.dcm_mpc import DcmMpc
 from drake_dcm.systems.push import PushSource
 
@@ -147,8 +149,8 @@ def test_diagram_command_writes_graphviz(tmp_path):
 def test_mpc_runs_are_deterministic():
     """Same scenario, same logs: all but the wall-clock timings (WBC tick, MPC solve)."""
     from drake_dcm.mpc.stats import STATS
+    from drake_dcm.runner import simulate
     from drake_dcm.sim_output import collect_log
-    from drake_dcm.simulation import simulate
 
     scenario = load_simulation_scenario(DIAGRAMS / "fig9_lateral_push.yaml")
     scenario.run.duration = 4.8  # through the push at 4.525 s

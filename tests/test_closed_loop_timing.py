@@ -5,7 +5,8 @@ import numpy as np
 import pytest
 
 from drake_dcm.robot.config import REPO_ROOT
-from drake_dcm.simulation import load_simulation_scenario, run_scenario
+from drake_dcm.runner import run_scenario
+from drake_dcm.scenario import load_simulation_scenario
 
 DIAGRAMS = REPO_ROOT / "diagrams"
 

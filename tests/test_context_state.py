@@ -12,9 +12,10 @@ import numpy as np
 import pytest
 from pydrake.systems.analysis import InitializeParams, Simulator
 
+from drake_dcm.diagram import build_diagram
 from drake_dcm.mpc.stats import STATS
 from drake_dcm.robot.config import REPO_ROOT
-from drake_dcm.simulation import build_diagram, load_simulation_scenario
+from drake_dcm.scenario import load_simulation_scenario
 
 DURATION = 1.6  # s: standing, the first lift-off and part of the first swing
 WALL_CLOCK = {"solver_stats": 2, "mpc_stats": STATS.index("solve_ms")}  # rows of timings

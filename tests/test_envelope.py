@@ -22,7 +22,8 @@ from drake_dcm.envelope import (
     run_envelope,
 )
 from drake_dcm.robot.config import REPO_ROOT
-from drake_dcm.simulation import load_simulation_scenario, run_scenario
+from drake_dcm.runner import run_scenario
+from drake_dcm.scenario import load_simulation_scenario
 from drake_dcm.validation import ConfigError
 
 FIG9 = str(REPO_ROOT / "diagrams" / "fig9_lateral_push.yaml")
@@ -192,7 +193,7 @@ def blas_threads() -> list[int]:
     """In a worker: the thread counts of the loaded OpenBLAS libraries after importing drake."""
     import threadpoolctl
 
-    import drake_dcm.simulation  # noqa: F401
+    import drake_dcm.runner  # noqa: F401
 
     return [i["num_threads"] for i in threadpoolctl.threadpool_info()
             if i["internal_api"] == "openblas"]

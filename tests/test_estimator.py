@@ -133,7 +133,8 @@ def test_dcm_rate_formula():
 def test_dcm_rate_matches_logged_dcm_derivative(tmp_path):
     """In closed loop, the force-based DCM rate matches the derivative of the logged DCM."""
     from drake_dcm.robot.config import REPO_ROOT
-    from drake_dcm.simulation import load_simulation_scenario, run_scenario
+    from drake_dcm.runner import run_scenario
+    from drake_dcm.scenario import load_simulation_scenario
 
     scenario = load_simulation_scenario(REPO_ROOT / "diagrams" / "walk_fixed.yaml")
     scenario.run.duration = 2.5

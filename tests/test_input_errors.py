@@ -19,7 +19,7 @@ from drake_dcm.json_output import json_text, write_json
 from drake_dcm.mpc import config as mpc_config
 from drake_dcm.output_dir import output_guard
 from drake_dcm.robot.config import REPO_ROOT
-from drake_dcm.simulation import load_simulation_scenario
+from drake_dcm.scenario import load_simulation_scenario
 from drake_dcm.validation import ConfigError
 
 DIAGRAMS = REPO_ROOT / "diagrams"

@@ -19,7 +19,8 @@ from drake_dcm.reference import plan_reference
 from drake_dcm.robot.config import RobotConfig
 from drake_dcm.robot.plant import PlantConfig, add_robot_plant
 from drake_dcm.robot.posture import nominal_posture
-from drake_dcm.simulation import load_simulation_scenario, run_scenario
+from drake_dcm.runner import run_scenario
+from drake_dcm.scenario import load_simulation_scenario
 from drake_dcm.validation import ConfigError
 
 MASS = 77.5

@@ -13,7 +13,8 @@ from pydrake.systems.framework import DiagramBuilder
 
 from drake_dcm.robot import PlantConfig, RobotConfig, add_robot_plant, nominal_posture
 from drake_dcm.robot.config import REPO_ROOT, load_robot_config
-from drake_dcm.simulation import SimulationScenario, load_simulation_scenario, run_scenario
+from drake_dcm.runner import run_scenario
+from drake_dcm.scenario import SimulationScenario, load_simulation_scenario
 from drake_dcm.validation import ConfigError
 from drake_dcm.wbc.config import WbcConfig
 from drake_dcm.wbc.controller import WholeBodyControl

@@ -26,8 +26,9 @@ from drake_dcm.run_metrics import (
     step_adjustment,
     support_polygons,
 )
+from drake_dcm.runner import run_scenario
+from drake_dcm.scenario import load_simulation_scenario
 from drake_dcm.sim_output import RunSummary, push_label
-from drake_dcm.simulation import load_simulation_scenario, run_scenario
 
 #: a 0.2 m x 0.1 m sole centred on its frame
 SOLE = np.array([[0.1, 0.05], [0.1, -0.05], [-0.1, 0.05], [-0.1, -0.05]])

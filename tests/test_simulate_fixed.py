@@ -11,15 +11,12 @@ from pydrake.common.value import Value
 from pydrake.multibody.plant import ExternallyAppliedSpatialForce_
 from pydrake.systems.primitives import ConstantValueSource
 
+from drake_dcm.cli import cmd_simulate
+from drake_dcm.diagram import build_diagram
 from drake_dcm.robot.config import REPO_ROOT
+from drake_dcm.runner import run_scenario, simulate
+from drake_dcm.scenario import load_simulation_scenario
 from drake_dcm.sim_output import collect_log
-from drake_dcm.simulation import (
-    build_diagram,
-    cmd_simulate,
-    load_simulation_scenario,
-    run_scenario,
-    simulate,
-)
 from drake_dcm.validation import ConfigError
 
 DIAGRAMS = REPO_ROOT / "diagrams"
@@ -145,7 +142,7 @@ def test_cmd_simulate_short(tmp_path, capsys):
     ("robot:\n  nominal_com_height: 9.0\n", "robot.nominal_com_height"),
 ])
 def test_scenario_errors_name_the_field(text, field):
-    from drake_dcm.simulation import SimulationScenario
+    from drake_dcm.scenario import SimulationScenario
     from drake_dcm.yaml_input import load_yaml
 
     with pytest.raises(ConfigError, match=field.replace(".", r"\.")):

@@ -10,7 +10,8 @@ import pytest
 
 from drake_dcm.omega import GRAVITY
 from drake_dcm.robot.config import REPO_ROOT
-from drake_dcm.simulation import load_simulation_scenario, run_scenario
+from drake_dcm.runner import run_scenario
+from drake_dcm.scenario import load_simulation_scenario
 from drake_dcm.terrain import footprint_heights
 
 DIAGRAMS = REPO_ROOT / "diagrams"

@@ -87,8 +87,10 @@ def _step_plant(diagram, plant, q, v, tau, steps: int = 1):
 @pytest.fixture(scope="module")
 def settled():
     """(q, v) after standing 0.5 s in closed loop: the contact forces carry the weight."""
+    from drake_dcm.diagram import build_diagram
     from drake_dcm.footsteps import FootstepPlan, PlanConfig
-    from drake_dcm.simulation import SimulationScenario, build_diagram, simulate
+    from drake_dcm.runner import simulate
+    from drake_dcm.scenario import SimulationScenario
 
     scenario = SimulationScenario(name="settle", plan=PlanConfig(
         footsteps=FootstepPlan(initial_double_support_duration=1.0)))
@@ -123,7 +125,9 @@ def test_momentum_rate_realised_by_the_plant(rig, settled):
 @pytest.fixture(scope="module")
 def mid_swing():
     """(q, v, ldot_d) at 1.5 s of walk_fixed: mid single support, left foot swinging."""
-    from drake_dcm.simulation import build_diagram, load_simulation_scenario, simulate
+    from drake_dcm.diagram import build_diagram
+    from drake_dcm.runner import simulate
+    from drake_dcm.scenario import load_simulation_scenario
 
     scenario = load_simulation_scenario(REPO_ROOT / "diagrams" / "walk_fixed.yaml")
     scenario.run.duration = 1.5
