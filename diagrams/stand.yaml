@@ -1,4 +1,4 @@
-# Stand still for 10 s on the nominal posture (issue 4): CoM xy drift must stay < 5 mm.
+# Stand still for 10 s on the nominal posture: CoM xy drift must stay < 5 mm.
 # Run: drake-dcm simulate diagrams/stand.yaml --out out/stand
 name: stand
 plan:
@@ -10,4 +10,4 @@ reference:
 run:
   duration: 10.0
 mpc:
-  enabled: false  # fixed footsteps (issue 4); the MPC scenarios are fig7-fig10
+  enabled: false  # fixed footsteps; the MPC scenarios are fig7-fig10

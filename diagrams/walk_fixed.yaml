@@ -1,5 +1,5 @@
 # Six steps on fixed footsteps, the Fig. 9 gait: 1.5 s steps, 0.45 s double support, 0.2 m
-# step length (issue 4). Passes when it does not fall, every touchdown is within 1 cm of the
+# step length. Passes when it does not fall, every touchdown is within 1 cm of the
 # plan and the RMS DCM error is below 3 cm.
 # Run: drake-dcm simulate diagrams/walk_fixed.yaml --out out/walk_fixed
 name: walk_fixed
@@ -15,4 +15,4 @@ reference:
   cop:
     cop_inward_offset: 0.02
 mpc:
-  enabled: false  # fixed footsteps (issue 4); the MPC scenarios are fig7-fig10
+  enabled: false  # fixed footsteps; the MPC scenarios are fig7-fig10

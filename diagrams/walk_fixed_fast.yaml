@@ -1,5 +1,5 @@
 # Six steps on fixed footsteps, the Fig. 7 gait: 1.0 s steps, 0.3 s double support, 0.35 m
-# step length (issue 4). Passes when it does not fall.
+# step length. Passes when it does not fall.
 # Run: drake-dcm simulate diagrams/walk_fixed_fast.yaml --out out/walk_fixed_fast
 name: walk_fixed_fast
 plan:
@@ -14,4 +14,4 @@ reference:
   cop:
     cop_inward_offset: 0.02
 mpc:
-  enabled: false  # fixed footsteps (issue 4); the MPC scenarios are fig7-fig10
+  enabled: false  # fixed footsteps; the MPC scenarios are fig7-fig10

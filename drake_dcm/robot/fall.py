@@ -37,7 +37,7 @@ def pelvis_height_above_feet(pelvis_z: float, sole_z: Sequence[float]) -> float:
 
 
 def fall_reason(robot: RobotModel, pelvis_height: float, contact_results: ContactResults) -> str:
-    """Why the robot counts as fallen ('' if it has not): issue 4, section 6.
+    """Why the robot counts as fallen ('' if it has not).
 
     `pelvis_height` (m) is measured from the lower sole (`pelvis_height_above_feet`).
     """

@@ -27,7 +27,7 @@ class FallRecord:
 class FallDetector(LeafSystem):
     """Inputs "state" (plant state) and "contact_results" (the plant's).
 
-    Every `period` seconds it checks the fall condition (issue 4, section 6:
+    Every `period` seconds it checks the fall condition (`drake_dcm.robot.fall`:
     pelvis less than the configured height above the lower sole, or a body
     other than a foot on the ground or the terrain) and records the first
     fall in its abstract state (`FallRecord`). With `stop` the simulation

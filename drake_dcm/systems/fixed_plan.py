@@ -12,7 +12,7 @@ from drake_dcm.reference import DcmReference
 class FixedPlanSource(LeafSystem):
     """Outputs a constant `FootstepPlan` ("footstep_plan") and `DcmReference` ("dcm_reference").
 
-    Same ports as the MPC (issue 5), which replaces this source with adjusted steps.
+    Same ports as the DCM-MPC, which replaces this source with adjusted steps.
     """
 
     def __init__(self, plan: FootstepPlan, reference: DcmReference):
