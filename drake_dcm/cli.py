@@ -22,7 +22,8 @@ def cmd_reference(args: argparse.Namespace) -> int:
     from drake_dcm.reference import plan_reference
     from drake_dcm.scenario import load_simulation_scenario
 
-    scenario = load_simulation_scenario(args.file, "reference")
+    scenario = load_simulation_scenario(args.file, "reference",
+                                        scenario_text=args.scenario_text)
     plan = scenario.plan.build()
     ref = plan_reference(plan, scenario.reference)
     out = Path(args.out)
@@ -48,7 +49,7 @@ def cmd_plan(args: argparse.Namespace) -> int:
     from drake_dcm.plotting import plot_mpc_plan
     from drake_dcm.scenario import load_simulation_scenario
 
-    scenario = load_simulation_scenario(args.file, "plan")
+    scenario = load_simulation_scenario(args.file, "plan", scenario_text=args.scenario_text)
     result = plan_from_rest(scenario.plan.build(), scenario.reference, scenario.mpc)
     sol = result.adjusted
     out = Path(args.out)
@@ -73,8 +74,8 @@ def cmd_plan(args: argparse.Namespace) -> int:
 
 
 def cmd_simulate(args: argparse.Namespace) -> int:
-    """`drake-dcm simulate FILE.yaml --out DIR [--no-mpc] [--duration S] [--no-figures]
-    [--video FILE]`."""
+    """`drake-dcm simulate FILE.yaml --out DIR [--scenario-text YAML] [--no-mpc]
+    [--no-figures] [--video FILE]`."""
     from drake_dcm.render import check_video_path
     from drake_dcm.runner import run_scenario
     from drake_dcm.scenario import load_simulation_scenario
@@ -84,7 +85,7 @@ def cmd_simulate(args: argparse.Namespace) -> int:
         check_video_path(video, "--video")
     scenario = load_simulation_scenario(
         args.file, "simulate", mpc=False if getattr(args, "no_mpc", False) else None,
-        duration=getattr(args, "duration", None))
+        scenario_text=getattr(args, "scenario_text", None))
     if getattr(args, "no_figures", False):
         scenario.run.figures = False
     summary = run_scenario(scenario, args.out, progress=not getattr(args, "quiet", False))
@@ -177,6 +178,13 @@ def cmd_bench_sim(args: argparse.Namespace) -> int:
     return 0
 
 
+def add_scenario_text_argument(p: argparse.ArgumentParser) -> None:
+    """`--scenario-text`: scenario fields layered over the file, as Drake's `hardware_sim`."""
+    p.add_argument("--scenario-text", default=None, metavar="YAML",
+                   help="a YAML mapping of scenario fields layered over the file, e.g. "
+                        "'{run: {duration: 2}, mpc: {num_steps: 3}}'")
+
+
 def add_engine_arguments(p: argparse.ArgumentParser) -> None:
     """Where the runs go: a local Dask cluster or an existing scheduler."""
     p.add_argument("--scheduler", default=None, metavar="tcp://HOST:PORT",
@@ -195,7 +203,8 @@ def cmd_diagram(args: argparse.Namespace) -> int:
     from drake_dcm.scenario import load_simulation_scenario
 
     check_integer("--depth", args.depth, 0, 100)
-    scenario = load_simulation_scenario(args.file, "diagram", mpc=False if args.no_mpc else None)
+    scenario = load_simulation_scenario(args.file, "diagram", mpc=False if args.no_mpc else None,
+                                        scenario_text=args.scenario_text)
     diagram, _ = build_diagram(scenario)
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
@@ -233,11 +242,13 @@ def build_parser() -> argparse.ArgumentParser:
     p = sub.add_parser("reference", help="plan the reference omega, DCM and VRP of a plan")
     p.add_argument("file", help="scenario YAML file")
     p.add_argument("--out", required=True, help="output directory")
+    add_scenario_text_argument(p)
     p.set_defaults(func=cmd_reference)
 
     p = sub.add_parser("plan", help="one MPC solve from standing (Figs. 4-6): plan.json, plan.png")
     p.add_argument("file", help="scenario YAML file")
     p.add_argument("--out", required=True, help="output directory")
+    add_scenario_text_argument(p)
     p.set_defaults(func=cmd_plan)
 
     p = sub.add_parser("simulate",
@@ -246,8 +257,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--out", required=True, help="output directory")
     p.add_argument("--no-mpc", action="store_true",
                    help="fixed footsteps: the baseline without the MPC (mpc.enabled: false)")
-    p.add_argument("--duration", type=float, default=None,
-                   help="simulated seconds (default: the scenario's)")
+    add_scenario_text_argument(p)
     p.add_argument("--no-figures", action="store_true", help="skip the PNG figures")
     p.add_argument("--quiet", action="store_true", help="no progress bar")
     p.add_argument("--video", metavar="FILE", default=None,
@@ -260,6 +270,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--out", required=True, help="output directory")
     p.add_argument("--depth", type=int, default=1, help="subsystem depth to draw (default 1)")
     p.add_argument("--no-mpc", action="store_true", help="the fixed-footstep diagram")
+    add_scenario_text_argument(p)
     p.set_defaults(func=cmd_diagram)
 
     p = sub.add_parser("push-sweep", help="push magnitudes with and without the MPC")

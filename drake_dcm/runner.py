@@ -7,7 +7,7 @@ import sys
 import time
 from pathlib import Path
 
-from pydrake.systems.analysis import Simulator
+from pydrake.systems.analysis import ApplySimulatorConfig, Simulator
 from pydrake.systems.framework import Diagram
 
 from drake_dcm.diagram import DiagramHandles, PlanSourceFactory, PushSourceFactory, build_diagram
@@ -18,6 +18,7 @@ from drake_dcm.sim_output import summarize, write_figures, write_log
 def simulate(diagram: Diagram, handles: DiagramHandles, progress: bool = True) -> dict:
     """Run the diagram from the initial posture; returns the raw results."""
     simulator = Simulator(diagram)
+    ApplySimulatorConfig(handles.scenario.simulator, simulator)
     root = simulator.get_mutable_context()
     plant_context = handles.plant.GetMyMutableContextFromRoot(root)
     handles.plant.SetPositions(plant_context, handles.q0)

@@ -13,6 +13,8 @@ import dataclasses as dc
 import re
 from pathlib import Path
 
+from pydrake.systems.analysis import GetIntegrationSchemes, SimulatorConfig
+
 from drake_dcm.footsteps import FootstepPlan, PlanConfig, WalkConfig
 from drake_dcm.mpc.config import MpcConfig
 from drake_dcm.reference import ReferenceConfig
@@ -26,10 +28,10 @@ from drake_dcm.scenario_checks import (
 )
 from drake_dcm.systems.push import PushConfig
 from drake_dcm.tracker import TrackerConfig
-from drake_dcm.validation import ConfigError, check_range, show
+from drake_dcm.validation import ConfigError, check_choice, check_range, show
 from drake_dcm.wbc.config import WbcConfig
 from drake_dcm.wbc.contact import ContactConfig
-from drake_dcm.yaml_input import load_yaml
+from drake_dcm.yaml_input import load_yaml, overlay_yaml
 
 #: a scenario's name names its output files (`NAME.dot`)
 NAME_PATTERN = re.compile(r"[A-Za-z0-9_\-][A-Za-z0-9_.\-]{0,99}")
@@ -106,6 +108,7 @@ class SimulationScenario(Scenario):
     control: ControlConfig = dc.field(default_factory=ControlConfig)
     run: RunConfig = dc.field(default_factory=RunConfig)
     push: PushConfig | None = None
+    simulator: SimulatorConfig = dc.field(default_factory=SimulatorConfig)
 
     def robot_config(self) -> RobotConfig:
         """The robot section, or the file it names (loaded and validated)."""
@@ -120,9 +123,10 @@ class SimulationScenario(Scenario):
         self.plant.validate("plant")
         self.control.validate("control")
         self.run.validate("run")
+        validate_simulator(self.simulator, "simulator")
         if self.control.period < self.plant.time_step - 1e-12:
             raise ConfigError(f"control.period = {self.control.period} s: must be >= "
-                              f"plant.time_step ({self.plant.time_step} s)")
+                              f"plant.multibody.time_step ({self.plant.time_step} s)")
         plan = self.plan.build()
         check_grids(self, plan)
         check_fits_robot(self, robot)
@@ -135,22 +139,41 @@ class SimulationScenario(Scenario):
         return self.run.duration or plan.duration + self.run.settle_time
 
 
+def validate_simulator(config: SimulatorConfig, name: str = "simulator") -> None:
+    """Drake's `SimulatorConfig`: a known integration scheme (the closed loop is discrete,
+    so it only steps between updates), a run that starts at 0 s."""
+    check_choice(f"{name}.integration_scheme", config.integration_scheme,
+                 tuple(GetIntegrationSchemes()))
+    check_range(f"{name}.max_step_size", config.max_step_size, 0.0, 10.0, lo_open=True, unit="s")
+    check_range(f"{name}.accuracy", config.accuracy, 0.0, 1.0, lo_open=True)
+    check_range(f"{name}.start_time", config.start_time, 0.0, 0.0, unit="s")
+    check_range(f"{name}.target_realtime_rate", config.target_realtime_rate, 0.0, 100.0)
+
+
+#: the command-line flag whose YAML is layered over a scenario file
+SCENARIO_TEXT_FLAG = "--scenario-text"
+
+
 def load_simulation_scenario(path: str | Path, command: str | None = None,
                              mpc: bool | None = None,
-                             duration: float | None = None) -> SimulationScenario:
+                             scenario_text: str | None = None) -> SimulationScenario:
     """Load and validate a simulation scenario YAML file; with a `command`, also run
-    `check_scenario` for it. The command line's overrides: `mpc` sets mpc.enabled before
-    the check, `duration` run.duration after it (a shorter run may stop before the push).
-    Errors name the file."""
+    `check_scenario` for it. The command line's overrides: `scenario_text`, a YAML mapping
+    layered over the file (`--scenario-text '{run: {duration: 2}}'`, as Drake's
+    `hardware_sim`), then `mpc`, which sets mpc.enabled (`--no-mpc`). The push must start
+    before the run, as the file sets it, ends (a shorter run from the command line may stop
+    before the push). Errors name the file."""
     scenario = load_yaml(SimulationScenario, path)
+    file_end = scenario.run_duration(scenario.plan.build())
+    where = str(path)
+    if scenario_text is not None:
+        scenario = overlay_yaml(scenario, scenario_text, SCENARIO_TEXT_FLAG, where)
+        where = f"{path} with {SCENARIO_TEXT_FLAG}"
     if mpc is not None:
         scenario.mpc.enabled = mpc
     if command is not None:
         try:
-            check_scenario(scenario, command)
+            check_scenario(scenario, command, run_end=file_end)
         except ConfigError as err:
-            raise ConfigError(f"{path}: {err}") from err
-    if duration is not None:
-        scenario.run.duration = check_range("--duration", duration, 0.0, 600.0, lo_open=True,
-                                            unit="s")
+            raise ConfigError(f"{where}: {err}") from err
     return scenario

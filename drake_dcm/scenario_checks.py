@@ -27,13 +27,14 @@ MPC_COMMANDS = ("plan", "push-sweep", "envelope")
 STEP_COMMANDS = ("reference", "plan", "push-sweep")
 
 
-def check_scenario(scenario: SimulationScenario, command: str) -> None:
+def check_scenario(scenario: SimulationScenario, command: str,
+                   run_end: float | None = None) -> None:
     """Every check of the scenario that applies to `command` (a `drake-dcm` subcommand):
     `validate()`, which covers the robot, the plan, the grids, the terrain and the push,
     then what the command needs: the MPC's reach for a command that runs the MPC (`plan`
     and `push-sweep` do whatever `mpc.enabled` says), a plan with steps, a push, a
-    feasible CoM height plan, and a push that starts before the run, as the file sets it,
-    ends."""
+    feasible CoM height plan, and a push that starts before the run ends (at `run_end`, s,
+    when given: the file's end, before the command line's overrides)."""
     scenario.validate()
     runs_mpc = command in MPC_COMMANDS or (command != "reference" and scenario.mpc.enabled)
     if runs_mpc:
@@ -48,7 +49,8 @@ def check_scenario(scenario: SimulationScenario, command: str) -> None:
     if plan.steps:
         check_height_plan(scenario, plan)
     if scenario.push is not None:
-        start, end = scenario.push.start(plan), scenario.run_duration(plan)
+        start = scenario.push.start(plan)
+        end = scenario.run_duration(plan) if run_end is None else run_end
         if start >= end:
             field = "push.start_time" if scenario.push.start_time is not None else "push.step"
             raise ConfigError(f"{field}: the push starts at {start:g} s: must start before the "

@@ -137,8 +137,8 @@ def describe(schema: object) -> str:
     args = typing.get_args(schema)
     if _is_union(schema):
         return " or ".join("null" if a is type(None) else describe(a) for a in args)
-    if dc.is_dataclass(schema):
-        return f"a mapping with keys among {[f.name for f in dc.fields(schema)]}"
+    if _fields(schema) is not None:
+        return f"a mapping with keys among {list(_fields(schema))}"
     origin = typing.get_origin(schema)
     if origin is list:
         return f"a list of {_plural(args[0])}"
@@ -157,11 +157,22 @@ def _is_union(schema: object) -> bool:
     return typing.get_origin(schema) in (typing.Union, types.UnionType)
 
 
+def _fields(schema: object) -> dict[str, object] | None:
+    """Field name -> type of a dataclass or of a Drake struct (`MultibodyPlantConfig`,
+    `SimulatorConfig`: their `__fields__`), else None."""
+    if dc.is_dataclass(schema):
+        return {f.name: f.type for f in dc.fields(schema)}
+    drake_fields = getattr(schema, "__fields__", None) if isinstance(schema, type) else None
+    if isinstance(drake_fields, tuple):
+        return {f.name: f.type for f in drake_fields}
+    return None
+
+
 def _fits(value: object, schema: object) -> bool:
     """Whether `value` is of the kind `schema` asks for (a union picks its alternative)."""
     if schema is type(None):
         return value is None
-    if dc.is_dataclass(schema) or typing.get_origin(schema) is dict:
+    if _fields(schema) is not None or typing.get_origin(schema) is dict:
         return isinstance(value, Mapping)
     if typing.get_origin(schema) is list:
         return isinstance(value, list)
@@ -187,8 +198,8 @@ def check_shape(value: object, schema: object, path: str = "") -> None:
     if isinstance(value, (Mapping, list)) and len(value) > MAX_LIST_ENTRIES:
         raise ConfigError(f"{here} has {len(value)} entries: must have at most "
                           f"{MAX_LIST_ENTRIES}")
-    if dc.is_dataclass(schema):
-        fields = {f.name: f.type for f in dc.fields(schema)}
+    fields = _fields(schema)
+    if fields is not None:
         for key, item in value.items():
             if not isinstance(key, str):
                 raise ConfigError(f"{here}: key {show(key)} is not a field name: must be one of "
@@ -293,3 +304,31 @@ def load_yaml(schema: type[T], path: str | Path | None = None, *, text: str | No
         except ConfigError as err:
             raise ConfigError(f"{where}: {shorten_quoted(str(err))}") from err
     return config
+
+
+def overlay_yaml(config: T, text: str, name: str, where: str) -> T:
+    """`config` with the YAML mapping `text` layered over it, as Drake's `hardware_sim` does
+    (`yaml_load_typed(defaults=config)`: keys the text leaves out keep the config's values),
+    then validated. `text` is checked as a file is, with errors naming `name` (a
+    command-line flag); `validate()`'s errors name `where` and `name`."""
+    if len(text.encode()) > MAX_FILE_BYTES or "\x00" in text:
+        raise ConfigError(f"{name}: must be at most {MAX_FILE_BYTES} bytes of text without NUL "
+                          "characters")
+    document = parse_yaml(text, name)
+    if not isinstance(document, Mapping):
+        raise ConfigError(f"{name} = {show(text)}: must be a YAML mapping of "
+                          f"{type(config).__name__} fields, as {{run: {{duration: 2}}}}")
+    try:
+        check_shape(document, type(config))
+        merged = yaml_load_typed(schema=type(config), data=text, defaults=config)
+    except ConfigError as err:
+        raise ConfigError(f"{name}: {err}") from err
+    except (RuntimeError, ValueError, TypeError) as err:
+        raise ConfigError(f"{name}: {err}") from err
+    validate = getattr(merged, "validate", None)
+    if validate is not None:
+        try:
+            validate()
+        except ConfigError as err:
+            raise ConfigError(f"{where} with {name}: {shorten_quoted(str(err))}") from err
+    return merged

@@ -49,3 +49,12 @@ def test_out_is_a_file(tmp_path):
     assert_one_line_error(
         run_cli("diagram", "diagrams/fig9_lateral_push.yaml", "--out", str(tmp_path / "file")),
         "is a file, must be a directory")
+
+
+def test_bad_scenario_text_names_the_flag(tmp_path):
+    out = tmp_path / "out"
+    assert_one_line_error(
+        run_cli("simulate", "diagrams/stand.yaml", "--out", str(out), "--scenario-text",
+                "{run: {duration: -1}}"),
+        "diagrams/stand.yaml with --scenario-text: run.duration = -1.0 s: must be in [0, 600]")
+    assert not out.exists()

@@ -128,7 +128,8 @@ def test_only_the_push_and_the_wbc_drive_the_plant():
 def test_no_mpc_flag_gives_the_fixed_footstep_baseline(tmp_path):
     proc = subprocess.run(
         [sys.executable, "-m", "drake_dcm.cli", "simulate", "diagrams/fig9_lateral_push.yaml",
-         "--out", str(tmp_path), "--no-mpc", "--duration", "2.0", "--no-figures", "--quiet"],
+         "--out", str(tmp_path), "--no-mpc", "--scenario-text", "{run: {duration: 2.0}}",
+         "--no-figures", "--quiet"],
         capture_output=True, text=True, cwd=REPO_ROOT, check=False)
     assert proc.returncode == 0, proc.stderr
     summary = json.loads((tmp_path / "summary.json").read_text())

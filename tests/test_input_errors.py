@@ -279,6 +279,31 @@ def test_many_mutated_shipped_files_load_or_fail_cleanly(case):
 
 def test_a_shorter_run_from_the_command_line_may_stop_before_the_push():
     fig9 = DIAGRAMS / "fig9_lateral_push.yaml"
-    assert load_simulation_scenario(fig9, "simulate", duration=2.0).run.duration == 2.0
-    with pytest.raises(ConfigError, match=r"--duration = 1000\.0 s: must be in \(0, 600\] s"):
-        load_simulation_scenario(fig9, "simulate", duration=1e3)
+    assert load_simulation_scenario(fig9, "simulate",
+                                    scenario_text="{run: {duration: 2.0}}").run.duration == 2.0
+
+
+@pytest.mark.parametrize("text, error", [
+    ("{run: {duration: 1000}}", r"fig9_lateral_push\.yaml with --scenario-text: run\.duration = "
+     r"1000\.0 s: must be in \[0, 600\] s"),
+    ("{run: {durtion: 2}}", r"^--scenario-text: run\.durtion: unknown key"),
+    ("{run: {duration: [2]}}", r"^--scenario-text: run\.duration = \[2\]: must be a number"),
+    ("{run: {duration: 2}", r"^--scenario-text:1:\d+: YAML syntax error"),
+    ("2", r"^--scenario-text = '2': must be a YAML mapping"),
+    ("{mpc: {reachability: {y_max: 0.9}}}", r"with --scenario-text: mpc\.reachability\.y_max"),
+])
+def test_scenario_text_goes_through_the_file_checks(text, error):
+    with pytest.raises(ConfigError, match=error):
+        load_simulation_scenario(DIAGRAMS / "fig9_lateral_push.yaml", "simulate",
+                                 scenario_text=text)
+
+
+def test_scenario_text_keeps_the_file_values_it_leaves_out():
+    fig9 = DIAGRAMS / "fig9_lateral_push.yaml"
+    base = load_simulation_scenario(fig9)
+    over = load_simulation_scenario(fig9, scenario_text="{mpc: {num_steps: 1}, plant: "
+                                    "{multibody: {stiction_tolerance: 0.001}}}")
+    assert over.mpc.num_steps == 1 and over.plant.multibody.stiction_tolerance == 0.001
+    assert over.mpc.update_period == base.mpc.update_period and over.push == base.push
+    assert over.plant.multibody.time_step == base.plant.multibody.time_step
+    assert over.plant.multibody.discrete_contact_approximation == "sap"

@@ -5,6 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 from pydrake.math import RigidTransform, RollPitchYaw
+from pydrake.multibody.plant import MultibodyPlantConfig
 from pydrake.systems.analysis import Simulator
 from pydrake.systems.framework import DiagramBuilder
 
@@ -128,7 +129,7 @@ def test_config_errors():
         RobotConfig(model_path="models/missing.sdf").validate()
     with pytest.raises(ConfigError, match="nominal_com_height"):
         RobotConfig(nominal_com_height=5.0).validate()
-    with pytest.raises(ConfigError, match="time_step"):
-        PlantConfig(time_step=0.0).validate()
+    with pytest.raises(ConfigError, match=r"plant\.multibody\.time_step"):
+        PlantConfig(MultibodyPlantConfig(time_step=0.0)).validate()
     with pytest.raises(ConfigError, match="discrete_contact_approximation"):
-        PlantConfig(discrete_contact_approximation="tamsi").validate()
+        PlantConfig(MultibodyPlantConfig(discrete_contact_approximation="tamsi")).validate()

@@ -126,7 +126,8 @@ def test_deterministic(tmp_path):
 
 
 def test_cmd_simulate_short(tmp_path, capsys):
-    args = argparse.Namespace(file=str(DIAGRAMS / "stand.yaml"), out=str(tmp_path), duration=0.5,
+    args = argparse.Namespace(file=str(DIAGRAMS / "stand.yaml"), out=str(tmp_path),
+                              scenario_text="{run: {duration: 0.5}}",
                               no_figures=True, quiet=True)
     assert cmd_simulate(args) == 0
     summary = json.loads(capsys.readouterr().out)
@@ -138,7 +139,8 @@ def test_cmd_simulate_short(tmp_path, capsys):
     ("run:\n  duration: -1.0\n", "run.duration"),
     ("control:\n  period: 0.5\n", "control.period"),
     ("control:\n  wbc:\n    mu: 0.0\n", "control.wbc.mu"),
-    ("plant:\n  time_step: 0.1\n", "plant.time_step"),
+    ("plant:\n  multibody:\n    time_step: 0.1\n", "plant.multibody.time_step"),
+    ("plant:\n  multibody:\n    time_stp: 0.1\n", "plant.multibody.time_stp"),
     ("robot:\n  nominal_com_height: 9.0\n", "robot.nominal_com_height"),
 ])
 def test_scenario_errors_name_the_field(text, field):

@@ -24,32 +24,42 @@ from drake_dcm.validation import ConfigError, check_choice, check_range
 SIDES = ("left", "right")
 
 
+def default_multibody_config() -> MultibodyPlantConfig:
+    """Drake's plant settings as drake_dcm runs them: discrete at 1 ms, SAP, point contact."""
+    return MultibodyPlantConfig(time_step=1e-3, discrete_contact_approximation="sap",
+                                contact_model="point")
+
+
 @dc.dataclass
 class PlantConfig:
-    """Discrete MultibodyPlant settings (issue 4, section 2), the ground's friction, and the
-    terrain: rigid boxes on the world body next to the ground half-space (stairs, platforms;
-    see `drake_dcm.terrain`)."""
+    """The plant: Drake's own `MultibodyPlantConfig` (`multibody`, discrete), the ground's
+    friction, and the terrain: rigid boxes on the world body next to the ground half-space
+    (stairs, platforms; see `drake_dcm.terrain`)."""
 
-    time_step: float = 1e-3
-    discrete_contact_approximation: str = "sap"
-    contact_model: str = "point"
+    multibody: MultibodyPlantConfig = dc.field(default_factory=default_multibody_config)
     ground_friction: float = 1.0
     terrain: list[TerrainBox] = dc.field(default_factory=list)
 
+    @property
+    def time_step(self) -> float:
+        """The plant's discrete step (s)."""
+        return self.multibody.time_step
+
     def validate(self, name: str = "plant") -> None:
-        check_range(f"{name}.time_step", self.time_step, 0.0, 0.01, lo_open=True, unit="s")
-        check_choice(f"{name}.discrete_contact_approximation",
-                     self.discrete_contact_approximation, ("sap", "lagged", "similar"))
-        check_choice(f"{name}.contact_model", self.contact_model, ("point",))
+        mb, field = self.multibody, f"{name}.multibody"
+        check_range(f"{field}.time_step", mb.time_step, 0.0, 0.01, lo_open=True, unit="s")
+        check_choice(f"{field}.discrete_contact_approximation",
+                     mb.discrete_contact_approximation, ("sap", "lagged", "similar"))
+        check_choice(f"{field}.contact_model", mb.contact_model, ("point",))
+        check_range(f"{field}.penetration_allowance", mb.penetration_allowance, 0.0, 0.1,
+                    lo_open=True, unit="m")
+        check_range(f"{field}.stiction_tolerance", mb.stiction_tolerance, 0.0, 1.0,
+                    lo_open=True, unit="m/s")
+        check_range(f"{field}.sap_near_rigid_threshold", mb.sap_near_rigid_threshold, 0.0, 1.0)
+        check_choice(f"{field}.contact_surface_representation",
+                     mb.contact_surface_representation, ("polygon", "triangle"))
         check_range(f"{name}.ground_friction", self.ground_friction, 0.0, 3.0, lo_open=True)
         validate_terrain(self.terrain, f"{name}.terrain")
-
-    def to_drake(self) -> MultibodyPlantConfig:
-        return MultibodyPlantConfig(
-            time_step=self.time_step,
-            discrete_contact_approximation=self.discrete_contact_approximation,
-            contact_model=self.contact_model,
-        )
 
 
 @dc.dataclass
@@ -126,7 +136,7 @@ def add_robot_plant(builder: DiagramBuilder, robot_config: RobotConfig,
     """
     robot_config.validate()
     plant_config.validate()
-    plant, scene_graph = AddMultibodyPlant(plant_config.to_drake(), builder)
+    plant, scene_graph = AddMultibodyPlant(plant_config.multibody, builder)
     instance = Parser(plant).AddModels(str(robot_config.resolved_model_path()))[0]
     mu = plant_config.ground_friction
     plant.RegisterCollisionGeometry(plant.world_body(), RigidTransform(), HalfSpace(), "ground",
