@@ -13,6 +13,7 @@ from drake_dcm.diagram import build_diagram
 from drake_dcm.robot.config import REPO_ROOT
 from drake_dcm.runner import simulate
 from drake_dcm.scenario import load_simulation_scenario
+from drake_dcm.wbc.stats import WbcStats
 
 DEFAULT_SCENARIO = str(REPO_ROOT / "diagrams" / "walk_fixed.yaml")
 #: `bench sim` by default: the fixed-footstep walk and the fig9 push scenario.
@@ -36,11 +37,12 @@ def bench_wbc(scenario_path: str = DEFAULT_SCENARIO, duration: float = 4.0) -> d
     scenario.run.log_period = scenario.control.period
     diagram, handles = build_diagram(scenario)
     result = simulate(diagram, handles, progress=False)
-    stats = handles.loggers["solver_stats"].FindLog(result["context"]).data()
-    ticks = stats[2, 1:]  # the first sample is the initialisation solve
+    stats = WbcStats(handles.loggers["solver_stats"].FindLog(result["context"]).data())
+    ticks = stats.tick_s[1:]  # the first sample is the initialisation solve
     return {"scenario": scenario.name, "sim_time_s": float(result["t_end"]),
-            "wbc_tick_ms": _stats_ms(ticks), "daqp_iterations_median": float(np.median(stats[1])),
-            "wbc_failures": int(stats[0, -1])}
+            "wbc_tick_ms": _stats_ms(ticks),
+            "daqp_iterations_median": float(np.median(stats.iterations)),
+            "wbc_failures": int(stats.failures[-1])}
 
 
 def compare_qp_solvers(n: int = 200) -> dict:

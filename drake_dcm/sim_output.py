@@ -16,7 +16,7 @@ import numpy as np
 
 from drake_dcm.diagram import DiagramHandles
 from drake_dcm.footsteps import Footstep, FootstepPlan, rot2
-from drake_dcm.mpc.stats import STATS, STATUS_CODES
+from drake_dcm.mpc.stats import STATS, STATUS_CODES, MpcStats
 from drake_dcm.reference import DcmReference, nominal_reference
 from drake_dcm.run_metrics import (
     EDGE_TOLERANCE,
@@ -33,6 +33,7 @@ from drake_dcm.run_metrics import (
     step_adjustment,
     support_polygons,
 )
+from drake_dcm.wbc.stats import WbcStats
 
 MPC_LOGS = ("steps_adjusted", "mpc_stats")  # logged once per MPC update, on their own clock
 VIDEO_LOGS = ("q_video",)  # logged at run.video_period, on their own clock
@@ -57,9 +58,9 @@ def collect_log(handles: DiagramHandles, result: dict) -> dict[str, np.ndarray]:
         data = logger.FindLog(root)
         log["mpc_t" if name in MPC_LOGS else "t"] = data.sample_times().copy()
         log[name] = data.data().T.copy()
-    stats = log.pop("solver_stats")
-    log["wbc_failures"], log["wbc_iterations"] = stats[:, 0], stats[:, 1]
-    log["wbc_tick_s"] = stats[:, 2]  # wall time: the only entry that differs between runs
+    stats = WbcStats(log.pop("solver_stats").T)
+    log["wbc_failures"], log["wbc_iterations"] = stats.failures, stats.iterations
+    log["wbc_tick_s"] = stats.tick_s  # wall time: the only entry that differs between runs
     plan = handles.plan
     n = plan.num_steps
     touchdowns = handles.sequencer.contact_state(
@@ -102,11 +103,10 @@ def collect_log(handles: DiagramHandles, result: dict) -> dict[str, np.ndarray]:
         log["mpc_t"], log["mpc_stats"] = close_update_log(log["mpc_t"], log["mpc_stats"],
                                                           result["t_end"], final)
     # one row per MPC update: the logged samples where the update count moved on
-    stats = log["mpc_stats"]
-    fresh = np.flatnonzero(np.diff(stats[:, 0], prepend=0.0) > 0) if len(stats) else []
-    log["mpc_solve_ms"] = stats[fresh, STATS.index("solve_ms")] if len(stats) else np.zeros(0)
-    log["mpc_status"] = stats[fresh, STATS.index("status")].astype(int) if len(stats) \
-        else np.zeros(0, dtype=int)
+    stats = MpcStats(log["mpc_stats"].T)
+    fresh = np.flatnonzero(np.diff(stats.updates, prepend=0.0) > 0)
+    log["mpc_solve_ms"] = stats.solve_ms[fresh]
+    log["mpc_status"] = stats.status[fresh].astype(int)
     return log
 
 
@@ -289,7 +289,7 @@ def summarize(handles: DiagramHandles, result: dict, log: dict[str, np.ndarray])
     adjustments = taken_step_adjustments(plan, log)
     com_xy = log["com"][:, :2]
     solve_ms = log["mpc_solve_ms"][np.isfinite(log["mpc_solve_ms"])]
-    stats = log["mpc_stats"]
+    stats = MpcStats(log["mpc_stats"].T)
     dt = scenario.run.log_period
     return RunSummary(
         scenario=scenario.name,
@@ -319,10 +319,10 @@ def summarize(handles: DiagramHandles, result: dict, log: dict[str, np.ndarray])
         if len(com_xy) else 0.0,
         wbc_failures=int(log["wbc_failures"][-1]) if len(t) else 0,
         mpc_enabled=handles.mpc is not None,
-        mpc_updates=int(stats[-1, 0]) if len(stats) else 0,
+        mpc_updates=int(stats.updates[-1]) if len(stats.updates) else 0,
         mpc_expected_updates=expected_updates(result["t_end"], scenario.mpc.update_period)
         if handles.mpc is not None else 0,
-        mpc_failures=int(stats[-1, 1]) if len(stats) else 0,
+        mpc_failures=int(stats.failures[-1]) if len(stats.failures) else 0,
         mpc_status_counts={name: int(np.sum(log["mpc_status"] == code))
                            for name, code in STATUS_CODES.items()
                            if np.any(log["mpc_status"] == code)},

@@ -16,9 +16,11 @@ from drake_dcm.diagram import build_diagram
 from drake_dcm.mpc.stats import STATS
 from drake_dcm.robot.config import REPO_ROOT
 from drake_dcm.scenario import load_simulation_scenario
+from drake_dcm.wbc.stats import WbcStats
 
 DURATION = 1.6  # s: standing, the first lift-off and part of the first swing
-WALL_CLOCK = {"solver_stats": 2, "mpc_stats": STATS.index("solve_ms")}  # rows of timings
+WALL_CLOCK = {"solver_stats": WbcStats.get_fields().index("tick_s"),
+              "mpc_stats": STATS.index("solve_ms")}  # rows of timings
 
 
 @pytest.fixture(scope="module", params=["walk_fixed", "fig9_lateral_push"])

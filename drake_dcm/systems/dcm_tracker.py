@@ -2,10 +2,22 @@
 
 from __future__ import annotations
 
+from typing import NamedTuple
+
+import numpy as np
 from pydrake.common.value import Value
 from pydrake.systems.framework import LeafSystem, ValueProducer
 
 from drake_dcm.tracker import TrackerConfig, integrate_error, track
+
+
+class TrackerLaw(NamedTuple):
+    """The tracker's cache entry: its three outputs and the DCM error (m), world frame."""
+
+    ldot_d: np.ndarray
+    dcm_ref: np.ndarray
+    vrp_cmd: np.ndarray
+    error: np.ndarray
 
 
 class DcmTracker(LeafSystem):
@@ -30,10 +42,10 @@ class DcmTracker(LeafSystem):
             "law", ValueProducer(allocate=lambda: Value[object](None), calc=self._calc_law),
             prerequisites_of_calc={self.all_input_ports_ticket(), self.time_ticket(),
                                    self.discrete_state_ticket(self._integral)})
-        for name, field in (("ldot_d", 0), ("dcm_ref", 1), ("vrp_cmd", 2)):
+        for name in ("ldot_d", "dcm_ref", "vrp_cmd"):
             self.DeclareVectorOutputPort(
-                name, 3, lambda context, out, field=field: out.SetFromVector(
-                    self._law.Eval(context)[field]),
+                name, 3, lambda context, out, name=name: out.SetFromVector(
+                    getattr(self._law.Eval(context), name)),
                 prerequisites_of_calc={self._law.ticket()})
         self.DeclarePeriodicDiscreteUpdateEvent(period, 0.0, self._update)
 
@@ -43,10 +55,10 @@ class DcmTracker(LeafSystem):
         out = track(self._config, self._mass, self._com.Eval(context), self._dcm.Eval(context),
                     table.dcm[k], table.dcm_dot[k], table.omega[k], table.omega_dot[k],
                     context.get_discrete_state(self._integral).get_value())
-        value.set_value((out.ldot_d, table.dcm[k], out.vrp_cmd, out.error))
+        value.set_value(TrackerLaw(out.ldot_d, table.dcm[k], out.vrp_cmd, out.error))
 
     def _update(self, context, discrete_state) -> None:
-        error = self._law.Eval(context)[3]
+        error = self._law.Eval(context).error
         integral = context.get_discrete_state(self._integral).get_value()
         discrete_state.set_value(self._integral, integrate_error(
             self._config, integral, error, self._period))

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from typing import NamedTuple
+
 import numpy as np
 from pydrake.common.value import Value
 from pydrake.multibody.plant import ContactResults
@@ -46,6 +48,17 @@ def measured_contact_force(robot: RobotModel, contact_results: ContactResults) -
     return total
 
 
+class ComState(NamedTuple):
+    """The estimator's cache entry: CoM position (m), velocity (m/s) and DCM (m), world
+    frame, with the reference's omega (rad/s) and omegadot (rad/s^2) at that time."""
+
+    com: np.ndarray
+    com_vel: np.ndarray
+    dcm: np.ndarray
+    omega: float
+    omega_dot: float
+
+
 class StateEstimator(LeafSystem):
     """Inputs "state" (plant state), "dcm_reference" (for omega(t)) and
     "contact_results" (the plant's, for the CoM acceleration). The optional
@@ -80,9 +93,10 @@ class StateEstimator(LeafSystem):
             "com_state", ValueProducer(allocate=lambda: Value[object](None), calc=self._calc_all),
             prerequisites_of_calc=inputs)
         self._cache = cache
-        for i, name in enumerate(("com", "com_vel", "dcm")):
+        for name in ("com", "com_vel", "dcm"):
             self.DeclareVectorOutputPort(
-                name, 3, lambda context, out, i=i: out.SetFromVector(cache.Eval(context)[i]),
+                name, 3, lambda context, out, name=name: out.SetFromVector(
+                    getattr(cache.Eval(context), name)),
                 prerequisites_of_calc={cache.ticket()})
         self.DeclareVectorOutputPort(
             "dcm_rate", 3, self._calc_rate,
@@ -101,21 +115,21 @@ class StateEstimator(LeafSystem):
         return float(table.omega[k]), float(table.omega_dot[k])
 
     def _calc_all(self, context, value) -> None:
-        """(com, com_vel, dcm, omega, omega_dot) at the current state and time."""
+        """The `ComState` at the current state and time."""
         if self._kinematics.HasValue(context):
             kin = self._kinematics.Eval(context)
             com, com_vel = kin.com, kin.com_vel
         else:
             com, com_vel = com_state(self._robot, self._plant_context.Eval(context))
         omega, omega_dot = self.omega(context)
-        value.set_value((com, com_vel, dcm_from_com(com, com_vel, omega), omega, omega_dot))
+        value.set_value(ComState(com, com_vel, dcm_from_com(com, com_vel, omega), omega, omega_dot))
 
     def _calc_rate(self, context, output) -> None:
-        _, com_vel, _, omega, omega_dot = self._cache.Eval(context)
+        state = self._cache.Eval(context)
         if self._force.HasValue(context):
             force = self._force.Eval(context)
         else:
             force = measured_contact_force(self._robot, self._contacts.Eval(context))
         acc = force / self._robot.mass + self._robot.plant.gravity_field().gravity_vector()
-        output.SetFromVector(dcm_rate(com_vel, acc, omega, omega_dot))
+        output.SetFromVector(dcm_rate(state.com_vel, acc, state.omega, state.omega_dot))
 

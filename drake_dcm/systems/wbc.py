@@ -13,6 +13,7 @@ from drake_dcm.systems.plant_context import declare_plant_context
 from drake_dcm.wbc.config import WbcConfig
 from drake_dcm.wbc.controller import WholeBodyControl
 from drake_dcm.wbc.qp import WbcSolution
+from drake_dcm.wbc.stats import WbcStats
 from drake_dcm.wbc.tasks import WbcReference, swing_target
 
 
@@ -59,7 +60,7 @@ class WholeBodyController(LeafSystem):
         self._tau = self.DeclareDiscreteState(robot.nu)
         self._cop = self.DeclareDiscreteState(np.full(3, np.nan))
         self._force = self.DeclareDiscreteState(3)
-        self._stats = self.DeclareDiscreteState(3)  # failures, iterations, tick time
+        self._stats = self.DeclareDiscreteState(len(WbcStats.get_fields()))
         self._active = self.DeclareDiscreteState(self._control.qp.num_rows)  # 0/1 per QP row
         self.DeclareStateOutputPort("actuation", self._tau)
         self.DeclareStateOutputPort("cop", self._cop)
@@ -94,15 +95,16 @@ class WholeBodyController(LeafSystem):
                            swing=targets, R_pelvis=R, R_torso=R, q_joints=self._q_joints)
         active = np.flatnonzero(context.get_discrete_state(self._active).get_value())
         solution = self._control.solve(kin, ref, active)
-        failures = context.get_discrete_state(self._stats).GetAtIndex(0)
+        stats = WbcStats(context.get_discrete_state(self._stats).CopyToVector())
         if solution.success:
             discrete_state.set_value(self._tau, solution.tau)
             discrete_state.set_value(self._cop, planned_cop(solution, kin.corners))
             discrete_state.set_value(self._force, solution.forces.sum(axis=0))
         else:
-            failures += 1.0
+            stats.failures += 1.0
         mask = np.zeros(self._control.qp.num_rows)
         mask[solution.active] = 1.0
         discrete_state.set_value(self._active, mask)
-        tick = time.perf_counter() - start + kin.calc_time
-        discrete_state.set_value(self._stats, [failures, solution.iterations, tick])
+        stats.iterations = solution.iterations
+        stats.tick_s = time.perf_counter() - start + kin.calc_time
+        discrete_state.set_value(self._stats, stats[:])
