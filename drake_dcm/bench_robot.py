@@ -77,10 +77,10 @@ def compare_qp_solvers(n: int = 200) -> dict:
         swing = {"right": FootTarget(np.array([0.05, -0.125, 0.05]), np.eye(3),
                                      np.array([0.0, 0, 0, 0.3, 0, 0.1]))} if single else {}
         ref = WbcReference(rng.normal(size=3) * 20, {"left": True, "right": not single}, swing,
-                           np.eye(3), np.eye(3), q[7:])
+                           np.eye(3), np.eye(3), q[robot.joint_q])
         x = np.concatenate([q, rng.normal(size=robot.nv) * 0.05])
         kin = control.evaluator.evaluate(control.evaluator.at_state(x))
-        terms = qp.terms(kin, make_command(kin, ref, control.config))
+        terms = qp.terms(kin, make_command(robot, kin, ref, control.config))
         data = qp.dense(terms)
         # One dense form with the same rows for every problem: l <= A x <= u; a swinging
         # foot's contact rows are kept with infinite bounds.

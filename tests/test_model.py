@@ -102,7 +102,9 @@ def test_nominal_posture(built):
         np.testing.assert_allclose(X.rotation().matrix(), np.eye(3), atol=1e-5)
     for knee in robot.config.knee_joints:
         assert q[robot.joint_q_index(knee)] > 0.3  # bent knees
-    assert np.all(q[7:] >= robot.q_lower[7:]) and np.all(q[7:] <= robot.q_upper[7:])
+    joints = q[robot.joint_q]
+    assert np.all(joints >= robot.q_lower[robot.joint_q])
+    assert np.all(joints <= robot.q_upper[robot.joint_q])
 
 
 def test_fall_detection(built):

@@ -97,7 +97,9 @@ def test_small_nominal_posture(small):
         np.testing.assert_allclose(X.rotation().matrix(), np.eye(3), atol=1e-5)
     for knee in config.knee_joints:
         assert q[robot.joint_q_index(knee)] > 0.5
-    assert np.all(q[7:] >= robot.q_lower[7:]) and np.all(q[7:] <= robot.q_upper[7:])
+    joints = q[robot.joint_q]
+    assert np.all(joints >= robot.q_lower[robot.joint_q])
+    assert np.all(joints <= robot.q_upper[robot.joint_q])
     pelvis = plant.EvalBodyPoseInWorld(context, robot.pelvis).translation()[2]
     assert config.fall_pelvis_height < pelvis < config.nominal_com_height
 
@@ -125,7 +127,7 @@ def test_small_wbc_holds_its_weight(small):
     q = nominal_posture(robot)
     control = WholeBodyControl(robot, WbcConfig())
     ref = WbcReference(np.zeros(3), {"left": True, "right": True}, {}, np.eye(3), np.eye(3),
-                       q[7:])
+                       q[robot.joint_q])
     solution, _ = control.compute(np.concatenate([q, np.zeros(robot.nv)]), ref)
     assert solution.success
     np.testing.assert_allclose(solution.forces.sum(axis=0), [0, 0, robot.mass * 9.81], rtol=1e-3,

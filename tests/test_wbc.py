@@ -36,7 +36,7 @@ def _x(q, v):
 def _standing_ref(robot, q, ldot=(0.0, 0.0, 0.0)):
     return WbcReference(ldot_d=np.asarray(ldot, dtype=float),
                         contact={"left": True, "right": True}, swing={}, R_pelvis=np.eye(3),
-                        R_torso=np.eye(3), q_joints=q[7:])
+                        R_torso=np.eye(3), q_joints=q[robot.joint_q])
 
 
 def test_standing_forces_balance_gravity(rig):
@@ -153,8 +153,8 @@ def test_swing_foot_acceleration_realised_in_one_step(rig, mid_swing):
     foot = kin.feet["left"]
     ref = WbcReference(ldot, {"left": False, "right": True},
                        {"left": FootTarget(foot.p, foot.R, foot.V * [0, 0, 0, 1, 1, 1])},
-                       np.eye(3), np.eye(3), q0[7:])
-    base = make_command(kin, ref, wbc.config)
+                       np.eye(3), np.eye(3), q0[robot.joint_q])
+    base = make_command(robot, kin, ref, wbc.config)
     a_d = np.array([0.0, 0.0, 0.0, 1.5, -0.5, 2.0])  # [angular; linear] of the left sole
     cmd = dc.replace(base, foot_acc_d={"left": a_d})
     solution = wbc.qp.solve(kin, cmd)
@@ -177,10 +177,10 @@ def test_contact_jacobian_matches_drake(rig):
     from pydrake.multibody.tree import JacobianWrtVariable
 
     q = q.copy()
-    q[7:] += 0.1 * np.random.default_rng(0).normal(size=robot.nq - 7)
+    q[robot.joint_q] += 0.1 * np.random.default_rng(0).normal(size=robot.nu)
     ctx = wbc.evaluator.at_state(_x(q, np.zeros(robot.nv)))
     kin = wbc.evaluator.evaluate(ctx)
-    cmd = make_command(kin, _standing_ref(robot, q), wbc.config)
+    cmd = make_command(robot, kin, _standing_ref(robot, q), wbc.config)
     JcT = wbc.qp.terms(kin, cmd).JcT / wbc.qp.f_scale
     world = plant.world_frame()
     J = np.vstack([plant.CalcJacobianTranslationalVelocity(
@@ -196,7 +196,7 @@ def test_kinematics_match_drake(rig):
     rng = np.random.default_rng(5)
     q = q.copy()
     q[:4] = [0.9, 0.1, -0.2, 0.3]  # a tilted pelvis, unnormalised quaternion
-    q[7:] += 0.1 * rng.normal(size=robot.nq - 7)
+    q[robot.joint_q] += 0.1 * rng.normal(size=robot.nu)
     ctx = wbc.evaluator.at_state(_x(q, rng.normal(size=robot.nv)))
     kin = wbc.evaluator.evaluate(ctx)
     np.testing.assert_allclose(kin.R_pelvis, plant.EvalBodyPoseInWorld(
@@ -243,7 +243,7 @@ def test_solver_failure_falls_back(rig):
     infeasible = WholeBodyControl(robot, WbcConfig(min_normal_force=50.0, max_normal_force=51.0))
     ref.contact = {"left": True, "right": True}
     kin = infeasible.evaluator.evaluate(infeasible.evaluator.at_state(_x(q, np.zeros(robot.nv))))
-    terms = infeasible.qp.terms(kin, make_command(kin, ref, infeasible.config))
+    terms = infeasible.qp.terms(kin, make_command(robot, kin, ref, infeasible.config))
     sol = infeasible.qp.solution(terms, None, None, None, 0)
     assert not sol.success
     assert np.all(np.isfinite(sol.tau))
@@ -282,8 +282,8 @@ def test_reduced_qp_matches_full_qp(rig):
         foot = kin.feet["right"]
         ref = WbcReference(rng.normal(size=3) * 40, contact,
                            {"right": FootTarget(foot.p + np.array([0.02, 0, 0.03]), foot.R)},
-                           np.eye(3), np.eye(3), q[7:])
-        terms = qp.terms(kin, make_command(kin, ref, wbc.config))
+                           np.eye(3), np.eye(3), q[robot.joint_q])
+        terms = qp.terms(kin, make_command(robot, kin, ref, wbc.config))
         data = qp.dense(terms)
         x, _ = qp.solve_terms(terms)
         prog = MathematicalProgram()

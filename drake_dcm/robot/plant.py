@@ -85,6 +85,10 @@ class RobotModel:
     actuated_v: np.ndarray  # (nu,) velocity index of actuator k's joint
     effort_limits: np.ndarray  # (nu,) N m
     leg_joints: np.ndarray  # (nu,) bool: actuator k's joint lies between the pelvis and a foot
+    base_q: slice  # the pelvis's floating-base positions in q: its quaternion, then p_WP
+    base_v: slice  # its velocities in v: [w_WP; v_WP] (world frame)
+    joint_q: slice  # the joints' positions in q, in velocity order
+    joint_v: slice  # the joints' velocities in v
     q_lower: np.ndarray  # (nq,) position limits (floating base: -inf/inf)
     q_upper: np.ndarray
     corners: dict[str, np.ndarray]  # side -> (4, 3) contact points in the sole frame
@@ -158,6 +162,12 @@ def make_robot_model(plant: MultibodyPlant, scene_graph: SceneGraph, instance: M
     if plant.GetFloatingBaseBodies() != {plant.GetBodyByName(config.pelvis_body, instance).index()}:
         raise ConfigError(f"robot.pelvis_body = {config.pelvis_body!r}: must be the only floating "
                           "base body")
+    pelvis = plant.GetBodyByName(config.pelvis_body, instance)
+    if (pelvis.floating_positions_start() != 0 or pelvis.floating_velocities_start_in_v() != 0
+            or not pelvis.has_quaternion_dofs()):
+        raise ConfigError(f"robot.pelvis_body = {config.pelvis_body!r}: its quaternion floating "
+                          "base must lead q and v")
+    nq_base = 7  # quaternion, position
     actuators = [plant.get_joint_actuator(JointActuatorIndex(k))
                  for k in range(plant.num_actuators())]
     joints = [a.joint() for a in actuators]
@@ -178,6 +188,10 @@ def make_robot_model(plant: MultibodyPlant, scene_graph: SceneGraph, instance: M
         actuated_v=np.array([j.velocity_start() for j in joints]),
         effort_limits=np.array([a.effort_limit() for a in actuators]),
         leg_joints=np.array([_moves_a_foot(plant, j.index(), instance, sides) for j in joints]),
+        base_q=slice(0, nq_base),
+        base_v=slice(0, 6),
+        joint_q=slice(nq_base, plant.num_positions()),
+        joint_v=slice(6, plant.num_velocities()),
         q_lower=plant.GetPositionLowerLimits(),
         q_upper=plant.GetPositionUpperLimits(),
         corners={side: _sole_corners(plant, scene_graph, instance, sides[side], frames[side],

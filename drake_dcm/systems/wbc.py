@@ -53,7 +53,7 @@ class WholeBodyController(LeafSystem):
         self._robot = robot
         self._period = period
         self._control = WholeBodyControl(robot, config)
-        self._q_joints = np.asarray(q_nominal)[7:]  # joint positions, velocity order
+        self._q_joints = np.asarray(q_nominal)[robot.joint_q]  # joint positions, velocity order
         self._state = self.DeclareVectorInputPort("state", robot.nq + robot.nv)
         self._ldot = self.DeclareVectorInputPort("ldot_d", 3)
         self._command = self.DeclareAbstractInputPort("contact_command", Value[object](None))

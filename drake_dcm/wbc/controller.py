@@ -31,4 +31,4 @@ class WholeBodyControl:
               active: np.ndarray | None = None) -> WbcSolution:
         """Torques for the state whose kinematics are `kin`, warm-started with the QP rows
         `active` at the previous tick (`WbcSolution.active`)."""
-        return self.qp.solve(kin, make_command(kin, ref, self.config), active)
+        return self.qp.solve(kin, make_command(self.robot, kin, ref, self.config), active)

@@ -50,7 +50,6 @@ from drake_dcm.validation import ConfigError
 from drake_dcm.wbc.config import WbcConfig
 from drake_dcm.wbc.kinematics import WbcKinematics
 
-GRAVITY = 9.81  # m/s^2, the force scale and the momentum task's gravity term
 DAQP_INF = 1e30  # DAQP's infinite bound
 _EQUALITY = 5  # DAQP sense: active and immutable
 _ACTIVE = 1  # DAQP sense: active inequality (warm start)
@@ -65,7 +64,7 @@ class WbcCommand:
     are spatial [angular; linear] for swinging feet, angular for the torso.
     `vdot_d` holds the targets of the tasks on single coordinates: the pelvis
     angular acceleration (vdot[0:3]), nothing on vdot[3:6], and the posture
-    task's joint accelerations (vdot[6:]).
+    task's joint accelerations (vdot[joint_v]).
     """
 
     ldot_d: np.ndarray  # (3,) desired linear momentum rate (N)
@@ -119,6 +118,7 @@ class QpTerms:
     sense: np.ndarray
     free: slice  # the f~ not fixed by their bounds (the stance feet's)
     S_reg: np.ndarray  # (m + k, m + k): W_inv on the task rows' diagonal, zero elsewhere
+    joints: slice  # the joints' rows and columns (`RobotModel.joint_v`)
 
 
 @dc.dataclass(slots=True)
@@ -147,15 +147,16 @@ class ReducedQp:
     def joint_torques(self, f: np.ndarray, vdot: np.ndarray) -> np.ndarray:
         """tau (nv - 6,) N m of the joints, velocity order: M_j vdot + h_j - J_c,j' f."""
         t = self.terms
-        return t.M[6:] @ vdot + t.h[6:] - t.JcT[6:] @ f
+        j = t.joints
+        return t.M[j] @ vdot + t.h[j] - t.JcT[j] @ f
 
     def torque_rows(self, joints: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """(T, t0) with tau_joints = t0 - T f for the joint rows `joints` (velocity order - 6)."""
         t = self.terms
-        M = t.M[6:][joints]
+        M = t.M[t.joints][joints]
         MD = M @ self.ED.T
-        T = MD @ self.SEw[:, :-1] + t.JcT[6:][joints]
-        t0 = MD @ self.SEw[:, -1] - M @ self.zd + t.h[6:][joints]
+        T = MD @ self.SEw[:, :-1] + t.JcT[t.joints][joints]
+        t0 = MD @ self.SEw[:, -1] - M @ self.zd + t.h[t.joints][joints]
         return T, t0
 
 
@@ -196,10 +197,11 @@ class WbcQp:
     def __init__(self, robot: RobotModel, config: WbcConfig):
         config.validate()
         nv = robot.nv
-        if (sorted(robot.actuated_v) != list(range(6, nv)) or robot.nq != nv + 1
+        joints_v = range(robot.joint_v.start, robot.joint_v.stop)
+        if (sorted(robot.actuated_v) != list(joints_v) or robot.nq != nv + 1
                 or not np.array_equal(robot.actuated_q, robot.actuated_v + 1)):
             raise ConfigError("WbcQp: needs a quaternion floating base and one actuated "
-                              "1-DoF joint per other velocity (q[7:] <-> v[6:])")
+                              "1-DoF joint per other velocity (joint_q <-> joint_v)")
         self.robot = robot
         self.config = config
         self.nv = nv
@@ -207,9 +209,10 @@ class WbcQp:
         self.nc = sum(self.corner_counts)
         self.nf = 3 * self.nc
         self.n = self.nf + nv
-        self.f_scale = robot.mass * GRAVITY / self.nc
+        self.gravity = -robot.plant.gravity_field().gravity_vector()[2]  # m/s^2
+        self.f_scale = robot.mass * self.gravity / self.nc
         self._act = robot.actuated_v
-        self._to_actuators = robot.actuated_v - 6  # joint row (velocity order) of actuator k
+        self._to_actuators = robot.actuated_v - robot.joint_v.start  # joint row of actuator k
         self._A_friction = self._friction_rows()
         nfr = len(self._A_friction)
         self._nfr = nfr
@@ -292,7 +295,7 @@ class WbcQp:
         self._b_scale = -np.array([math.sqrt(c.w_angular_momentum) / (m * r2)] * 3
                                   + [math.sqrt(c.w_linear_momentum) / m] * 3)
         self._b_offset = np.zeros(6)
-        self._b_offset[5] = -math.sqrt(c.w_linear_momentum) * GRAVITY
+        self._b_offset[5] = -math.sqrt(c.w_linear_momentum) * self.gravity
 
     # -- the QP of one tick -----------------------------------------------------------------
 
@@ -312,9 +315,10 @@ class WbcQp:
         # Equality rows (floating-base rows of the dynamics, stance feet at -d V), then the
         # task rows (torso, swinging feet): E = [E_v; U], eb = [e; b_U].
         swing = [kin.feet[side] for side in mode.swing]
-        E = np.concatenate([kin.M[:6], kin.J_feet[mode.stance], kin.J_torso,
+        b = self.robot.base_v
+        E = np.concatenate([kin.M[b], kin.J_feet[mode.stance], kin.J_torso,
                             *(foot.J for foot in swing)])
-        eb = np.concatenate([kin.h[:6], kin.Jdot_v_feet[mode.stance]
+        eb = np.concatenate([kin.h[b], kin.Jdot_v_feet[mode.stance]
                              + c.stance_foot_damping * kin.V_feet[mode.stance],
                              kin.Jdot_v_torso - cmd.torso_acc_d,
                              *(foot.Jdot_v - cmd.foot_acc_d[side]
@@ -324,7 +328,7 @@ class WbcQp:
         np.negative(q_d, out=q_d)
         m = len(E) - len(mode.W_inv)
         return QpTerms(P_ff, q_f, E, m, eb, q_d, mode.W_inv, JcT, kin.M, kin.h, mode.x_lo,
-                       mode.x_hi, mode.sense, mode.free, mode.S_reg)
+                       mode.x_hi, mode.sense, mode.free, mode.S_reg, self.robot.joint_v)
 
     def _mode(self, contact: tuple[bool, ...]) -> _Mode:
         """What a contact mode fixes (`_Mode`); built once per mode.
@@ -378,7 +382,7 @@ class WbcQp:
         if info != 0:
             raise np.linalg.LinAlgError(f"WBC constraints rank deficient (dpotrf {info})")
         rhs = np.zeros((len(E), nf + 1), order="F")
-        np.negative(t.JcT[:6], out=rhs[:6, :nf])
+        np.negative(t.JcT[self.robot.base_v], out=rhs[:6, :nf])
         rhs[:, nf] = ED @ t.q_d
         rhs[:, nf] += t.eb
         K, _ = lapack.dtrtrs(L, rhs, lower=1)  # L^-1 [E_f; 0 | w]
@@ -502,7 +506,7 @@ class WbcQp:
         """Torques of a solve, or gravity compensation when it failed (f None)."""
         success = f is not None
         if not success:
-            f, vdot, tau_j = np.zeros(self.nf), np.zeros(self.nv), terms.h[6:]
+            f, vdot, tau_j = np.zeros(self.nf), np.zeros(self.nv), terms.h[terms.joints]
         tau = np.minimum(np.maximum(tau_j[self._to_actuators], self._neg_limits),
                          self.robot.effort_limits)
         return WbcSolution(tau, vdot, (f * self.f_scale).reshape(-1, 3), success, iterations,
@@ -519,11 +523,12 @@ class WbcQp:
         P[nf:, nf:] = np.diag(self._d) + U.T @ (W[:, None] * U)
         q = np.concatenate([t.q_f, t.q_d - (W * b_U) @ U])
         A_eq = np.zeros((m, n))
-        A_eq[:6, :nf] = -t.JcT[:6]
+        b, j = self.robot.base_v, t.joints
+        A_eq[:6, :nf] = -t.JcT[b]
         A_eq[:, nf:] = t.E[:m]
-        A_tau = np.hstack([-t.JcT[6:], t.M[6:]])[self._to_actuators]
+        A_tau = np.hstack([-t.JcT[j], t.M[j]])[self._to_actuators]
         A_in = np.vstack([np.hstack([self._A_friction, np.zeros((self._nfr, nv))]), A_tau])
-        h_a = t.h[6:][self._to_actuators]
+        h_a = t.h[j][self._to_actuators]
         limits = self.robot.effort_limits
         l_in = np.concatenate([np.full(self._nfr, -DAQP_INF), -limits - h_a])
         u_in = np.concatenate([np.zeros(self._nfr), limits - h_a])

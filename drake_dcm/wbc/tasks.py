@@ -11,6 +11,7 @@ import math
 import numpy as np
 from pydrake.math import RotationMatrix
 
+from drake_dcm.robot.plant import RobotModel
 from drake_dcm.wbc.config import WbcConfig
 from drake_dcm.wbc.kinematics import WbcKinematics
 from drake_dcm.wbc.qp import WbcCommand
@@ -35,8 +36,8 @@ class WbcReference:
     `ldot_d` (N) comes from the DCM tracker; `contact[side]` from the contact
     sequencer, whose swing trajectory gives `swing[side]` for feet in the air.
     Pelvis and torso keep `R_pelvis`/`R_torso`; joints are regularised
-    towards `q_joints`, the joint positions q[7:] (rad, in velocity order
-    v[6:]).
+    towards `q_joints`, the joint positions q[joint_q] (rad, in velocity order
+    v[joint_v], `RobotModel`).
     """
 
     ldot_d: np.ndarray
@@ -70,7 +71,8 @@ def swing_target(swing: SwingTrajectory, t: float, dt: float) -> FootTarget:
     return FootTarget(table.p[k], table.R[k], table.V[k], table.A[k])
 
 
-def make_command(kin: WbcKinematics, ref: WbcReference, config: WbcConfig) -> WbcCommand:
+def make_command(robot: RobotModel, kin: WbcKinematics, ref: WbcReference,
+                 config: WbcConfig) -> WbcCommand:
     """PD laws for every task (note section 10) -> the QP's `WbcCommand`."""
     c = config
     foot_acc = {}
@@ -83,12 +85,13 @@ def make_command(kin: WbcKinematics, ref: WbcReference, config: WbcConfig) -> Wb
         acc[3:] += c.swing_kp * (target.p - foot.p)
         foot_acc[side] = acc
     vdot_d = np.empty(len(kin.v))
-    vdot_d[:3] = c.pelvis_kp * rotation_error(ref.R_pelvis, kin.R_pelvis) - c.pelvis_kd * kin.v[:3]
-    vdot_d[3:6] = 0.0
-    joints = vdot_d[6:]
-    np.subtract(ref.q_joints, kin.q[7:], out=joints)
+    base = vdot_d[robot.base_v]
+    base[:3] = c.pelvis_kp * rotation_error(ref.R_pelvis, kin.R_pelvis) - c.pelvis_kd * kin.v[:3]
+    base[3:] = 0.0
+    joints = vdot_d[robot.joint_v]
+    np.subtract(ref.q_joints, kin.q[robot.joint_q], out=joints)
     joints *= c.posture_kp
-    joints -= c.posture_kd * kin.v[6:]
+    joints -= c.posture_kd * kin.v[robot.joint_v]
     return WbcCommand(
         ldot_d=ref.ldot_d,
         kdot_d=-c.angular_momentum_damping * kin.k_com,
