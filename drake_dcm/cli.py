@@ -9,7 +9,7 @@ from pathlib import Path
 
 import numpy as np
 
-from drake_dcm.bench_robot import DEFAULT_SCENARIO, DEFAULT_SIM_SCENARIOS, REPEATS
+from drake_dcm.bench.robot import DEFAULT_SCENARIO, DEFAULT_SIM_SCENARIOS, REPEATS
 from drake_dcm.json_output import json_text, write_json
 from drake_dcm.output_dir import check_output_dir, output_guard
 from drake_dcm.validation import ConfigError, check_integer, check_range
@@ -101,7 +101,7 @@ def cmd_simulate(args: argparse.Namespace) -> int:
 
 def cmd_bench_mpc(args: argparse.Namespace) -> int:
     """Solve-time and global-optimality benchmark of the MPC against SCIP (and Gurobi)."""
-    from drake_dcm.mpc.bench import format_table, run_mpc_bench
+    from drake_dcm.bench.mpc import format_table, run_mpc_bench
 
     solves = args.solves if args.solves is not None else (20 if args.quick else 200)
     check_integer("--solves", solves, 1, 100_000)
@@ -154,7 +154,7 @@ def cmd_envelope(args: argparse.Namespace) -> int:
 def cmd_bench_wbc(args: argparse.Namespace) -> int:
     """`drake-dcm bench wbc [--scenario FILE] [--duration S] [--compare-solvers]`."""
     check_range("--duration", args.duration, 0.0, 600.0, lo_open=True, unit="s")
-    from drake_dcm.bench_robot import bench_wbc, compare_qp_solvers
+    from drake_dcm.bench.robot import bench_wbc, compare_qp_solvers
 
     out = bench_wbc(args.scenario, args.duration)
     if args.compare_solvers:
@@ -166,7 +166,7 @@ def cmd_bench_wbc(args: argparse.Namespace) -> int:
 def cmd_bench_sim(args: argparse.Namespace) -> int:
     """`drake-dcm bench sim [--scenario FILE...] [--repeats N] [--out DIR]`: every scenario in
     one run."""
-    from drake_dcm.bench_robot import bench_sim
+    from drake_dcm.bench.robot import bench_sim
 
     report = {"benchmark": "sim",
               "scenarios": [bench_sim(path, args.repeats) for path in args.scenario]}

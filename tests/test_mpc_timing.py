@@ -6,9 +6,9 @@ import dataclasses as dc
 import numpy as np
 import pytest
 
+from drake_dcm.bench.mpc import pushed_dcm_state
 from drake_dcm.cop_reference import build_cop_reference
 from drake_dcm.footsteps import WalkConfig, generate_walk
-from drake_dcm.mpc.bench import pushed_dcm_state
 from drake_dcm.mpc.config import MpcConfig, MpcTimingConfig
 from drake_dcm.mpc.dcm_mpc import DcmMpcSolver
 from drake_dcm.mpc.timing import OmegaForTiming, search_timing, timing_candidates
