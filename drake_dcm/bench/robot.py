@@ -8,12 +8,22 @@ from __future__ import annotations
 import time
 
 import numpy as np
+from pydrake.solvers import ClarabelSolver, MathematicalProgram, OsqpSolver
+from pydrake.systems.analysis import Simulator
+from pydrake.systems.controllers import PidController
+from pydrake.systems.framework import DiagramBuilder
+from pydrake.systems.primitives import ConstantVectorSource
 
 from drake_dcm.diagram import build_diagram
+from drake_dcm.robot import PlantConfig, RobotConfig, add_robot_plant, nominal_posture
 from drake_dcm.robot.config import REPO_ROOT
 from drake_dcm.runner import simulate
 from drake_dcm.scenario import load_simulation_scenario
+from drake_dcm.wbc.config import WbcConfig
+from drake_dcm.wbc.controller import WholeBodyControl
+from drake_dcm.wbc.qp import DAQP_INF
 from drake_dcm.wbc.stats import WbcStats
+from drake_dcm.wbc.tasks import FootTarget, WbcReference, make_command
 
 DEFAULT_SCENARIO = str(REPO_ROOT / "diagrams" / "walk_fixed.yaml")
 #: `bench sim` by default: the fixed-footstep walk and the fig9 push scenario.
@@ -57,14 +67,6 @@ def compare_qp_solvers(n: int = 200) -> dict:
     """
     import osqp
     import scipy.sparse as sp
-    from pydrake.solvers import ClarabelSolver, MathematicalProgram, OsqpSolver
-    from pydrake.systems.framework import DiagramBuilder
-
-    from drake_dcm.robot import PlantConfig, RobotConfig, add_robot_plant, nominal_posture
-    from drake_dcm.wbc.config import WbcConfig
-    from drake_dcm.wbc.controller import WholeBodyControl
-    from drake_dcm.wbc.qp import DAQP_INF
-    from drake_dcm.wbc.tasks import FootTarget, WbcReference, make_command
 
     robot = add_robot_plant(DiagramBuilder(), RobotConfig(), PlantConfig()).robot
     q = nominal_posture(robot)
@@ -170,13 +172,6 @@ def plant_only_rtf(scenario_path: str = DEFAULT_SCENARIO,
     cannot beat it, and the closed loop's RTF divided by it is the share of
     the plant's own speed that the Python controller leaves.
     """
-    from pydrake.systems.analysis import Simulator
-    from pydrake.systems.controllers import PidController
-    from pydrake.systems.framework import DiagramBuilder
-    from pydrake.systems.primitives import ConstantVectorSource
-
-    from drake_dcm.robot import add_robot_plant, nominal_posture
-
     scenario = load_simulation_scenario(scenario_path)
     builder = DiagramBuilder()
     rp = add_robot_plant(builder, scenario.robot_config(), scenario.plant)
