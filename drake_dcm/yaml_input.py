@@ -289,20 +289,24 @@ def load_yaml(schema: type[T], path: str | Path | None = None, *, text: str | No
         raise ConfigError(f"{where}: the file is empty: must be a mapping of the "
                           f"{schema.__name__} fields")
     _resolve_field_types(schema)
+    return _load_checked(schema, text, document, where, where, retain_map_defaults=False)
+
+
+def _load_checked(schema: type[T], text: str, document: object, where: str, validated: str,
+                  **options) -> T:
+    """`text` (parsed: `document`) through the shape check and `yaml_load_typed(**options)`,
+    errors naming `where`, then the config's `validate()`, errors naming `validated`."""
     try:
         check_shape(document, schema)
-    except ConfigError as err:
-        raise ConfigError(f"{where}: {err}") from err
-    try:
-        config = yaml_load_typed(schema=schema, data=text, retain_map_defaults=False)
-    except (RuntimeError, ValueError, TypeError) as err:
+        config = yaml_load_typed(schema=schema, data=text, **options)
+    except (ConfigError, RuntimeError, ValueError, TypeError) as err:
         raise ConfigError(f"{where}: {err}") from err
     validate = getattr(config, "validate", None)
     if validate is not None:
         try:
             validate()
         except ConfigError as err:
-            raise ConfigError(f"{where}: {shorten_quoted(str(err))}") from err
+            raise ConfigError(f"{validated}: {shorten_quoted(str(err))}") from err
     return config
 
 
@@ -318,17 +322,5 @@ def overlay_yaml(config: T, text: str, name: str, where: str) -> T:
     if not isinstance(document, Mapping):
         raise ConfigError(f"{name} = {show(text)}: must be a YAML mapping of "
                           f"{type(config).__name__} fields, as {{run: {{duration: 2}}}}")
-    try:
-        check_shape(document, type(config))
-        merged = yaml_load_typed(schema=type(config), data=text, defaults=config)
-    except ConfigError as err:
-        raise ConfigError(f"{name}: {err}") from err
-    except (RuntimeError, ValueError, TypeError) as err:
-        raise ConfigError(f"{name}: {err}") from err
-    validate = getattr(merged, "validate", None)
-    if validate is not None:
-        try:
-            validate()
-        except ConfigError as err:
-            raise ConfigError(f"{where} with {name}: {shorten_quoted(str(err))}") from err
-    return merged
+    return _load_checked(type(config), text, document, name, f"{where} with {name}",
+                         defaults=config)

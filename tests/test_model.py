@@ -1,4 +1,4 @@
-"""The humanoid model, its plant and nominal posture (issue 4, sections 1-2)."""
+"""The humanoid model, its plant and nominal posture."""
 
 from __future__ import annotations
 

@@ -1,4 +1,4 @@
-"""Closed-loop scenarios on fixed footsteps (issue 4), asserted from their summary.json."""
+"""Closed-loop scenarios on fixed footsteps, asserted from their summary.json."""
 
 from __future__ import annotations
 

@@ -1,4 +1,4 @@
-"""The inverse-dynamics WBC on its own (issue 4: standing forces, torque limits, task tracking)."""
+"""The inverse-dynamics WBC on its own (standing forces, torque limits, task tracking)."""
 
 from __future__ import annotations
 
