@@ -1,5 +1,5 @@
 """The scenario file's schema: footstep plan, reference and MPC (`Scenario`), and the
-robot, plant, control, run and push sections of `SimulationScenario`.
+robot, plant, control, run, push and simulator sections of `SimulationScenario`.
 
 Every command (`reference`, `plan`, `simulate`, ...) loads that one schema with
 `load_simulation_scenario` and reads the sections it needs. Unknown keys are
@@ -100,7 +100,8 @@ class SimulationScenario(Scenario):
     `robot` is a `RobotConfig` section or the path of a `RobotConfig` YAML
     file (absolute or relative to the repository root, as
     `models/small_humanoid.yaml`). The scenario must fit the robot
-    (`check_fits_robot`).
+    (`check_fits_robot`). `plant.multibody` is Drake's `MultibodyPlantConfig`
+    and `simulator` Drake's `SimulatorConfig` (applied by `drake_dcm.runner`).
     """
 
     robot: RobotConfig | str = dc.field(default_factory=RobotConfig)
