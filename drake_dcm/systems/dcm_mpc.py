@@ -28,7 +28,6 @@ from drake_dcm.reference import DcmReference, PlanReference
 LOG = logging.getLogger("drake_dcm.mpc")
 
 
-
 @dc.dataclass(frozen=True)
 class MpcState:
     """Abstract state: the adjusted plan, the DCM reference, and the counters."""
