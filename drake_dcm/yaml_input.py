@@ -7,7 +7,8 @@ and complex keys. `check_shape` walks the parsed document along the schema's
 field types before Drake's typed loader sees it, so every wrong type, wrong
 shape, unknown key (including keys starting with "_") and unrepresentable
 number is reported with its field path, list indices included
-(`push.force[1]`). Values are echoed shortened (`show`).
+(`push.force[1]`). Values are echoed shortened (`show`). `load_yaml` runs
+these checks, Drake's `yaml_load_typed` and the config's `validate()`.
 """
 
 from __future__ import annotations
@@ -19,10 +20,14 @@ import types
 import typing
 from collections.abc import Mapping
 from pathlib import Path
+from typing import TypeVar
 
 import yaml
+from pydrake.common.yaml import yaml_load_typed
 
-from drake_dcm.validation import ConfigError
+from drake_dcm.validation import SHOW_CHARS, ConfigError, show
+
+T = TypeVar("T")
 
 MAX_FILE_BYTES = 1_000_000  #: a scenario or robot file is a few kB
 MAX_PATH_CHARS = 1024  #: characters of a path given in a file or on the command line
@@ -30,23 +35,6 @@ MAX_NAME_CHARS = 255  #: characters of one path component (the file system's lim
 MAX_STRING_CHARS = 1024  #: characters of any string value
 MAX_LIST_ENTRIES = 10_000  #: entries of any list or mapping value
 MAX_INTEGER = 2**53  #: larger integers do not survive the conversion to float
-SHOW_CHARS = 60  #: longer values are shortened when echoed in an error
-
-
-def show(value: object, limit: int = SHOW_CHARS) -> str:
-    """`value` as YAML-ish text for an error message, shortened beyond `limit` characters."""
-    if value is None:
-        return "null"
-    if isinstance(value, bool):
-        return "true" if value else "false"
-    if isinstance(value, int) and value.bit_length() > 200:
-        return f"an integer of {len(str(value)) if value.bit_length() < 10_000 else 'many'} digits"
-    text = repr(value)
-    if len(text) > limit:
-        if isinstance(value, str):  # keep the quotes paired
-            return f"{repr(value[:limit - 5])[:-1]}...' ({len(value)} characters)"
-        text = f"{text[:limit - 3]}... ({len(text)} characters)"
-    return text
 
 
 _LONG_QUOTED = re.compile(rf"'([^'\n]{{{SHOW_CHARS + 1},}})'")
@@ -149,8 +137,8 @@ def describe(schema: object) -> str:
     args = typing.get_args(schema)
     if _is_union(schema):
         return " or ".join("null" if a is type(None) else describe(a) for a in args)
-    if dc.is_dataclass(schema):
-        return f"a mapping with keys among {[f.name for f in dc.fields(schema)]}"
+    if _fields(schema) is not None:
+        return f"a mapping with keys among {list(_fields(schema))}"
     origin = typing.get_origin(schema)
     if origin is list:
         return f"a list of {_plural(args[0])}"
@@ -169,11 +157,22 @@ def _is_union(schema: object) -> bool:
     return typing.get_origin(schema) in (typing.Union, types.UnionType)
 
 
+def _fields(schema: object) -> dict[str, object] | None:
+    """Field name -> type of a dataclass or of a Drake struct (`MultibodyPlantConfig`,
+    `SimulatorConfig`: their `__fields__`), else None."""
+    if dc.is_dataclass(schema):
+        return {f.name: f.type for f in dc.fields(schema)}
+    drake_fields = getattr(schema, "__fields__", None) if isinstance(schema, type) else None
+    if isinstance(drake_fields, tuple):
+        return {f.name: f.type for f in drake_fields}
+    return None
+
+
 def _fits(value: object, schema: object) -> bool:
     """Whether `value` is of the kind `schema` asks for (a union picks its alternative)."""
     if schema is type(None):
         return value is None
-    if dc.is_dataclass(schema) or typing.get_origin(schema) is dict:
+    if _fields(schema) is not None or typing.get_origin(schema) is dict:
         return isinstance(value, Mapping)
     if typing.get_origin(schema) is list:
         return isinstance(value, list)
@@ -199,8 +198,8 @@ def check_shape(value: object, schema: object, path: str = "") -> None:
     if isinstance(value, (Mapping, list)) and len(value) > MAX_LIST_ENTRIES:
         raise ConfigError(f"{here} has {len(value)} entries: must have at most "
                           f"{MAX_LIST_ENTRIES}")
-    if dc.is_dataclass(schema):
-        fields = {f.name: f.type for f in dc.fields(schema)}
+    fields = _fields(schema)
+    if fields is not None:
         for key, item in value.items():
             if not isinstance(key, str):
                 raise ConfigError(f"{here}: key {show(key)} is not a field name: must be one of "
@@ -249,3 +248,79 @@ def check_shape(value: object, schema: object, path: str = "") -> None:
                               f"be at most {MAX_STRING_CHARS}")
         if "\x00" in value:
             raise ConfigError(f"{here} = {show(value)}: must not contain NUL characters")
+
+
+def _resolve_field_types(schema: object, seen: set | None = None) -> None:
+    """Replace string annotations (from `from __future__ import annotations`) with types.
+
+    `yaml_load_typed` reads `dataclasses.fields(schema)[i].type`, which is a
+    string under postponed evaluation; resolve them once, recursively.
+    """
+    seen = set() if seen is None else seen
+    if schema in seen:
+        return
+    if dc.is_dataclass(schema) and isinstance(schema, type):
+        seen.add(schema)
+        hints = typing.get_type_hints(schema)
+        for field in dc.fields(schema):
+            field.type = hints[field.name]
+            _resolve_field_types(field.type, seen)
+    for arg in typing.get_args(schema):
+        _resolve_field_types(arg, seen)
+
+
+def load_yaml(schema: type[T], path: str | Path | None = None, *, text: str | None = None) -> T:
+    """Load a dataclass config with `yaml_load_typed`, then run its `validate()`.
+
+    The text, its YAML syntax and the document's shape are checked first
+    (`drake_dcm.yaml_input`), so unknown keys, wrong types and shapes,
+    syntax errors and out-of-range values all raise `ConfigError` naming the
+    file and the field. A mapping in the YAML replaces the default mapping
+    rather than merging into it (a robot's joint seeds must not inherit
+    another robot's).
+    """
+    if (path is None) == (text is None):
+        raise ValueError("load_yaml needs exactly one of path or text")
+    where = str(path) if path is not None else "<text>"
+    if path is not None:
+        text = read_yaml_text(path)
+    document = parse_yaml(text, where)
+    if document is None:
+        raise ConfigError(f"{where}: the file is empty: must be a mapping of the "
+                          f"{schema.__name__} fields")
+    _resolve_field_types(schema)
+    return _load_checked(schema, text, document, where, where, retain_map_defaults=False)
+
+
+def _load_checked(schema: type[T], text: str, document: object, where: str, validated: str,
+                  **options) -> T:
+    """`text` (parsed: `document`) through the shape check and `yaml_load_typed(**options)`,
+    errors naming `where`, then the config's `validate()`, errors naming `validated`."""
+    try:
+        check_shape(document, schema)
+        config = yaml_load_typed(schema=schema, data=text, **options)
+    except (ConfigError, RuntimeError, ValueError, TypeError) as err:
+        raise ConfigError(f"{where}: {err}") from err
+    validate = getattr(config, "validate", None)
+    if validate is not None:
+        try:
+            validate()
+        except ConfigError as err:
+            raise ConfigError(f"{validated}: {shorten_quoted(str(err))}") from err
+    return config
+
+
+def overlay_yaml(config: T, text: str, name: str, where: str) -> T:
+    """`config` with the YAML mapping `text` layered over it, as Drake's `hardware_sim` does
+    (`yaml_load_typed(defaults=config)`: keys the text leaves out keep the config's values),
+    then validated. `text` is checked as a file is, with errors naming `name` (a
+    command-line flag); `validate()`'s errors name `where` and `name`."""
+    if len(text.encode()) > MAX_FILE_BYTES or "\x00" in text:
+        raise ConfigError(f"{name}: must be at most {MAX_FILE_BYTES} bytes of text without NUL "
+                          "characters")
+    document = parse_yaml(text, name)
+    if not isinstance(document, Mapping):
+        raise ConfigError(f"{name} = {show(text)}: must be a YAML mapping of "
+                          f"{type(config).__name__} fields, as {{run: {{duration: 2}}}}")
+    return _load_checked(type(config), text, document, name, f"{where} with {name}",
+                         defaults=config)

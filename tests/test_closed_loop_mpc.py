@@ -7,8 +7,10 @@ import sys
 import numpy as np
 import pytest
 
+from drake_dcm.diagram import build_diagram
 from drake_dcm.robot.config import REPO_ROOT
-from drake_dcm.simulation import build_diagram, load_simulation_scenario, run_scenario
+from drake_dcm.runner import run_scenario
+from drake_dcm.scenario import load_simulation_scenario
 from drake_dcm.systems.dcm_mpc import DcmMpc
 from drake_dcm.systems.push import PushSource
 
@@ -126,7 +128,8 @@ def test_only_the_push_and_the_wbc_drive_the_plant():
 def test_no_mpc_flag_gives_the_fixed_footstep_baseline(tmp_path):
     proc = subprocess.run(
         [sys.executable, "-m", "drake_dcm.cli", "simulate", "diagrams/fig9_lateral_push.yaml",
-         "--out", str(tmp_path), "--no-mpc", "--duration", "2.0", "--no-figures", "--quiet"],
+         "--out", str(tmp_path), "--no-mpc", "--scenario-text", "{run: {duration: 2.0}}",
+         "--no-figures", "--quiet"],
         capture_output=True, text=True, cwd=REPO_ROOT, check=False)
     assert proc.returncode == 0, proc.stderr
     summary = json.loads((tmp_path / "summary.json").read_text())
@@ -146,9 +149,9 @@ def test_diagram_command_writes_graphviz(tmp_path):
 
 def test_mpc_runs_are_deterministic():
     """Same scenario, same logs: all but the wall-clock timings (WBC tick, MPC solve)."""
+    from drake_dcm.mpc.stats import STATS
+    from drake_dcm.runner import simulate
     from drake_dcm.sim_output import collect_log
-    from drake_dcm.simulation import simulate
-    from drake_dcm.systems.dcm_mpc import STATS
 
     scenario = load_simulation_scenario(DIAGRAMS / "fig9_lateral_push.yaml")
     scenario.run.duration = 4.8  # through the push at 4.525 s

@@ -1,10 +1,11 @@
-"""The humanoid model, its plant and nominal posture (issue 4, sections 1-2)."""
+"""The humanoid model, its plant and nominal posture."""
 
 from __future__ import annotations
 
 import numpy as np
 import pytest
 from pydrake.math import RigidTransform, RollPitchYaw
+from pydrake.multibody.plant import MultibodyPlantConfig
 from pydrake.systems.analysis import Simulator
 from pydrake.systems.framework import DiagramBuilder
 
@@ -101,7 +102,9 @@ def test_nominal_posture(built):
         np.testing.assert_allclose(X.rotation().matrix(), np.eye(3), atol=1e-5)
     for knee in robot.config.knee_joints:
         assert q[robot.joint_q_index(knee)] > 0.3  # bent knees
-    assert np.all(q[7:] >= robot.q_lower[7:]) and np.all(q[7:] <= robot.q_upper[7:])
+    joints = q[robot.joint_q]
+    assert np.all(joints >= robot.q_lower[robot.joint_q])
+    assert np.all(joints <= robot.q_upper[robot.joint_q])
 
 
 def test_fall_detection(built):
@@ -128,7 +131,7 @@ def test_config_errors():
         RobotConfig(model_path="models/missing.sdf").validate()
     with pytest.raises(ConfigError, match="nominal_com_height"):
         RobotConfig(nominal_com_height=5.0).validate()
-    with pytest.raises(ConfigError, match="time_step"):
-        PlantConfig(time_step=0.0).validate()
+    with pytest.raises(ConfigError, match=r"plant\.multibody\.time_step"):
+        PlantConfig(MultibodyPlantConfig(time_step=0.0)).validate()
     with pytest.raises(ConfigError, match="discrete_contact_approximation"):
-        PlantConfig(discrete_contact_approximation="tamsi").validate()
+        PlantConfig(MultibodyPlantConfig(discrete_contact_approximation="tamsi")).validate()

@@ -1,4 +1,4 @@
-"""Closed-loop scenarios on fixed footsteps (issue 4), asserted from their summary.json."""
+"""Closed-loop scenarios on fixed footsteps, asserted from their summary.json."""
 
 from __future__ import annotations
 
@@ -11,15 +11,12 @@ from pydrake.common.value import Value
 from pydrake.multibody.plant import ExternallyAppliedSpatialForce_
 from pydrake.systems.primitives import ConstantValueSource
 
+from drake_dcm.cli import cmd_simulate
+from drake_dcm.diagram import build_diagram
 from drake_dcm.robot.config import REPO_ROOT
+from drake_dcm.runner import run_scenario, simulate
+from drake_dcm.scenario import load_simulation_scenario
 from drake_dcm.sim_output import collect_log
-from drake_dcm.simulation import (
-    build_diagram,
-    cmd_simulate,
-    load_simulation_scenario,
-    run_scenario,
-    simulate,
-)
 from drake_dcm.validation import ConfigError
 
 DIAGRAMS = REPO_ROOT / "diagrams"
@@ -129,7 +126,8 @@ def test_deterministic(tmp_path):
 
 
 def test_cmd_simulate_short(tmp_path, capsys):
-    args = argparse.Namespace(file=str(DIAGRAMS / "stand.yaml"), out=str(tmp_path), duration=0.5,
+    args = argparse.Namespace(file=str(DIAGRAMS / "stand.yaml"), out=str(tmp_path),
+                              scenario_text="{run: {duration: 0.5}}",
                               no_figures=True, quiet=True)
     assert cmd_simulate(args) == 0
     summary = json.loads(capsys.readouterr().out)
@@ -141,12 +139,13 @@ def test_cmd_simulate_short(tmp_path, capsys):
     ("run:\n  duration: -1.0\n", "run.duration"),
     ("control:\n  period: 0.5\n", "control.period"),
     ("control:\n  wbc:\n    mu: 0.0\n", "control.wbc.mu"),
-    ("plant:\n  time_step: 0.1\n", "plant.time_step"),
+    ("plant:\n  multibody:\n    time_step: 0.1\n", "plant.multibody.time_step"),
+    ("plant:\n  multibody:\n    time_stp: 0.1\n", "plant.multibody.time_stp"),
     ("robot:\n  nominal_com_height: 9.0\n", "robot.nominal_com_height"),
 ])
 def test_scenario_errors_name_the_field(text, field):
-    from drake_dcm.simulation import SimulationScenario
-    from drake_dcm.validation import load_yaml
+    from drake_dcm.scenario import SimulationScenario
+    from drake_dcm.yaml_input import load_yaml
 
     with pytest.raises(ConfigError, match=field.replace(".", r"\.")):
         load_yaml(SimulationScenario, text="name: bad\n" + text)

@@ -24,32 +24,42 @@ from drake_dcm.validation import ConfigError, check_choice, check_range
 SIDES = ("left", "right")
 
 
+def default_multibody_config() -> MultibodyPlantConfig:
+    """Drake's plant settings as drake_dcm runs them: discrete at 1 ms, SAP, point contact."""
+    return MultibodyPlantConfig(time_step=1e-3, discrete_contact_approximation="sap",
+                                contact_model="point")
+
+
 @dc.dataclass
 class PlantConfig:
-    """Discrete MultibodyPlant settings (issue 4, section 2), the ground's friction, and the
-    terrain: rigid boxes on the world body next to the ground half-space (stairs, platforms;
-    see `drake_dcm.terrain`)."""
+    """The plant: Drake's own `MultibodyPlantConfig` (`multibody`, discrete), the ground's
+    friction, and the terrain: rigid boxes on the world body next to the ground half-space
+    (stairs, platforms; see `drake_dcm.terrain`)."""
 
-    time_step: float = 1e-3
-    discrete_contact_approximation: str = "sap"
-    contact_model: str = "point"
+    multibody: MultibodyPlantConfig = dc.field(default_factory=default_multibody_config)
     ground_friction: float = 1.0
     terrain: list[TerrainBox] = dc.field(default_factory=list)
 
+    @property
+    def time_step(self) -> float:
+        """The plant's discrete step (s)."""
+        return self.multibody.time_step
+
     def validate(self, name: str = "plant") -> None:
-        check_range(f"{name}.time_step", self.time_step, 0.0, 0.01, lo_open=True, unit="s")
-        check_choice(f"{name}.discrete_contact_approximation",
-                     self.discrete_contact_approximation, ("sap", "lagged", "similar"))
-        check_choice(f"{name}.contact_model", self.contact_model, ("point",))
+        mb, field = self.multibody, f"{name}.multibody"
+        check_range(f"{field}.time_step", mb.time_step, 0.0, 0.01, lo_open=True, unit="s")
+        check_choice(f"{field}.discrete_contact_approximation",
+                     mb.discrete_contact_approximation, ("sap", "lagged", "similar"))
+        check_choice(f"{field}.contact_model", mb.contact_model, ("point",))
+        check_range(f"{field}.penetration_allowance", mb.penetration_allowance, 0.0, 0.1,
+                    lo_open=True, unit="m")
+        check_range(f"{field}.stiction_tolerance", mb.stiction_tolerance, 0.0, 1.0,
+                    lo_open=True, unit="m/s")
+        check_range(f"{field}.sap_near_rigid_threshold", mb.sap_near_rigid_threshold, 0.0, 1.0)
+        check_choice(f"{field}.contact_surface_representation",
+                     mb.contact_surface_representation, ("polygon", "triangle"))
         check_range(f"{name}.ground_friction", self.ground_friction, 0.0, 3.0, lo_open=True)
         validate_terrain(self.terrain, f"{name}.terrain")
-
-    def to_drake(self) -> MultibodyPlantConfig:
-        return MultibodyPlantConfig(
-            time_step=self.time_step,
-            discrete_contact_approximation=self.discrete_contact_approximation,
-            contact_model=self.contact_model,
-        )
 
 
 @dc.dataclass
@@ -75,6 +85,10 @@ class RobotModel:
     actuated_v: np.ndarray  # (nu,) velocity index of actuator k's joint
     effort_limits: np.ndarray  # (nu,) N m
     leg_joints: np.ndarray  # (nu,) bool: actuator k's joint lies between the pelvis and a foot
+    base_q: slice  # the pelvis's floating-base positions in q: its quaternion, then p_WP
+    base_v: slice  # its velocities in v: [w_WP; v_WP] (world frame)
+    joint_q: slice  # the joints' positions in q, in velocity order
+    joint_v: slice  # the joints' velocities in v
     q_lower: np.ndarray  # (nq,) position limits (floating base: -inf/inf)
     q_upper: np.ndarray
     corners: dict[str, np.ndarray]  # side -> (4, 3) contact points in the sole frame
@@ -126,7 +140,7 @@ def add_robot_plant(builder: DiagramBuilder, robot_config: RobotConfig,
     """
     robot_config.validate()
     plant_config.validate()
-    plant, scene_graph = AddMultibodyPlant(plant_config.to_drake(), builder)
+    plant, scene_graph = AddMultibodyPlant(plant_config.multibody, builder)
     instance = Parser(plant).AddModels(str(robot_config.resolved_model_path()))[0]
     mu = plant_config.ground_friction
     plant.RegisterCollisionGeometry(plant.world_body(), RigidTransform(), HalfSpace(), "ground",
@@ -148,6 +162,12 @@ def make_robot_model(plant: MultibodyPlant, scene_graph: SceneGraph, instance: M
     if plant.GetFloatingBaseBodies() != {plant.GetBodyByName(config.pelvis_body, instance).index()}:
         raise ConfigError(f"robot.pelvis_body = {config.pelvis_body!r}: must be the only floating "
                           "base body")
+    pelvis = plant.GetBodyByName(config.pelvis_body, instance)
+    if (pelvis.floating_positions_start() != 0 or pelvis.floating_velocities_start_in_v() != 0
+            or not pelvis.has_quaternion_dofs()):
+        raise ConfigError(f"robot.pelvis_body = {config.pelvis_body!r}: its quaternion floating "
+                          "base must lead q and v")
+    nq_base = 7  # quaternion, position
     actuators = [plant.get_joint_actuator(JointActuatorIndex(k))
                  for k in range(plant.num_actuators())]
     joints = [a.joint() for a in actuators]
@@ -168,6 +188,10 @@ def make_robot_model(plant: MultibodyPlant, scene_graph: SceneGraph, instance: M
         actuated_v=np.array([j.velocity_start() for j in joints]),
         effort_limits=np.array([a.effort_limit() for a in actuators]),
         leg_joints=np.array([_moves_a_foot(plant, j.index(), instance, sides) for j in joints]),
+        base_q=slice(0, nq_base),
+        base_v=slice(0, 6),
+        joint_q=slice(nq_base, plant.num_positions()),
+        joint_v=slice(6, plant.num_velocities()),
         q_lower=plant.GetPositionLowerLimits(),
         q_upper=plant.GetPositionUpperLimits(),
         corners={side: _sole_corners(plant, scene_graph, instance, sides[side], frames[side],

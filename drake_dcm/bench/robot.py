@@ -5,19 +5,28 @@ These measure wall time on the current machine; they are not tests.
 
 from __future__ import annotations
 
-import argparse
 import time
-from pathlib import Path
 
 import numpy as np
+from pydrake.solvers import ClarabelSolver, MathematicalProgram, OsqpSolver
+from pydrake.systems.analysis import Simulator
+from pydrake.systems.controllers import PidController
+from pydrake.systems.framework import DiagramBuilder
+from pydrake.systems.primitives import ConstantVectorSource
 
-from drake_dcm.json_output import json_text
+from drake_dcm.diagram import build_diagram
+from drake_dcm.robot import PlantConfig, RobotConfig, add_robot_plant, nominal_posture
 from drake_dcm.robot.config import REPO_ROOT
-from drake_dcm.simulation import build_diagram, load_simulation_scenario, simulate
-from drake_dcm.validation import check_range
+from drake_dcm.runner import simulate
+from drake_dcm.scenario import load_simulation_scenario
+from drake_dcm.wbc.config import WbcConfig
+from drake_dcm.wbc.controller import WholeBodyControl
+from drake_dcm.wbc.qp import DAQP_INF
+from drake_dcm.wbc.stats import WbcStats
+from drake_dcm.wbc.tasks import FootTarget, WbcReference, make_command
 
 DEFAULT_SCENARIO = str(REPO_ROOT / "diagrams" / "walk_fixed.yaml")
-#: `bench sim` by default: issue 4's fixed-footstep walk and issue 5's push scenario.
+#: `bench sim` by default: the fixed-footstep walk and the fig9 push scenario.
 DEFAULT_SIM_SCENARIOS = (DEFAULT_SCENARIO, str(REPO_ROOT / "diagrams" / "fig9_lateral_push.yaml"))
 
 
@@ -38,11 +47,12 @@ def bench_wbc(scenario_path: str = DEFAULT_SCENARIO, duration: float = 4.0) -> d
     scenario.run.log_period = scenario.control.period
     diagram, handles = build_diagram(scenario)
     result = simulate(diagram, handles, progress=False)
-    stats = handles.loggers["solver_stats"].FindLog(result["context"]).data()
-    ticks = stats[2, 1:]  # the first sample is the initialisation solve
+    stats = WbcStats(handles.loggers["solver_stats"].FindLog(result["context"]).data())
+    ticks = stats.tick_s[1:]  # the first sample is the initialisation solve
     return {"scenario": scenario.name, "sim_time_s": float(result["t_end"]),
-            "wbc_tick_ms": _stats_ms(ticks), "daqp_iterations_median": float(np.median(stats[1])),
-            "wbc_failures": int(stats[0, -1])}
+            "wbc_tick_ms": _stats_ms(ticks),
+            "daqp_iterations_median": float(np.median(stats.iterations)),
+            "wbc_failures": int(stats.failures[-1])}
 
 
 def compare_qp_solvers(n: int = 200) -> dict:
@@ -57,14 +67,6 @@ def compare_qp_solvers(n: int = 200) -> dict:
     """
     import osqp
     import scipy.sparse as sp
-    from pydrake.solvers import ClarabelSolver, MathematicalProgram, OsqpSolver
-    from pydrake.systems.framework import DiagramBuilder
-
-    from drake_dcm.robot import PlantConfig, RobotConfig, add_robot_plant, nominal_posture
-    from drake_dcm.wbc.config import WbcConfig
-    from drake_dcm.wbc.controller import WholeBodyControl
-    from drake_dcm.wbc.qp import DAQP_INF
-    from drake_dcm.wbc.tasks import FootTarget, WbcReference, make_command
 
     robot = add_robot_plant(DiagramBuilder(), RobotConfig(), PlantConfig()).robot
     q = nominal_posture(robot)
@@ -77,10 +79,10 @@ def compare_qp_solvers(n: int = 200) -> dict:
         swing = {"right": FootTarget(np.array([0.05, -0.125, 0.05]), np.eye(3),
                                      np.array([0.0, 0, 0, 0.3, 0, 0.1]))} if single else {}
         ref = WbcReference(rng.normal(size=3) * 20, {"left": True, "right": not single}, swing,
-                           np.eye(3), np.eye(3), q[7:])
+                           np.eye(3), np.eye(3), q[robot.joint_q])
         x = np.concatenate([q, rng.normal(size=robot.nv) * 0.05])
         kin = control.evaluator.evaluate(control.evaluator.at_state(x))
-        terms = qp.terms(kin, make_command(kin, ref, control.config))
+        terms = qp.terms(kin, make_command(robot, kin, ref, control.config))
         data = qp.dense(terms)
         # One dense form with the same rows for every problem: l <= A x <= u; a swinging
         # foot's contact rows are kept with infinite bounds.
@@ -170,13 +172,6 @@ def plant_only_rtf(scenario_path: str = DEFAULT_SCENARIO,
     cannot beat it, and the closed loop's RTF divided by it is the share of
     the plant's own speed that the Python controller leaves.
     """
-    from pydrake.systems.analysis import Simulator
-    from pydrake.systems.controllers import PidController
-    from pydrake.systems.framework import DiagramBuilder
-    from pydrake.systems.primitives import ConstantVectorSource
-
-    from drake_dcm.robot import add_robot_plant, nominal_posture
-
     scenario = load_simulation_scenario(scenario_path)
     builder = DiagramBuilder()
     rp = add_robot_plant(builder, scenario.robot_config(), scenario.plant)
@@ -244,42 +239,3 @@ def bench_sim(scenario_path: str = DEFAULT_SCENARIO, repeats: int = REPEATS) -> 
             "plant_only_real_time_factor": float(np.median(yardsticks)),
             "plant_only_real_time_factors": yardsticks,
             "plant_only_duration_s": YARDSTICK_DURATION}
-
-
-def cmd_bench_wbc(args: argparse.Namespace) -> int:
-    """`drake-dcm bench wbc [--scenario FILE] [--duration S] [--compare-solvers]`."""
-    check_range("--duration", args.duration, 0.0, 600.0, lo_open=True, unit="s")
-    out = bench_wbc(args.scenario, args.duration)
-    if args.compare_solvers:
-        out["qp_solvers"] = compare_qp_solvers()
-    print(json_text(out))
-    return 0
-
-
-def cmd_bench_sim(args: argparse.Namespace) -> int:
-    """`drake-dcm bench sim [--scenario FILE...] [--repeats N] [--out DIR]`: every scenario in
-    one run."""
-    report = {"benchmark": "sim",
-              "scenarios": [bench_sim(path, args.repeats) for path in args.scenario]}
-    text = json_text(report)
-    print(text)
-    if args.out:
-        Path(args.out).mkdir(parents=True, exist_ok=True)
-        (Path(args.out) / "bench.json").write_text(text + "\n")
-    return 0
-
-
-def add_bench_arguments(wbc: argparse.ArgumentParser, sim: argparse.ArgumentParser) -> None:
-    """Flags of the two bench subcommands (for the lead's `cli.py`)."""
-    wbc.add_argument("--scenario", default=DEFAULT_SCENARIO, help="scenario YAML file")
-    wbc.add_argument("--duration", type=float, default=4.0, help="simulated seconds")
-    wbc.add_argument("--compare-solvers", action="store_true",
-                     help="also time OSQP (direct) and Drake's OSQP/Clarabel on the same QPs")
-    wbc.set_defaults(func=cmd_bench_wbc)
-    sim.add_argument("--scenario", nargs="+", default=list(DEFAULT_SIM_SCENARIOS),
-                     help="scenario YAML files (one with the MPC enabled also runs without it); "
-                          "default: walk_fixed and fig9_lateral_push")
-    sim.add_argument("--repeats", type=int, default=REPEATS,
-                     help="rounds of yardstick and runs; medians are reported")
-    sim.add_argument("--out", default=None, help="also write DIR/bench.json")
-    sim.set_defaults(func=cmd_bench_sim)
