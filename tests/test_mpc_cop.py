@@ -1,7 +1,6 @@
 """MPC feasibility features: the VRP on the soles, the swing reach, the paper form unchanged,
 SCIP on the new program, the narrowest step beside the stance foot on the collision geometry."""
 
-import dataclasses as dc
 
 import numpy as np
 import pytest
@@ -9,11 +8,11 @@ from pydrake.systems.framework import DiagramBuilder
 
 from drake_dcm.footsteps import WalkConfig, generate_walk, rot2
 from drake_dcm.mpc import reference_solvers as rs
+from drake_dcm.mpc.condense import full_cost_matrices
 from drake_dcm.mpc.config import FeasibilityConfig, MpcConfig
 from drake_dcm.mpc.dcm_mpc import DcmMpcSolver
 from drake_dcm.mpc.feasibility import SoleRectangle
 from drake_dcm.mpc.program import build_program
-from drake_dcm.mpc.solver import _NodeProgram
 from drake_dcm.reachability import ReachabilityConfig, swing_reach_interval
 from drake_dcm.reference import plan_reference
 from drake_dcm.robot.config import RobotConfig
@@ -73,22 +72,30 @@ def test_feasible_paper_optimum_is_returned_unchanged():
         assert np.array_equal(s1.steps, s2.steps) and np.array_equal(s1.u, s2.u)
 
 
-def test_full_form_cost_equals_the_condensed_cost():
-    """The program over DCM states (used when the VRP rows bind) is eq. 20 as condensed."""
-    solver = DcmMpcSolver(MpcConfig(num_steps=1, feasibility=COP), sole=SOLE)
+@pytest.mark.parametrize("m,force,angle", [(1, 300, 180), (2, 120, 270), (2, 250, 60)])
+def test_cut_form_objective_is_eq20_plus_the_rows_excess(m, force, angle):
+    """The solver works in (e, steps) with the rows added as violated: its objective and
+    its DCM accelerations must be eq. 20 over (u, steps), uncondensed, plus the L1 excess."""
+    solver = DcmMpcSolver(MpcConfig(num_steps=m, feasibility=COP), sole=SOLE)
     t0 = mid_swing(2)
-    window = solver.window(PLAN, PLAN, t0, pushed(t0, 100, 30), REF.omega)
-    cost, cons, vrp = solver.programs(window)
-    loose = dc.replace(vrp, ub=vrp.ub + 10.0)  # no row binds: the paper's optimum
-    node = _NodeProgram(1, 0, False, (window, solver.weights, loose))
-    node.load(cost, cons)
-    ok, value, x, _ = node.solve([])
-    free = np.linalg.solve(cost.H, -cost.g)
-    assert ok and cons.violation(free) <= 0.0
-    assert abs(value - cost.cost(free)) <= 1e-7 * abs(cost.cost(free))
-    assert np.allclose(x[:3], free, atol=1e-6)
-    u = cost.accelerations(free.reshape(1, 3)[:, :2])
-    assert np.allclose(x[3:].reshape(-1, 2), u, atol=1e-4 * np.abs(u).max())
+    sol = solver.solve(PLAN, PLAN, t0, pushed(t0, force, angle), REF.omega)
+    assert sol.ok and sol.nodes > 0 and sol.u is not None  # the rows bound
+    cost, _, vrp = solver.programs(sol.window)
+    Hf, gf, cf = full_cost_matrices(cost, sol.window, solver.weights)
+    x = np.concatenate([sol.u[:, 0], sol.u[:, 1], sol.steps.reshape(-1)])
+    excess = np.maximum(vrp.residual(sol.steps.reshape(-1), sol.vrp), 0.0)
+    value = 0.5 * x @ Hf @ x + gf @ x + cf + vrp.penalty * excess.sum()
+    assert abs(value - sol.objective) <= 1e-6 * abs(sol.objective)
+    # and no other u does better for these steps (the rows as penalties, u free): perturb it
+    rng = np.random.default_rng(0)
+    for _ in range(5):
+        du = 1e-3 * rng.standard_normal(sol.u.shape)
+        u = sol.u + du
+        x2 = np.concatenate([u[:, 0], u[:, 1], sol.steps.reshape(-1)])
+        ops = cost.blocks.ops
+        y = ops.Y0 @ sol.window.x0.T + ops.Yu @ u
+        ex2 = np.maximum(vrp.residual(sol.steps.reshape(-1), y), 0.0)
+        assert 0.5 * x2 @ Hf @ x2 + gf @ x2 + cf + vrp.penalty * ex2.sum() >= value - 1e-9
 
 
 @pytest.mark.parametrize("t0,force,angle,binds", [

@@ -84,7 +84,8 @@ class DcmMpcSolver:
         self._exact = ExactSolver()
         if self.config.solver == "exact":
             for box in {False, feas.swing_reach}:
-                self._exact.prepare(self.config.num_steps, self.config.num_segments, box)
+                self._exact.prepare(self.config.num_steps, self.config.num_segments, box,
+                                    cuts=feas.cop_constraints)
 
     def window(self, nominal: FootstepPlan, current: FootstepPlan, t0: float, x0: np.ndarray,
                omega: OmegaTrajectory) -> MpcWindow:
@@ -129,7 +130,7 @@ class DcmMpcSolver:
         cost, cons, vrp = self.programs(window, swing_foot, swing_time_left)
         if c.solver == "exact":
             res = self._exact.solve(cost, cons, rel_gap=c.rel_gap, time_limit=c.time_limit,
-                                    window=window, weights=self.weights, vrp=vrp)
+                                    x0=window.x0, vrp=vrp)
         else:
             res = self._solve_with_backend(window, cost, cons, vrp)
         solve_ms = 1e3 * (time.perf_counter() - t_start)

@@ -20,8 +20,21 @@ MathematicalProgram whose coefficients and bounds are updated in place.
 With `mpc.feasibility.cop_constraints` the program gains the VRP rows of
 `feasibility`. Ingredient 1 becomes: the paper form's optimum (unconstrained,
 or from branch and bound on the condensed program) is optimal if its planned
-VRP keeps the rows. Otherwise the same branch and bound runs on nodes that
-carry the DCM states (`program.add_dcm_states`), built once per window.
+VRP keeps the rows. Otherwise the same branch and bound runs with the rows,
+in the condensed variables and by cutting planes (`_VrpCuts`):
+
+- With e_a = R1 u_a + Z p_a + z_a per axis (the QR of `condense`), eq. 20 is
+  1/2 ||e||^2 plus the condensed cost of the steps, and the VRP of eq. 9 is
+  y_a = y_free_a(p) + G e_a with G = Yu R1^-1, affine in (e, p).
+- A node keeps only a set S of the rows (with their L1 excess), and e only
+  in the row space of S's e-coefficients (any other part of e costs and
+  changes no row in S), so it has |S| + 3m + lambda variables.
+- After a solve every row is checked; violated rows join S (for all later
+  nodes: they are rows of the problem) and the node is solved again. The
+  node's optimum with a subset of the rows is a lower bound of the node's
+  optimum with all rows, and equal to it once it violates none: each node's
+  bound and solution are those of the full node program, so the branch and
+  bound stays exact.
 """
 
 from __future__ import annotations
@@ -32,15 +45,15 @@ import time
 
 import numpy as np
 from pydrake.solvers import ClarabelSolver, MathematicalProgram, SolutionResult, SolverOptions
+from scipy.linalg import solve_triangular
 
 from drake_dcm.mpc.condense import CondensedCost
-from drake_dcm.mpc.config import MpcWeights
 from drake_dcm.mpc.feasibility import VrpConstraints
-from drake_dcm.mpc.program import StepConstraints, add_dcm_states
-from drake_dcm.mpc.window import MpcWindow
+from drake_dcm.mpc.program import StepConstraints
 
 FEAS_TOL = 1e-9  # m: cone tolerance of the unconstrained shortcut and of graph checks
-VRP_TOL = 1e-9  # m: VRP row tolerance of the paper-form optimum's feasibility check
+VRP_TOL = 1e-9  # m: VRP row tolerance (the paper-form optimum's check, and the cuts)
+CUT_CAPACITIES = (16, 32, 48, 64, 96, 128, 192, 256, 384, 512)  # rows per cut program
 
 
 @dc.dataclass(frozen=True)
@@ -66,27 +79,32 @@ class SolveResult:
 class _NodeProgram:
     """The relaxation of one node, for a fixed number of steps m and segments L.
 
-    With `box`, the swing box on step 0. With `full` = (window, weights, vrp),
-    the program is the one of `feasibility` (DCM states as variables, eq. 20
-    over them, the VRP rows) for that window instead of the condensed cost;
-    a solve then returns x = [v, u (N, 2) flattened].
+    With `box`, the swing box on step 0. With `cap` > 0, room for up to `cap`
+    VRP rows in the form of `_VrpCuts` (`set_rows`): variables t (cap) for e
+    in the rows' row space and the rows' excess (cap); a solve then returns
+    x = [v, t].
     """
 
-    def __init__(self, m: int, L: int, box: bool = False, full=None) -> None:
-        self.m, self.L = m, L
+    def __init__(self, m: int, L: int, box: bool = False, cap: int = 0) -> None:
+        self.m, self.L, self.cap = m, L, cap
         prog = self.prog = MathematicalProgram()
         self.v = prog.NewContinuousVariables(3 * m, "v")  # [x, y, yaw] per step
         nl = max(m - 1, 0)
         self.lam = prog.NewContinuousVariables(nl, L + 1, "lam")
-        if full is None:
-            self.cost = prog.AddQuadraticCost(np.eye(3 * m), np.zeros(3 * m), 0.0, self.v,
-                                              is_convex=True)
-            self.x = self.v
-        else:
-            self.cost = None
-            window, weights, vrp = full
-            _, _, u = add_dcm_states(prog, window, weights, self.v, vrp)
-            self.x = np.concatenate([self.v, u.reshape(-1)])
+        self.cost = (prog.AddQuadraticCost(np.eye(3 * m), np.zeros(3 * m), 0.0, self.v,
+                                           is_convex=True) if m else None)
+        self.constant = 0.0  # the cost's constant when there is no step (no cost term)
+        self.x = self.v
+        if cap:
+            self.t = prog.NewContinuousVariables(cap, "t")
+            self.excess = prog.NewContinuousVariables(cap, "excess")
+            prog.AddQuadraticCost(np.eye(cap), np.zeros(cap), 0.0, self.t, is_convex=True)
+            self.penalty = prog.AddLinearCost(np.ones(cap), 0.0, self.excess)
+            prog.AddBoundingBoxConstraint(np.zeros(cap), np.full(cap, np.inf), self.excess)
+            self.rows = prog.AddLinearConstraint(
+                np.zeros((cap, 2 * cap + 3 * m)), np.full(cap, -np.inf), np.ones(cap),
+                np.concatenate([self.t, self.v, self.excess]))
+            self.x = np.concatenate([self.v, self.t])
         self.yaw_box = prog.AddBoundingBoxConstraint(np.zeros(m), np.zeros(m), self.v[2::3])
         self.swing_box = (prog.AddBoundingBoxConstraint(-np.ones(2), np.ones(2), self.v[0:2])
                           if box else None)
@@ -114,14 +132,27 @@ class _NodeProgram:
             for j in range(nl)]
         self.solver = ClarabelSolver()
         self.options = SolverOptions()
-        for name in ("tol_gap_abs", "tol_gap_rel", "tol_feas"):  # the full form is larger:
-            self.options.SetOption(self.solver.solver_id(), name,  # 1e-10 can stall it
-                                   1e-10 if full is None else 1e-9)
+        for name in ("tol_gap_abs", "tol_gap_rel", "tol_feas"):
+            self.options.SetOption(self.solver.solver_id(), name, 1e-10)
+
+    def set_rows(self, C_t: np.ndarray, B: np.ndarray, h: np.ndarray, penalty: float) -> None:
+        """Rows C_t t + B v - excess <= h (k <= cap rows, C_t (k, r) with r <= cap)."""
+        k, r = C_t.shape
+        A = np.zeros((self.cap, 2 * self.cap + 3 * self.m))
+        A[:k, :r] = C_t
+        A[:k, self.cap:self.cap + 3 * self.m] = B
+        A[np.arange(k), self.cap + 3 * self.m + np.arange(k)] = -1.0
+        ub = np.ones(self.cap)
+        ub[:k] = h
+        self.rows.evaluator().UpdateCoefficients(A, np.full(self.cap, -np.inf), ub)
+        self.penalty.evaluator().UpdateCoefficients(np.full(self.cap, penalty), 0.0)
 
     def load(self, cost: CondensedCost, cons: StepConstraints) -> None:
         """Put one window's data into the program."""
         m, L, r = self.m, self.L, cons.radius
-        if self.cost is not None:
+        if self.cost is None:
+            self.constant = cost.c
+        else:
             self.cost.evaluator().UpdateCoefficients(cost.H, cost.g, cost.c, is_convex=True)
         if self.swing_box is not None:
             self.swing_box.evaluator().set_bounds(cons.swing_box[0], cons.swing_box[1])
@@ -159,42 +190,128 @@ class _NodeProgram:
         result = self.solver.Solve(self.prog, None, self.options)
         if result.get_solution_result() != SolutionResult.kSolutionFound:
             return False, np.inf, np.zeros(len(self.x)), np.zeros(self.lam.shape)
-        return (True, result.get_optimal_cost(), result.GetSolution(self.x),
+        return (True, result.get_optimal_cost() + self.constant, result.GetSolution(self.x),
                 result.GetSolution(self.lam))
 
 
+class _VrpCuts:
+    """The VRP rows of one window in the variables (e, v) of the module docstring.
+
+    Row r: C[r] e + B[r] v - excess_r <= h[r], with e = [e_x (N), e_y (N)].
+    `active` is the set S of rows the node programs carry, in order of addition.
+    """
+
+    def __init__(self, cost: CondensedCost, vrp: VrpConstraints, x0: np.ndarray) -> None:
+        ops, N = cost.blocks.ops, cost.R1.shape[0]
+        m = cost.Z.shape[1]
+        self.cost, self.penalty = cost, vrp.penalty
+        G = solve_triangular(cost.R1, ops.Yu.T, trans="T").T  # Yu R1^-1 (N, N)
+        c0 = ops.Y0 @ x0 - G @ cost.z  # VRP at e = 0, p = 0 (N, 2)
+        Gz = -G @ cost.Z  # its rate in p_a (N, m)
+        rows, k = np.arange(vrp.num_rows), vrp.sample
+        nx, ny = vrp.A_y[rows, k], vrp.A_y[rows, N + k]
+        self.C = np.hstack([nx[:, None] * G[k], ny[:, None] * G[k]])
+        self.B = vrp.A_p.copy()
+        self.B[:, 0::3] += nx[:, None] * Gz[k]
+        self.B[:, 1::3] += ny[:, None] * Gz[k]
+        self.h = vrp.ub - nx * c0[k, 0] - ny * c0[k, 1]
+        self.N, self.m = N, m
+        self.active: list[int] = []
+        self._basis = np.zeros((2 * N, 0))
+
+    def add(self, v: np.ndarray, e: np.ndarray) -> bool:
+        """Add the rows that (v, e) violates to S; whether there were any."""
+        viol = self.C @ e + self.B @ v - self.h > VRP_TOL
+        viol[self.active] = False
+        new = np.flatnonzero(viol)
+        if not new.size:
+            return False
+        self.active.extend(int(r) for r in new)
+        C_S = self.C[self.active]
+        U, sv, _ = np.linalg.svd(C_S.T, full_matrices=False)
+        self._basis = U[:, sv > 1e-12 * sv[0]] if sv.size and sv[0] > 0 else U[:, :0]
+        return True
+
+    def rows(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """(C_S U, B_S, h_S): the rows of S over t, with e = U t."""
+        S = self.active
+        return self.C[S] @ self._basis, self.B[S], self.h[S]
+
+    def e_of(self, t: np.ndarray) -> np.ndarray:
+        return self._basis @ t[:self._basis.shape[1]]
+
+    def accelerations(self, v: np.ndarray, e: np.ndarray) -> np.ndarray:
+        """DCM accelerations (N, 2) of steps v and e: u_a = R1^-1 (e_a - Z p_a - z_a)."""
+        p = v.reshape(-1, 3)[:, :2]
+        rhs = e.reshape(2, self.N).T - self.cost.z - (self.cost.Z @ p if p.size else 0.0)
+        return solve_triangular(self.cost.R1, rhs)
+
+
+class _CutNode:
+    """Node relaxations with the VRP rows added as they are violated (same interface as
+    `_NodeProgram.solve`; x = [v, e])."""
+
+    def __init__(self, solver: ExactSolver, m: int, L: int, box: bool, cost: CondensedCost,
+                 cons: StepConstraints, cuts: _VrpCuts) -> None:
+        self.m, self.L = m, L
+        self._solver, self._key, self._cost, self._cons = solver, (m, L, box), cost, cons
+        self.cuts = cuts
+        self._program: _NodeProgram | None = None
+
+    def solve(self, ranges: list[tuple[int, int]]) -> tuple[bool, float, np.ndarray, np.ndarray]:
+        """The node relaxation (as `_NodeProgram.solve`) with every violated row added."""
+        m, cuts = self.m, self.cuts
+        while True:
+            k = len(cuts.active)
+            if self._program is None or self._program.cap < k:
+                cap = next((c for c in CUT_CAPACITIES if c >= k), k)
+                self._program = self._solver._node(*self._key, cap)
+                self._program.load(self._cost, self._cons)
+            C_t, B, h = cuts.rows()
+            self._program.set_rows(C_t, B, h, cuts.penalty)
+            ok, val, x, lam = self._program.solve(ranges)
+            if not ok:
+                return ok, val, x, lam
+            v, e = x[:3 * m], cuts.e_of(x[3 * m:])
+            if not cuts.add(v, e):
+                return ok, val, np.concatenate([v, e]), lam
+
+
 class ExactSolver:
-    """Global branch and bound for the condensed MPC; programs are cached per (m, L, box)."""
+    """Global branch and bound for the condensed MPC; programs are cached per
+    (m, L, box, VRP row capacity)."""
 
     def __init__(self) -> None:
-        self._nodes: dict[tuple[int, int, bool], _NodeProgram] = {}
+        self._nodes: dict[tuple[int, int, bool, int], _NodeProgram] = {}
 
-    def prepare(self, max_steps: int, num_segments: int, box: bool = False) -> None:
-        """Build the node programs for 1..max_steps steps ahead of time (not in a solve)."""
+    def prepare(self, max_steps: int, num_segments: int, box: bool = False,
+                cuts: bool = False) -> None:
+        """Build the node programs for 1..max_steps steps ahead of time (not in a solve);
+        with `cuts`, also those for the VRP rows, for the first two row capacities."""
         for m in range(1, max_steps + 1):
-            self._node(m, num_segments, box)
+            for cap in (0, *CUT_CAPACITIES[:2]) if cuts else (0,):
+                self._node(m, num_segments, box, cap)
 
-    def _node(self, m: int, L: int, box: bool = False) -> _NodeProgram:
+    def _node(self, m: int, L: int, box: bool = False, cap: int = 0) -> _NodeProgram:
         L = L if m > 1 else 0  # a single step has no sin/cos to approximate
-        node = self._nodes.get((m, L, box))
+        node = self._nodes.get((m, L, box, cap))
         if node is None:
-            node = self._nodes[(m, L, box)] = _NodeProgram(m, L, box)
+            node = self._nodes[(m, L, box, cap)] = _NodeProgram(m, L, box, cap)
         return node
 
     def solve(self, cost: CondensedCost, cons: StepConstraints, *, rel_gap: float = 1e-8,
-              time_limit: float = 1.0, window: MpcWindow | None = None,
-              weights: MpcWeights | None = None,
+              time_limit: float = 1.0, x0: np.ndarray | None = None,
               vrp: VrpConstraints | None = None) -> SolveResult:
-        """Global optimum of the condensed program, or with `vrp` (and its window and
-        weights) of the program with the VRP rows of `feasibility`.
+        """Global optimum of the condensed program, or with `vrp` (and the window's DCM
+        state x0 (2, 2), rows x, y) of the program with the VRP rows of `feasibility`.
 
         The paper's program is a relaxation of the one with VRP rows, so its
         optimum is optimal for both when its planned VRP satisfies the rows:
         the unconstrained minimiser is checked against the cones and the rows;
         if it satisfies the rows but not the cones, the paper's program is
-        solved and its optimum checked against the rows. Otherwise the program
-        with the DCM states as variables (`program.add_dcm_states`) is solved
-        by the same branch and bound.
+        solved and its optimum checked against the rows. Otherwise the branch
+        and bound runs on the rows by cutting planes (`_VrpCuts`), starting
+        from the rows that the paper's optimum violates.
         """
         t_start = time.perf_counter()
         m = cons.num_steps
@@ -202,34 +319,25 @@ class ExactSolver:
         L = cons.pwl[0].num_segments if cons.pwl else 0
         if m == 0 and vrp is None:
             return SolveResult("optimal", np.zeros((0, 3)), cost.c, 0.0, _ms(t_start), 0)
+        cuts = _VrpCuts(cost, vrp, np.asarray(x0).T) if vrp is not None else None
         # 1. the unconstrained minimiser, if feasible, is optimal
-        v_free = np.linalg.solve(cost.H, -cost.g) if m else np.zeros(0)
-        rows_ok = vrp is None or _vrp_ok(cost, vrp, v_free, window.x0.T)
-        if rows_ok and cons.violation(v_free) <= FEAS_TOL:
-            return SolveResult("optimal", v_free.reshape(m, 3), cost.cost(v_free), 0.0,
+        v_paper = np.linalg.solve(cost.H, -cost.g) if m else np.zeros(0)
+        rows_ok = cuts is None or not cuts.add(v_paper, np.zeros(2 * cost.R1.shape[0]))
+        if rows_ok and cons.violation(v_paper) <= FEAS_TOL:
+            return SolveResult("optimal", v_paper.reshape(m, 3), cost.cost(v_paper), 0.0,
                                _ms(t_start), 0)
         if rows_ok:
             node = self._node(m, L, box)
             node.load(cost, cons)
             res = _branch_and_bound(node, cons, rel_gap, time_limit, t_start)
-            if vrp is None or res.status != "optimal" or _vrp_ok(
-                    cost, vrp, res.steps.reshape(-1), window.x0.T):
+            if cuts is None or res.status != "optimal" or not cuts.add(
+                    res.steps.reshape(-1), np.zeros(2 * cost.R1.shape[0])):
                 return res
-        node = _NodeProgram(m, L if m > 1 else 0, box, (window, weights, vrp))
-        node.load(cost, cons)
+        node = _CutNode(self, m, L if m > 1 else 0, box, cost, cons, cuts)
         res, x = _branch_and_bound(node, cons, rel_gap, time_limit, t_start, return_x=True)
-        u = x[3 * m:].reshape(-1, 2) if res.status == "optimal" else None
-        return dc.replace(res, u=u)
-
-
-def _vrp_ok(cost: CondensedCost, vrp: VrpConstraints, v_f: np.ndarray, x0: np.ndarray) -> bool:
-    """Whether the paper-form plan of steps v_f (its optimal u) from x0 (2 state, 2 axes)
-    keeps the VRP rows."""
-    m = len(v_f) // 3
-    u = cost.accelerations(v_f.reshape(m, 3)[:, :2])
-    ops = cost.blocks.ops
-    y = ops.Y0 @ x0 + ops.Yu @ u
-    return bool(np.all(vrp.residual(v_f, y) <= VRP_TOL))
+        if res.status != "optimal":
+            return res
+        return dc.replace(res, u=cuts.accelerations(x[:3 * m], x[3 * m:]))
 
 
 def _graph_error(cons: StepConstraints, v: np.ndarray, lam: np.ndarray) -> np.ndarray:
