@@ -240,8 +240,10 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--m", type=int, nargs="+", default=[1, 2, 3, 4, 6],
                    help="numbers of optimised steps")
     p.add_argument("--no-gurobi", action="store_true", help="skip the Gurobi reference")
-    p.add_argument("--forms", nargs="+", choices=["paper", "cop"], default=["paper", "cop"],
-                   help="the paper's form and/or the one with the CoP on the soles")
+    p.add_argument("--forms", nargs="+", choices=["paper", "cop", "recovery"],
+                   default=["paper", "cop", "recovery"],
+                   help="the paper's form, the one with the CoP on the soles, and/or that one "
+                        "with the timing candidates (fig9_recovery's MPC)")
     p.set_defaults(func=cmd_bench_mpc)
     add_bench_arguments(bench_sub.add_parser("wbc", help="whole-body controller tick time"),
                         bench_sub.add_parser("sim", help="closed-loop real-time factor"))

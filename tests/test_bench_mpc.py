@@ -24,4 +24,10 @@ def test_bench_mpc_quick_writes_json_and_table(tmp_path):
         assert c["solves"] == 4 and c["status"] == {"optimal": 4}
         assert c["with_window"]["median_ms"] >= c["median_ms"] > 0
         assert c["max_rel_gap"] is None or c["max_rel_gap"] <= 1e-6
+        r = report["per_m_recovery"][m]
+        assert r["solves"] == 4 and r["status"] == {"optimal": 4}
+        assert r["median_ms"] >= r["without_windows"]["median_ms"] > 0
+        assert r["solved_max"] >= 1
+        assert r["max_rel_gap"] is None or r["max_rel_gap"] <= 1e-6
     assert "max_rel_gap" in proc.stdout and "new form" in proc.stdout
+    assert "recovery form" in proc.stdout

@@ -7,11 +7,14 @@ solvers (SCIP; Gurobi where its licence allows) solve the same condensed
 programs in the same run. The timing form (`mpc.timing` enabled, its
 defaults) runs the candidate search of `mpc.timing` on the same instances.
 
-The paper's form (eq. 20 with unconstrained DCM accelerations) and the form
-with the CoP on the soles (`mpc.feasibility.cop_constraints`, the fig9_recovery
-settings without the swing reach, which needs a swing foot state) are solved
-on the same instances side by side. SCIP solves the new form's whole program
-(DCM states as variables) on the first `cop_scip_checks` instances of each m.
+The paper's form (eq. 20 with unconstrained DCM accelerations), the form
+with the CoP on the soles (`mpc.feasibility.cop_constraints`) and the
+recovery form (the CoP on the soles and the timing candidates: the
+fig9_recovery MPC settings without the swing reach, which needs a swing foot
+state) are solved on the same instances side by side. SCIP solves the new
+form's whole program (DCM states as variables) on the first
+`cop_scip_checks` instances of each m; for the recovery form, the program of
+the candidate that the search chose.
 """
 
 from __future__ import annotations
@@ -80,41 +83,91 @@ def _timing_entry(m: int, plan, ref, instances) -> dict:
 
 def _cop_form(m: int, instances: list, plan, ref, scip_checks: int) -> dict:
     """The new form on the paper form's instances: times, status, and the gap to SCIP."""
-    from drake_dcm.mpc import reference_solvers as rs
-
     solver = DcmMpcSolver(MpcConfig(num_steps=m, feasibility=FeasibilityConfig(
         cop_constraints=True)), sole=default_sole())
     solver.solve(plan, plan, 1.0, pushed_dcm_state(ref.dcm, 1.0, np.zeros(2)), ref.omega)
-    ours, total, nodes, statuses, gaps, scip_ms, scip_status = [], [], [], {}, [], [], {}
+    ours, total, nodes, statuses, gaps, scip_status = [], [], [], {}, [], {}
     for i, (t0, x0) in enumerate(instances):
         sol = solver.solve(plan, plan, t0, x0, ref.omega)
         statuses[sol.status] = statuses.get(sol.status, 0) + 1
         ours.append(sol.solve_ms)
         total.append(sol.solve_ms + sol.window_ms)
         nodes.append(sol.nodes)
-        if i < scip_checks:
-            cost, cons, vrp = solver.programs(sol.window)
-            if vrp is None or not vrp.num_rows:
-                continue
-            prog = build_program(sol.window, cost, cons, solver.weights, vrp=vrp).prog
-            scip = rs.solve_with_scip(prog, rel_gap=1e-9, abs_gap=1e-9, feas_tol=1e-7,
-                                      time_limit_s=SCIP_COP_TIME_LIMIT,
-                                      params={"presolving/maxrounds": 0})
-            scip_status[scip.status] = scip_status.get(scip.status, 0) + 1
-            scip_ms.append(scip.solve_ms)
-            if scip.status == "optimal" and sol.ok:
-                gaps.append(abs(sol.objective - scip.objective) / abs(scip.objective))
-            elif scip.status == "time_limit" and np.isfinite(scip.objective) and sol.ok:
-                # SCIP's incumbent can only confirm that it found nothing better than ours
-                gaps.append(max(0.0, (sol.objective - scip.objective) / abs(scip.objective)))
+        if i < scip_checks and sol.ok:
+            gap, status = _scip_gap(solver, sol)
+            if status is not None:
+                scip_status[status] = scip_status.get(status, 0) + 1
+            if gap is not None:
+                gaps.append(gap)
     return {"m": m, "solves": len(instances), **_stats(ours),
             "with_window": _stats(total),
             "nodes_median": float(np.median(nodes)), "nodes_max": int(np.max(nodes)),
             "shortcut_fraction": float(np.mean(np.asarray(nodes) == 0)),
             "branch_and_bound": _constrained(ours, nodes), "status": statuses,
-            "scip_checks": len(scip_ms), "scip_status": scip_status,
-            "max_rel_gap": float(np.max(gaps)) if gaps else None,
-            "scip_median_ms": float(np.median(scip_ms)) if scip_ms else None}
+            "scip_checks": sum(scip_status.values()), "scip_status": scip_status,
+            **_gap_entry(gaps)}
+
+
+def _recovery_form(m: int, instances: list, plan, ref, scip_checks: int) -> dict:
+    """The CoP on the soles with the timing candidates (search_timing) on the same instances:
+    the whole search, without its window building, and SCIP on the chosen candidate."""
+    solver = DcmMpcSolver(MpcConfig(num_steps=m, timing=MpcTimingConfig(enabled=True),
+                                    feasibility=FeasibilityConfig(cop_constraints=True)),
+                          sole=default_sole())
+    omega_of = OmegaForTiming(lambda _: ref.omega)  # flat ground: omega is one constant
+    search_timing(solver, plan, plan, 1.0, pushed_dcm_state(ref.dcm, 1.0, np.zeros(2)),
+                  omega_of)
+    total, no_windows, solved, bounded, statuses, gaps, scip_status = [], [], [], [], {}, [], {}
+    for i, (t0, x0) in enumerate(instances):
+        r = search_timing(solver, plan, plan, t0, x0, omega_of)
+        sol = r.solution
+        statuses[sol.status] = statuses.get(sol.status, 0) + 1
+        total.append(r.search_ms)
+        no_windows.append(r.search_ms - r.window_ms)
+        solved.append(r.solved)
+        bounded.append(r.bounded)
+        if i < scip_checks and sol.ok:
+            gap, status = _scip_gap(solver, sol)
+            if status is not None:
+                scip_status[status] = scip_status.get(status, 0) + 1
+            if gap is not None:
+                gaps.append(gap)
+    return {"m": m, "solves": len(instances), **_stats(total),
+            "without_windows": _stats(no_windows), "status": statuses,
+            "solved_median": float(np.median(solved)), "solved_max": int(np.max(solved)),
+            "bounded_median": float(np.median(bounded)), "bounded_max": int(np.max(bounded)),
+            "scip_checks": sum(scip_status.values()), "scip_status": scip_status,
+            **_gap_entry(gaps)}
+
+
+def _scip_gap(solver: DcmMpcSolver, sol) -> tuple[float | None, str | None]:
+    """SCIP on the whole program of a solution's window with the VRP rows: (how much ours is
+    above SCIP's objective, relative; negative when SCIP's is the higher one, SCIP's status);
+    (None, None) when no row applies (the paper form's bench checks that program)."""
+    from drake_dcm.mpc import reference_solvers as rs
+
+    cost, cons, vrp = solver.programs(sol.window)
+    if vrp is None or not vrp.num_rows:
+        return None, None
+    prog = build_program(sol.window, cost, cons, solver.weights, vrp=vrp).prog
+    scip = rs.solve_with_scip(prog, rel_gap=1e-9, abs_gap=1e-9, feas_tol=1e-7,
+                              time_limit_s=SCIP_COP_TIME_LIMIT,
+                              params={"presolving/maxrounds": 0})
+    if scip.status == "optimal":
+        return (sol.objective - scip.objective) / abs(scip.objective), scip.status
+    if scip.status == "time_limit" and np.isfinite(scip.objective):
+        # SCIP's incumbent can only confirm that it found nothing better than ours
+        return max(0.0, (sol.objective - scip.objective) / abs(scip.objective)), scip.status
+    return None, scip.status
+
+
+def _gap_entry(gaps: list[float]) -> dict:
+    """max_rel_gap: how much ours is above SCIP at most (0 if never); max_rel_diff: the
+    largest relative difference either way (SCIP above ours: its tolerances)."""
+    if not gaps:
+        return {"max_rel_gap": None, "max_rel_diff": None}
+    g = np.asarray(gaps)
+    return {"max_rel_gap": float(max(0.0, g.max())), "max_rel_diff": float(np.abs(g).max())}
 
 
 SCIP_COP_TIME_LIMIT = 30.0  # s per SCIP check of the new form
@@ -122,7 +175,8 @@ SCIP_COP_TIME_LIMIT = 30.0  # s per SCIP check of the new form
 
 def run_mpc_bench(out_dir: Path, *, horizons=(1, 2, 3, 4, 6), solves: int = 200,
                   quick: bool = False, seed: int = 0, use_gurobi: bool = True,
-                  forms: tuple[str, ...] = ("paper", "cop"), cop_scip_checks: int = 20) -> dict:
+                  forms: tuple[str, ...] = ("paper", "cop", "recovery"),
+                  cop_scip_checks: int = 20) -> dict:
     """Run the benchmark, write `out_dir/bench.json`, and return its content."""
     from drake_dcm.mpc import reference_solvers as rs
 
@@ -130,7 +184,7 @@ def run_mpc_bench(out_dir: Path, *, horizons=(1, 2, 3, 4, 6), solves: int = 200,
                                     double_support_duration=0.45))
     ref = plan_reference(plan)
     rng = np.random.default_rng(seed)
-    results, results_cop = {}, {}
+    results, results_cop, results_rec = {}, {}, {}
     for m in horizons:
         solver = DcmMpcSolver(MpcConfig(num_steps=m))
         t_max = plan.liftoff_time(plan.num_steps - m - 2)  # m steps ahead stay in the plan
@@ -144,6 +198,8 @@ def run_mpc_bench(out_dir: Path, *, horizons=(1, 2, 3, 4, 6), solves: int = 200,
                      for t0, f, a in zip(times, forces, angles, strict=True)]
         if "cop" in forms:
             results_cop[str(m)] = _cop_form(m, instances, plan, ref, cop_scip_checks)
+        if "recovery" in forms:
+            results_rec[str(m)] = _recovery_form(m, instances, plan, ref, cop_scip_checks)
         if "paper" not in forms:
             continue
         ours, windows, nodes, gaps, scip_ms, gurobi_ms, statuses = [], [], [], [], [], [], {}
@@ -198,6 +254,9 @@ def run_mpc_bench(out_dir: Path, *, horizons=(1, 2, 3, 4, 6), solves: int = 200,
         "per_m": results,
         "cop_form": "mpc.feasibility.cop_constraints: true (1 cm margin), same instances",
         "per_m_cop": results_cop,
+        "recovery_form": "cop_constraints and timing enabled (fig9_recovery without the swing "
+                         "reach), same instances: the whole search, and without windows",
+        "per_m_recovery": results_rec,
     }
     out_dir.mkdir(parents=True, exist_ok=True)
     (out_dir / "bench.json").write_text(json.dumps(report, indent=2))
@@ -220,8 +279,23 @@ def format_table(report: dict) -> str:
                 f"{e['max_ms']:>8.2f} {w['median_ms']:>11.2f} {w['p99_ms']:>11.2f} {gap:>11} "
                 f"{scip:>12} "
                 f"{e['nodes_median']:>4.0f}/{e['nodes_max']:<4d}")
-        lines.append("scip: checks where SCIP proved optimality; max_rel_gap also counts SCIP "
-                     "incumbents at its time limit (how much better than ours they are)")
+        lines.append("scip: checks where SCIP proved optimality; max_rel_gap: how much ours is "
+                     "above SCIP's objective at most (SCIP incumbents at its time limit too)")
+    if report.get("per_m_recovery"):
+        head = (f"{'m':>2} {'solves':>6} {'median':>8} {'p99':>8} {'max':>8} {'-window med':>11} "
+                f"{'-window p99':>11} {'max_rel_gap':>11} {'scip':>12} {'solved':>9}")
+        lines += ["recovery form (CoP on the soles and timing candidates, windows included):",
+                  head, "-" * len(head)]
+        for e in report["per_m_recovery"].values():
+            w = e["without_windows"]
+            gap = "-" if e["max_rel_gap"] is None else f"{e['max_rel_gap']:.1e}"
+            scip = f"{e['scip_status'].get('optimal', 0)}/{e['scip_checks']} opt"
+            lines.append(
+                f"{e['m']:>2} {e['solves']:>6} {e['median_ms']:>8.2f} {e['p99_ms']:>8.2f} "
+                f"{e['max_ms']:>8.2f} {w['median_ms']:>11.2f} {w['p99_ms']:>11.2f} {gap:>11} "
+                f"{scip:>12} {e['solved_median']:>4.0f}/{e['solved_max']:<4d}")
+        lines.append("solved: median/max candidates solved in full; gap: SCIP on the chosen "
+                     "candidate's program")
     return "\n".join(lines)
 
 

@@ -108,11 +108,12 @@ class DcmMpcSolver:
                                  swing_foot=swing_foot, swing_time_left=swing_time_left)
 
     def programs(self, window: MpcWindow, swing_foot: np.ndarray | None = None,
-                 swing_time_left: float | None = None
+                 swing_time_left: float | None = None, cost: CondensedCost | None = None
                  ) -> tuple[CondensedCost, StepConstraints, VrpConstraints | None]:
-        """The condensed cost, step constraints and VRP rows of one window (per the config)."""
+        """The condensed cost (`cost` if given: `condense(window, self.weights)`), step
+        constraints and VRP rows of one window (per the config)."""
         c, feas = self.config, self.config.feasibility
-        cost = condense(window, self.weights)
+        cost = condense(window, self.weights) if cost is None else cost
         box = (swing_box(window, swing_foot, feas.swing_max_acc, swing_time_left)
                if feas.swing_reach else None)
         cons = step_constraints(window, self.region, c.yaw_range, c.num_segments, box)
@@ -124,10 +125,12 @@ class DcmMpcSolver:
 
     def solve_window(self, window: MpcWindow, window_ms: float = 0.0, *,
                      swing_foot: np.ndarray | None = None,
-                     swing_time_left: float | None = None) -> MpcSolution:
+                     swing_time_left: float | None = None,
+                     cost: CondensedCost | None = None) -> MpcSolution:
+        """The MPC of a built window; `cost`: its condensed cost if already computed."""
         c = self.config
         t_start = time.perf_counter()
-        cost, cons, vrp = self.programs(window, swing_foot, swing_time_left)
+        cost, cons, vrp = self.programs(window, swing_foot, swing_time_left, cost)
         if c.solver == "exact":
             res = self._exact.solve(cost, cons, rel_gap=c.rel_gap, time_limit=c.time_limit,
                                     x0=window.x0, vrp=vrp)

@@ -196,9 +196,9 @@ def search_timing(solver: DcmMpcSolver, nominal: FootstepPlan, current: Footstep
     fallback = None
     solved = bounded = 0
 
-    def solve(c: TimingCandidate, plan, window, omega, w_ms) -> None:
+    def solve(c: TimingCandidate, plan, window, omega, w_ms, cost=None) -> None:
         nonlocal best, fallback, solved
-        sol = solver.solve_window(window, window_ms=w_ms, **solve_kwargs)
+        sol = solver.solve_window(window, window_ms=w_ms, cost=cost, **solve_kwargs)
         solved += 1
         if not sol.ok:
             if fallback is None and is_in_effect(c):
@@ -220,12 +220,12 @@ def search_timing(solver: DcmMpcSolver, nominal: FootstepPlan, current: Footstep
         bounded += 1
         cost = condense(window, solver.weights)
         bound = unconstrained_minimum(cost.H, cost.g, cost.c) + c.timing_cost
-        pending.append((bound, c, plan, window, omega, w_ms))
+        pending.append((bound, c, plan, window, omega, w_ms, cost))
     pending.sort(key=lambda p: (p[0], p[1].timing_cost))
-    for bound, c, plan, window, omega, w_ms in pending:
+    for bound, c, plan, window, omega, w_ms, cost in pending:
         if not exhaustive and best is not None and bound >= best[0]:
             break  # sorted: no later candidate can win either
-        solve(c, plan, window, omega, w_ms)
+        solve(c, plan, window, omega, w_ms, cost)
 
     ms = 1e3 * (time.perf_counter() - t_start)
     if best is None:
