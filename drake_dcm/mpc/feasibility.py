@@ -109,6 +109,8 @@ class VrpConstraints:
     y = [y_x (N), y_y (N)] is the planned VRP at t_1..t_N (eq. 9); v_f = [x, y,
     yaw] per decision step (yaw columns zero); `sample[r]` is row r's sample.
     `penalty`: cost per metre of a row's excess (the rows are exact penalties).
+    `keys[r]`: row r's sample time (in dt) and edge normal direction as one
+    integer, the same for the same row in another window on the same time grid.
     """
 
     A_y: np.ndarray
@@ -116,6 +118,7 @@ class VrpConstraints:
     ub: np.ndarray
     sample: np.ndarray
     penalty: float = 1e3
+    keys: np.ndarray | None = None
 
     @property
     def num_rows(self) -> int:
@@ -168,7 +171,9 @@ def vrp_constraints(window: MpcWindow, sole: SoleRectangle, margin: float,
     A_p[:, 0::3] = -nx[:, None] * W_dec[k]
     A_p[:, 1::3] = -ny[:, None] * W_dec[k]
     ub = h + nx * support_fixed[k, 0] + ny * support_fixed[k, 1]
-    return VrpConstraints(A_y, A_p, ub, k, penalty)
+    tick = np.round(window.t[k] / window.dt).astype(np.int64)
+    angle = np.round(np.arctan2(ny, nx) * 1e5).astype(np.int64) + 400_000
+    return VrpConstraints(A_y, A_p, ub, k, penalty, tick * 1_000_000 + angle)
 
 
 def swing_box(window: MpcWindow, foot: np.ndarray | None, max_acc: float,

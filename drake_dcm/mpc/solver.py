@@ -53,6 +53,7 @@ from drake_dcm.mpc.program import StepConstraints
 
 FEAS_TOL = 1e-9  # m: cone tolerance of the unconstrained shortcut and of graph checks
 VRP_TOL = 1e-9  # m: VRP row tolerance (the paper-form optimum's check, and the cuts)
+BIND_TOL = 1e-6  # m: a row within this of its bound at an optimum seeds the next solve
 CUT_CAPACITIES = (16, 32, 48, 64, 96, 128, 192, 256, 384, 512)  # rows per cut program
 
 
@@ -215,7 +216,7 @@ class _VrpCuts:
         self.B[:, 0::3] += nx[:, None] * Gz[k]
         self.B[:, 1::3] += ny[:, None] * Gz[k]
         self.h = vrp.ub - nx * c0[k, 0] - ny * c0[k, 1]
-        self.N, self.m = N, m
+        self.N, self.m, self.keys = N, m, vrp.keys
         self.active: list[int] = []
         self._basis = np.zeros((2 * N, 0))
 
@@ -223,7 +224,11 @@ class _VrpCuts:
         """Add the rows that (v, e) violates to S; whether there were any."""
         viol = self.C @ e + self.B @ v - self.h > VRP_TOL
         viol[self.active] = False
-        new = np.flatnonzero(viol)
+        return self.include(np.flatnonzero(viol))
+
+    def include(self, rows: np.ndarray) -> bool:
+        """Add `rows` (indices) to S; whether any was not in it yet."""
+        new = np.setdiff1d(rows, self.active)
         if not new.size:
             return False
         self.active.extend(int(r) for r in new)
@@ -239,6 +244,14 @@ class _VrpCuts:
 
     def e_of(self, t: np.ndarray) -> np.ndarray:
         return self._basis @ t[:self._basis.shape[1]]
+
+    def binding_keys(self, v: np.ndarray, e: np.ndarray) -> np.ndarray:
+        """Keys of the rows of S that bind or are exceeded at (v, e)."""
+        if self.keys is None or not self.active:
+            return np.zeros(0, np.int64)
+        S = np.asarray(self.active)
+        res = self.C[S] @ e + self.B[S] @ v - self.h[S]
+        return self.keys[S[res > -BIND_TOL]]
 
     def accelerations(self, v: np.ndarray, e: np.ndarray) -> np.ndarray:
         """DCM accelerations (N, 2) of steps v and e: u_a = R1^-1 (e_a - Z p_a - z_a)."""
@@ -283,6 +296,7 @@ class ExactSolver:
 
     def __init__(self) -> None:
         self._nodes: dict[tuple[int, int, bool, int], _NodeProgram] = {}
+        self._seed = np.zeros(0, np.int64)  # keys of the rows that bound at the last optimum
 
     def prepare(self, max_steps: int, num_segments: int, box: bool = False,
                 cuts: bool = False) -> None:
@@ -301,7 +315,7 @@ class ExactSolver:
 
     def solve(self, cost: CondensedCost, cons: StepConstraints, *, rel_gap: float = 1e-8,
               time_limit: float = 1.0, x0: np.ndarray | None = None,
-              vrp: VrpConstraints | None = None) -> SolveResult:
+              vrp: VrpConstraints | None = None, cutoff: float = np.inf) -> SolveResult:
         """Global optimum of the condensed program, or with `vrp` (and the window's DCM
         state x0 (2, 2), rows x, y) of the program with the VRP rows of `feasibility`.
 
@@ -312,6 +326,9 @@ class ExactSolver:
         solved and its optimum checked against the rows. Otherwise the branch
         and bound runs on the rows by cutting planes (`_VrpCuts`), starting
         from the rows that the paper's optimum violates.
+
+        With a finite `cutoff`, a program whose optimum is not below it may end
+        early with status "cutoff" (e.g. a timing candidate that cannot win).
         """
         t_start = time.perf_counter()
         m = cons.num_steps
@@ -329,14 +346,20 @@ class ExactSolver:
         if rows_ok:
             node = self._node(m, L, box)
             node.load(cost, cons)
-            res = _branch_and_bound(node, cons, rel_gap, time_limit, t_start)
+            res = _branch_and_bound(node, cons, rel_gap, time_limit, t_start, cutoff=cutoff)
             if cuts is None or res.status != "optimal" or not cuts.add(
                     res.steps.reshape(-1), np.zeros(2 * cost.R1.shape[0])):
                 return res
+        if self._seed.size and vrp.keys is not None:
+            # rows that bound at the last optimum (the previous update or timing candidate)
+            # start in S: any subset of the rows is a valid start, these save cut rounds
+            cuts.include(np.flatnonzero(np.isin(vrp.keys, self._seed)))
         node = _CutNode(self, m, L if m > 1 else 0, box, cost, cons, cuts)
-        res, x = _branch_and_bound(node, cons, rel_gap, time_limit, t_start, return_x=True)
+        res, x = _branch_and_bound(node, cons, rel_gap, time_limit, t_start, return_x=True,
+                                   cutoff=cutoff)
         if res.status != "optimal":
             return res
+        self._seed = cuts.binding_keys(x[:3 * m], x[3 * m:])
         return dc.replace(res, u=cuts.accelerations(x[:3 * m], x[3 * m:]))
 
 
@@ -350,14 +373,17 @@ def _graph_error(cons: StepConstraints, v: np.ndarray, lam: np.ndarray) -> np.nd
 
 
 def _branch_and_bound(node: _NodeProgram, cons: StepConstraints, rel_gap: float,
-                      time_limit: float, t_start: float, return_x: bool = False):
-    """Best-first branch and bound; the SolveResult, and with `return_x` also the best x."""
-    res, x = _branch_and_bound_x(node, cons, rel_gap, time_limit, t_start)
+                      time_limit: float, t_start: float, return_x: bool = False,
+                      cutoff: float = np.inf):
+    """Best-first branch and bound; the SolveResult, and with `return_x` also the best x.
+    Status "cutoff": the optimum is not below `cutoff` (no node could reach below it)."""
+    res, x = _branch_and_bound_x(node, cons, rel_gap, time_limit, t_start, cutoff)
     return (res, x) if return_x else res
 
 
 def _branch_and_bound_x(node: _NodeProgram, cons: StepConstraints, rel_gap: float,
-                        time_limit: float, t_start: float) -> tuple[SolveResult, np.ndarray]:
+                        time_limit: float, t_start: float,
+                        cutoff: float = np.inf) -> tuple[SolveResult, np.ndarray]:
     m, L = node.m, node.L
     root = [(0, L - 1)] * max(m - 1, 0)
     ok, bound, v, lam = node.solve(root)
@@ -365,7 +391,7 @@ def _branch_and_bound_x(node: _NodeProgram, cons: StepConstraints, rel_gap: floa
     if not ok:
         return SolveResult("infeasible", np.full((m, 3), np.nan), np.inf, np.inf,
                            _ms(t_start), solved), v
-    best_val, best_v = np.inf, None
+    best_val, best_v = cutoff, None  # nodes not below the cutoff are pruned
 
     def consider(val: float, v_node: np.ndarray, lam_node: np.ndarray) -> bool:
         nonlocal best_val, best_v
@@ -389,6 +415,8 @@ def _branch_and_bound_x(node: _NodeProgram, cons: StepConstraints, rel_gap: floa
         lower = heap[0][0]
         if best_v is not None and lower >= best_val - rel_gap * max(1.0, abs(best_val)):
             break
+        if best_v is None and lower >= cutoff:
+            break
         if time.perf_counter() - t_start > time_limit:
             break
         parent_bound, _, ranges, v_p, lam_p = heapq.heappop(heap)
@@ -411,7 +439,10 @@ def _branch_and_bound_x(node: _NodeProgram, cons: StepConstraints, rel_gap: floa
                 heapq.heappush(heap, (max(val_c, parent_bound), counter, ranges_c, v_c, lam_c))
                 counter += 1
     if best_v is None:
-        status = "time_limit" if heap else "infeasible"
+        if np.isfinite(cutoff) and (not heap or lower >= cutoff):
+            status = "cutoff"
+        else:
+            status = "time_limit" if heap else "infeasible"
         return (SolveResult(status, np.full((m, 3), np.nan), np.inf, np.inf, _ms(t_start),
                             solved), v)
     lower = min(lower, best_val) if heap else best_val

@@ -198,7 +198,10 @@ def search_timing(solver: DcmMpcSolver, nominal: FootstepPlan, current: Footstep
 
     def solve(c: TimingCandidate, plan, window, omega, w_ms, cost=None) -> None:
         nonlocal best, fallback, solved
-        sol = solver.solve_window(window, window_ms=w_ms, cost=cost, **solve_kwargs)
+        # a candidate whose optimum is not below the incumbent's minus its timing cost loses
+        cutoff = np.inf if exhaustive or best is None else best[0] - c.timing_cost
+        sol = solver.solve_window(window, window_ms=w_ms, cost=cost, cutoff=cutoff,
+                                  **solve_kwargs)
         solved += 1
         if not sol.ok:
             if fallback is None and is_in_effect(c):
