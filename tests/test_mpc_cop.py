@@ -76,10 +76,10 @@ def test_feasible_paper_optimum_is_returned_unchanged():
 def test_cut_form_objective_is_eq20_plus_the_rows_excess(m, force, angle):
     """The solver works in (e, steps) with the rows added as violated: its objective and
     its DCM accelerations must be eq. 20 over (u, steps), uncondensed, plus the L1 excess."""
-    solver = DcmMpcSolver(MpcConfig(num_steps=m, feasibility=COP), sole=SOLE)
+    solver = DcmMpcSolver(MpcConfig(num_steps=m, feasibility=COP, time_limit=60.0), sole=SOLE)
     t0 = mid_swing(2)
     sol = solver.solve(PLAN, PLAN, t0, pushed(t0, force, angle), REF.omega)
-    assert sol.ok and sol.nodes > 0 and sol.u is not None  # the rows bound
+    assert sol.ok and sol.nodes > 0 and sol.u is not None, sol.status  # the rows bound
     cost, _, vrp = solver.programs(sol.window)
     Hf, gf, cf = full_cost_matrices(cost, sol.window, solver.weights)
     x = np.concatenate([sol.u[:, 0], sol.u[:, 1], sol.steps.reshape(-1)])
@@ -235,3 +235,23 @@ def test_fig9_recovery_survives_its_push_with_the_features_on(tmp_path):
     assert summary["steps_taken"] == 6 and summary["wbc_failures"] == 0
     assert summary["mpc_failures"] == 0
     assert summary["step_adjustments"][2]["dy"] > 0.05  # step 3 lands outward
+
+
+def test_seeded_rows_and_cutoff_keep_the_optimum():
+    """A solve seeded with the rows that bound at another optimum, and one with a cutoff,
+    give the same optimum as a fresh solver; a cutoff at or below it ends as "cutoff"."""
+    t0 = mid_swing(2)
+    x0 = pushed(t0, 250, 60)
+    fresh = DcmMpcSolver(MpcConfig(num_steps=2, feasibility=COP, time_limit=60.0), sole=SOLE)
+    window = fresh.window(PLAN, PLAN, t0, x0, REF.omega)
+    ref_sol = fresh.solve_window(window)
+    assert ref_sol.ok and ref_sol.nodes > 0
+    seeded = DcmMpcSolver(MpcConfig(num_steps=2, feasibility=COP, time_limit=60.0), sole=SOLE)
+    seeded.solve(PLAN, PLAN, t0, pushed(t0, 300, 80), REF.omega)  # another push: other rows
+    again = seeded.solve_window(window)
+    assert again.ok and again.objective == pytest.approx(ref_sol.objective, rel=1e-8)
+    np.testing.assert_allclose(again.steps, ref_sol.steps, atol=1e-6)
+    above = fresh.solve_window(window, cutoff=ref_sol.objective * (1 + 1e-3))
+    assert above.ok and above.objective == pytest.approx(ref_sol.objective, rel=1e-8)
+    below = fresh.solve_window(window, cutoff=ref_sol.objective * (1 - 1e-3))
+    assert below.status == "cutoff" and not below.ok

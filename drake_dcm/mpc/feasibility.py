@@ -3,15 +3,14 @@
 **The VRP in the support polygon.** The planned VRP of eq. 9 is affine in the
 DCM accelerations u and the state x0; with a zero angular momentum rate it is
 the CoP (section IV.C). Constraints on it make u no longer free, so the exact
-elimination of `condense` no longer applies. We keep the DCM states and
-accelerations as variables (`program.add_dcm_states`): xi, xidot and u per
-axis and sample, the double-integrator dynamics of eq. 8 as sparse equality
-rows, and eq. 20 written over them (the same cost as the condensed one, whose
-QR is not needed here). Every row is local in time (banded), so Clarabel's
-sparse factorisation stays cheap although N reaches ~110 samples, and the VRP
-rows n . (xi_k - xidot_k / b_k - sum_f w_kf f) <= h touch one sample and the
-steps. Every sample is constrained: no move blocking, no subset (constraining
-a subset just moved the excursions to the free samples).
+elimination of `condense` alone no longer gives the optimum. Our solver keeps
+the condensed variables (e = R1 u + Z p + z, in which eq. 20 is 1/2 ||e||^2
+plus the condensed cost) and adds the VRP rows as cutting planes, only those
+that the solutions violate (`solver._VrpCuts`). `program.add_dcm_states`
+writes the same program over DCM states (xi, xidot and u per axis and
+sample, eq. 8 as sparse equality rows), for the reference solvers. Every
+sample is constrained: no move blocking, no subset (constraining a fixed
+subset just moved the excursions to the free samples).
 
 The rows are exact L1 penalties (`mpc.feasibility.cop_penalty` per metre of
 excess per row) rather than hard: when no steps within reach can capture the
