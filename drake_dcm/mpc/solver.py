@@ -53,6 +53,7 @@ from drake_dcm.mpc.program import StepConstraints
 
 FEAS_TOL = 1e-9  # m: cone tolerance of the unconstrained shortcut and of graph checks
 VRP_TOL = 1e-9  # m: VRP row tolerance (the paper-form optimum's check, and the cuts)
+RETRY_TOL = 1e-8  # Clarabel tolerances of a cut program's second try
 BIND_TOL = 1e-6  # m: a row within this of its bound at an optimum seeds the next solve
 CUT_CAPACITIES = (16, 32, 48, 64, 96, 128, 192, 256, 384, 512)  # rows per cut program
 
@@ -75,6 +76,13 @@ class SolveResult:
     solve_ms: float
     nodes: int
     u: np.ndarray | None = None
+
+
+_SETTLED = (SolutionResult.kSolutionFound, SolutionResult.kInfeasibleConstraints)
+
+
+class _RelaxationError(RuntimeError):
+    """A node relaxation that Clarabel neither solved nor proved infeasible."""
 
 
 class _NodeProgram:
@@ -133,8 +141,10 @@ class _NodeProgram:
             for j in range(nl)]
         self.solver = ClarabelSolver()
         self.options = SolverOptions()
+        self.retry_options = SolverOptions()
         for name in ("tol_gap_abs", "tol_gap_rel", "tol_feas"):
             self.options.SetOption(self.solver.solver_id(), name, 1e-10)
+            self.retry_options.SetOption(self.solver.solver_id(), name, RETRY_TOL)
 
     def set_rows(self, C_t: np.ndarray, B: np.ndarray, h: np.ndarray, penalty: float) -> None:
         """Rows C_t t + B v - excess <= h (k <= cap rows, C_t (k, r) with r <= cap)."""
@@ -189,6 +199,12 @@ class _NodeProgram:
             ub[j, a:b + 2] = 1.0
         self.lam_box.evaluator().set_bounds(np.zeros(ub.size), ub.reshape(-1))
         result = self.solver.Solve(self.prog, None, self.options)
+        if self.cap and result.get_solution_result() not in _SETTLED:
+            # the cut programs are denser: retry a stalled solve at looser tolerances, and
+            # never take a relaxation that did not solve for an infeasible node
+            result = self.solver.Solve(self.prog, None, self.retry_options)
+            if result.get_solution_result() not in _SETTLED:
+                raise _RelaxationError(str(result.get_solution_result()))
         if result.get_solution_result() != SolutionResult.kSolutionFound:
             return False, np.inf, np.zeros(len(self.x)), np.zeros(self.lam.shape)
         return (True, result.get_optimal_cost() + self.constant, result.GetSolution(self.x),
@@ -355,8 +371,12 @@ class ExactSolver:
             # start in S: any subset of the rows is a valid start, these save cut rounds
             cuts.include(np.flatnonzero(np.isin(vrp.keys, self._seed)))
         node = _CutNode(self, m, L if m > 1 else 0, box, cost, cons, cuts)
-        res, x = _branch_and_bound(node, cons, rel_gap, time_limit, t_start, return_x=True,
-                                   cutoff=cutoff)
+        try:
+            res, x = _branch_and_bound(node, cons, rel_gap, time_limit, t_start, return_x=True,
+                                       cutoff=cutoff)
+        except _RelaxationError as err:
+            return SolveResult(f"error: node relaxation {err}", np.full((m, 3), np.nan), np.inf,
+                               np.inf, _ms(t_start), 0)
         if res.status != "optimal":
             return res
         self._seed = cuts.binding_keys(x[:3 * m], x[3 * m:])
