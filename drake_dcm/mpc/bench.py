@@ -87,6 +87,7 @@ def _cop_form(m: int, instances: list, plan, ref, scip_checks: int) -> dict:
         cop_constraints=True)), sole=default_sole())
     solver.solve(plan, plan, 1.0, pushed_dcm_state(ref.dcm, 1.0, np.zeros(2)), ref.omega)
     ours, total, nodes, statuses, gaps, scip_status = [], [], [], {}, [], {}
+    violations: list[float] = []
     for i, (t0, x0) in enumerate(instances):
         sol = solver.solve(plan, plan, t0, x0, ref.omega)
         statuses[sol.status] = statuses.get(sol.status, 0) + 1
@@ -94,18 +95,20 @@ def _cop_form(m: int, instances: list, plan, ref, scip_checks: int) -> dict:
         total.append(sol.solve_ms + sol.window_ms)
         nodes.append(sol.nodes)
         if i < scip_checks and sol.ok:
-            gap, status = _scip_gap(solver, sol)
+            gap, status, violation = _scip_gap(solver, sol)
             if status is not None:
                 scip_status[status] = scip_status.get(status, 0) + 1
             if gap is not None:
                 gaps.append(gap)
+            if violation is not None:
+                violations.append(violation)
     return {"m": m, "solves": len(instances), **_stats(ours),
             "with_window": _stats(total),
             "nodes_median": float(np.median(nodes)), "nodes_max": int(np.max(nodes)),
             "shortcut_fraction": float(np.mean(np.asarray(nodes) == 0)),
             "branch_and_bound": _constrained(ours, nodes), "status": statuses,
             "scip_checks": sum(scip_status.values()), "scip_status": scip_status,
-            **_gap_entry(gaps)}
+            **_gap_entry(gaps, violations)}
 
 
 def _recovery_form(m: int, instances: list, plan, ref, scip_checks: int) -> dict:
@@ -118,6 +121,7 @@ def _recovery_form(m: int, instances: list, plan, ref, scip_checks: int) -> dict
     search_timing(solver, plan, plan, 1.0, pushed_dcm_state(ref.dcm, 1.0, np.zeros(2)),
                   omega_of)
     total, no_windows, solved, bounded, statuses, gaps, scip_status = [], [], [], [], {}, [], {}
+    violations: list[float] = []
     for i, (t0, x0) in enumerate(instances):
         r = search_timing(solver, plan, plan, t0, x0, omega_of)
         sol = r.solution
@@ -127,47 +131,56 @@ def _recovery_form(m: int, instances: list, plan, ref, scip_checks: int) -> dict
         solved.append(r.solved)
         bounded.append(r.bounded)
         if i < scip_checks and sol.ok:
-            gap, status = _scip_gap(solver, sol)
+            gap, status, violation = _scip_gap(solver, sol)
             if status is not None:
                 scip_status[status] = scip_status.get(status, 0) + 1
             if gap is not None:
                 gaps.append(gap)
+            if violation is not None:
+                violations.append(violation)
     return {"m": m, "solves": len(instances), **_stats(total),
             "without_windows": _stats(no_windows), "status": statuses,
             "solved_median": float(np.median(solved)), "solved_max": int(np.max(solved)),
             "bounded_median": float(np.median(bounded)), "bounded_max": int(np.max(bounded)),
             "scip_checks": sum(scip_status.values()), "scip_status": scip_status,
-            **_gap_entry(gaps)}
+            **_gap_entry(gaps, violations)}
 
 
-def _scip_gap(solver: DcmMpcSolver, sol) -> tuple[float | None, str | None]:
+def _scip_gap(solver: DcmMpcSolver, sol) -> tuple[float | None, str | None, float | None]:
     """SCIP on the whole program of a solution's window with the VRP rows: (how much ours is
-    above SCIP's objective, relative; negative when SCIP's is the higher one, SCIP's status);
-    (None, None) when no row applies (the paper form's bench checks that program)."""
+    above SCIP's objective, relative, negative when SCIP's is the higher one; SCIP's status;
+    the violation (m, rad) of the step constraints by SCIP's optimum); Nones when no row
+    applies (the paper form's bench checks that program)."""
     from drake_dcm.mpc import reference_solvers as rs
 
     cost, cons, vrp = solver.programs(sol.window)
     if vrp is None or not vrp.num_rows:
-        return None, None
-    prog = build_program(sol.window, cost, cons, solver.weights, vrp=vrp).prog
-    scip = rs.solve_with_scip(prog, rel_gap=1e-9, abs_gap=1e-9, feas_tol=1e-7,
+        return None, None, None
+    mp = build_program(sol.window, cost, cons, solver.weights, vrp=vrp)
+    scip = rs.solve_with_scip(mp.prog, rel_gap=1e-9, abs_gap=1e-9, feas_tol=1e-7,
                               time_limit_s=SCIP_COP_TIME_LIMIT,
                               params={"presolving/maxrounds": 0})
     if scip.status == "optimal":
-        return (sol.objective - scip.objective) / abs(scip.objective), scip.status
+        steps = scip.x[[mp.prog.FindDecisionVariableIndex(v) for v in mp.steps.reshape(-1)]]
+        return ((sol.objective - scip.objective) / abs(scip.objective), scip.status,
+                max(0.0, cons.violation(steps)))
     if scip.status == "time_limit" and np.isfinite(scip.objective):
         # SCIP's incumbent can only confirm that it found nothing better than ours
-        return max(0.0, (sol.objective - scip.objective) / abs(scip.objective)), scip.status
-    return None, scip.status
+        return max(0.0, (sol.objective - scip.objective) / abs(scip.objective)), scip.status, None
+    return None, scip.status, None
 
 
-def _gap_entry(gaps: list[float]) -> dict:
+def _gap_entry(gaps: list[float], violations: list[float]) -> dict:
     """max_rel_gap: how much ours is above SCIP at most (0 if never); max_rel_diff: the
-    largest relative difference either way (SCIP above ours: its tolerances)."""
+    largest relative difference either way (SCIP above ours: its tolerances);
+    scip_max_violation: the largest violation of the reachability cones and yaw limits by
+    SCIP's optima (within its feasibility tolerance, it can buy a lower objective)."""
+    worst = max(violations, default=None)
     if not gaps:
-        return {"max_rel_gap": None, "max_rel_diff": None}
+        return {"max_rel_gap": None, "max_rel_diff": None, "scip_max_violation": worst}
     g = np.asarray(gaps)
-    return {"max_rel_gap": float(max(0.0, g.max())), "max_rel_diff": float(np.abs(g).max())}
+    return {"max_rel_gap": float(max(0.0, g.max())), "max_rel_diff": float(np.abs(g).max()),
+            "scip_max_violation": worst}
 
 
 SCIP_COP_TIME_LIMIT = 30.0  # s per SCIP check of the new form
@@ -281,6 +294,10 @@ def format_table(report: dict) -> str:
                 f"{e['nodes_median']:>4.0f}/{e['nodes_max']:<4d}")
         lines.append("scip: checks where SCIP proved optimality; max_rel_gap: how much ours is "
                      "above SCIP's objective at most (SCIP incumbents at its time limit too)")
+        for e in report["per_m_cop"].values():
+            if e.get("scip_max_violation") is not None:
+                lines.append(f"  m={e['m']}: SCIP's optima violate the step constraints by up to "
+                             f"{e['scip_max_violation']:.1e} m (its feasibility tolerance)")
     if report.get("per_m_recovery"):
         head = (f"{'m':>2} {'solves':>6} {'median':>8} {'p99':>8} {'max':>8} {'-window med':>11} "
                 f"{'-window p99':>11} {'max_rel_gap':>11} {'scip':>12} {'solved':>9}")
