@@ -84,7 +84,8 @@ class DcmMpcSolver:
         self._exact = ExactSolver()
         if self.config.solver == "exact":
             for box in {False, feas.swing_reach}:
-                self._exact.prepare(self.config.num_steps, self.config.num_segments, box)
+                self._exact.prepare(self.config.num_steps, self.config.num_segments, box,
+                                    cuts=feas.cop_constraints)
 
     def window(self, nominal: FootstepPlan, current: FootstepPlan, t0: float, x0: np.ndarray,
                omega: OmegaTrajectory) -> MpcWindow:
@@ -107,11 +108,12 @@ class DcmMpcSolver:
                                  swing_foot=swing_foot, swing_time_left=swing_time_left)
 
     def programs(self, window: MpcWindow, swing_foot: np.ndarray | None = None,
-                 swing_time_left: float | None = None
+                 swing_time_left: float | None = None, cost: CondensedCost | None = None
                  ) -> tuple[CondensedCost, StepConstraints, VrpConstraints | None]:
-        """The condensed cost, step constraints and VRP rows of one window (per the config)."""
+        """The condensed cost (`cost` if given: `condense(window, self.weights)`), step
+        constraints and VRP rows of one window (per the config)."""
         c, feas = self.config, self.config.feasibility
-        cost = condense(window, self.weights)
+        cost = condense(window, self.weights) if cost is None else cost
         box = (swing_box(window, swing_foot, feas.swing_max_acc, swing_time_left)
                if feas.swing_reach else None)
         cons = step_constraints(window, self.region, c.yaw_range, c.num_segments, box)
@@ -123,13 +125,17 @@ class DcmMpcSolver:
 
     def solve_window(self, window: MpcWindow, window_ms: float = 0.0, *,
                      swing_foot: np.ndarray | None = None,
-                     swing_time_left: float | None = None) -> MpcSolution:
+                     swing_time_left: float | None = None,
+                     cost: CondensedCost | None = None, cutoff: float = np.inf) -> MpcSolution:
+        """The MPC of a built window; `cost`: its condensed cost if already computed.
+        `cutoff` (exact solver): the solve may end with status "cutoff" once its optimum
+        is known not to be below it."""
         c = self.config
         t_start = time.perf_counter()
-        cost, cons, vrp = self.programs(window, swing_foot, swing_time_left)
+        cost, cons, vrp = self.programs(window, swing_foot, swing_time_left, cost)
         if c.solver == "exact":
             res = self._exact.solve(cost, cons, rel_gap=c.rel_gap, time_limit=c.time_limit,
-                                    window=window, weights=self.weights, vrp=vrp)
+                                    x0=window.x0, vrp=vrp, cutoff=cutoff)
         else:
             res = self._solve_with_backend(window, cost, cons, vrp)
         solve_ms = 1e3 * (time.perf_counter() - t_start)

@@ -3,15 +3,14 @@
 **The VRP in the support polygon.** The planned VRP of eq. 9 is affine in the
 DCM accelerations u and the state x0; with a zero angular momentum rate it is
 the CoP (section IV.C). Constraints on it make u no longer free, so the exact
-elimination of `condense` no longer applies. We keep the DCM states and
-accelerations as variables (`program.add_dcm_states`): xi, xidot and u per
-axis and sample, the double-integrator dynamics of eq. 8 as sparse equality
-rows, and eq. 20 written over them (the same cost as the condensed one, whose
-QR is not needed here). Every row is local in time (banded), so Clarabel's
-sparse factorisation stays cheap although N reaches ~110 samples, and the VRP
-rows n . (xi_k - xidot_k / b_k - sum_f w_kf f) <= h touch one sample and the
-steps. Every sample is constrained: no move blocking, no subset (constraining
-a subset just moved the excursions to the free samples).
+elimination of `condense` alone no longer gives the optimum. Our solver keeps
+the condensed variables (e = R1 u + Z p + z, in which eq. 20 is 1/2 ||e||^2
+plus the condensed cost) and adds the VRP rows as cutting planes, only those
+that the solutions violate (`solver._VrpCuts`). `program.add_dcm_states`
+writes the same program over DCM states (xi, xidot and u per axis and
+sample, eq. 8 as sparse equality rows), for the reference solvers. Every
+sample is constrained: no move blocking, no subset (constraining a fixed
+subset just moved the excursions to the free samples).
 
 The rows are exact L1 penalties (`mpc.feasibility.cop_penalty` per metre of
 excess per row) rather than hard: when no steps within reach can capture the
@@ -109,6 +108,8 @@ class VrpConstraints:
     y = [y_x (N), y_y (N)] is the planned VRP at t_1..t_N (eq. 9); v_f = [x, y,
     yaw] per decision step (yaw columns zero); `sample[r]` is row r's sample.
     `penalty`: cost per metre of a row's excess (the rows are exact penalties).
+    `keys[r]`: row r's sample time (in dt) and edge normal direction as one
+    integer, the same for the same row in another window on the same time grid.
     """
 
     A_y: np.ndarray
@@ -116,6 +117,7 @@ class VrpConstraints:
     ub: np.ndarray
     sample: np.ndarray
     penalty: float = 1e3
+    keys: np.ndarray | None = None
 
     @property
     def num_rows(self) -> int:
@@ -168,7 +170,9 @@ def vrp_constraints(window: MpcWindow, sole: SoleRectangle, margin: float,
     A_p[:, 0::3] = -nx[:, None] * W_dec[k]
     A_p[:, 1::3] = -ny[:, None] * W_dec[k]
     ub = h + nx * support_fixed[k, 0] + ny * support_fixed[k, 1]
-    return VrpConstraints(A_y, A_p, ub, k, penalty)
+    tick = np.round(window.t[k] / window.dt).astype(np.int64)
+    angle = np.round(np.arctan2(ny, nx) * 1e5).astype(np.int64) + 400_000
+    return VrpConstraints(A_y, A_p, ub, k, penalty, tick * 1_000_000 + angle)
 
 
 def swing_box(window: MpcWindow, foot: np.ndarray | None, max_acc: float,
