@@ -1,9 +1,12 @@
 # Fig. 9 gait and push (six 1.5 s steps, 0.45 s double support, 0.2 m; 200 N lateral on the torso for
 # 0.1 s midway through the third step) with the push-recovery features on, m = 2: the MPC also
-# chooses when the current swing lands (0.05 s grid down to 0.5 s of single support), the planned
+# chooses when the current swing lands (0.05 s grid down to 0.5 s of single support) and, in a
+# double support, when the next foot lifts (0.1-1.0 s of double support), the planned
 # CoP stays on the soles (1 cm margin), the swinging step stays within what the swing foot can reach
 # (10 m/s^2), and steps may come as close as 0.17 m beside the stance foot (the feet's collision
 # spheres then keep 1 cm apart; tests/test_mpc_cop.py checks it on the plant's collision geometry).
+# The step weight T is 20 (Table I: 3.5): the unpushed steps then stay near their nominal width
+# (the paper's weights narrow them by 2 cm, which costs a late lateral push the sole's edge).
 # Run: drake-dcm simulate diagrams/fig9_recovery.yaml --out out/fig9_recovery   (edit push: to probe)
 name: fig9_recovery
 robot:
@@ -25,6 +28,7 @@ mpc:
   num_steps: 2
   num_segments: 5
   weights_preset: simulation
+  weights: {T: 20.0}  # step tracking: less inward drift of the unpushed steps (Table I: 3.5)
   reachability: {x_min: -0.2, x_max: 0.4, y_min: 0.17, y_max: 0.35, yaw_min: -0.4, yaw_max: 0.4}
   timing:
     enabled: true
@@ -33,6 +37,9 @@ mpc:
     weight: 0.5
     adapt_next: false
     min_remaining: 0.15
+    adapt_double_support: true
+    min_double_support: 0.1
+    max_double_support: 1.0
   feasibility:
     cop_constraints: true
     cop_margin: 0.01

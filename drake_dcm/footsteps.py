@@ -193,25 +193,33 @@ class FootstepPlan:
                           initial_double_support_duration=other.initial_double_support_duration)
 
     def retimed(self, step_index: int, single_support: float | None = None,
-                next_single_support: float | None = None) -> FootstepPlan:
-        """A copy in which step `step_index` swings for `single_support` seconds and step
-        `step_index + 1` (if any) for `next_single_support`; None keeps a duration.
+                next_single_support: float | None = None,
+                double_support: float | None = None) -> FootstepPlan:
+        """A copy in which step `step_index` swings for `single_support` seconds, the double
+        support after it lasts `double_support` seconds and step `step_index + 1` (if any)
+        swings for `next_single_support`; None keeps a duration.
 
-        The double supports keep their durations, so every later phase shifts by the
-        change: the phases stay contiguous.
+        Every later phase shifts by the changes: the phases stay contiguous.
         """
         if not 0 <= step_index < self.num_steps:
             raise ConfigError(f"retimed: step_index = {step_index}: must be in "
                               f"[0, {self.num_steps - 1}]")
         durations = list(self.step_durations)
+        doubles = list(self.double_support_durations)
+        if double_support is not None:
+            check_range(f"retimed: double support after step {step_index}", double_support,
+                        0.0, 1e3, lo_open=True, unit="s")
+            if abs(double_support - doubles[step_index]) > 1e-12:
+                durations[step_index] += float(double_support) - doubles[step_index]
+                doubles[step_index] = float(double_support)
         for j, ss in ((step_index, single_support), (step_index + 1, next_single_support)):
             if ss is None or j >= self.num_steps:
                 continue
             check_range(f"retimed: single support of step {j}", ss, 0.0, 1e3, lo_open=True,
                         unit="s")
-            if abs(ss - self.single_support_duration(j)) > 1e-12:
-                durations[j] = float(ss) + self.double_support_durations[j]
-        return dc.replace(self, step_durations=durations)
+            if abs(ss - (durations[j] - doubles[j])) > 1e-12:
+                durations[j] = float(ss) + doubles[j]
+        return dc.replace(self, step_durations=durations, double_support_durations=doubles)
 
     def single_support_duration(self, i: int) -> float:
         return self.step_durations[i] - self.double_support_durations[i]

@@ -49,8 +49,12 @@ class MpcTimingConfig:
     the next step's single support is chosen from the same grid too. A
     candidate whose touchdown is less than `min_remaining` (s) after the
     update is infeasible. `weight` is the cost per s^2 of deviation from the
-    nominal single supports, added to the eq. 20 objective. Off (`enabled:
-    false`), the MPC is unchanged.
+    nominal single supports (and double supports), added to the eq. 20
+    objective. With `adapt_double_support`, an update in a double support
+    also chooses when it ends (when the next step lifts off): its duration
+    runs on the same grid from `max_double_support` (s) down to
+    `min_double_support` (s), so the next foot can lift earlier or wait while
+    the CoP brings the DCM back. Off (`enabled: false`), the MPC is unchanged.
     """
 
     enabled: bool = False
@@ -59,6 +63,9 @@ class MpcTimingConfig:
     weight: float = 0.5
     adapt_next: bool = False
     min_remaining: float = 0.15
+    adapt_double_support: bool = False
+    min_double_support: float = 0.1
+    max_double_support: float = 1.0
 
     def validate(self, name: str = "mpc.timing") -> None:
         check_range(f"{name}.min_single_support", self.min_single_support, 0.0, 10.0,
@@ -66,6 +73,10 @@ class MpcTimingConfig:
         check_range(f"{name}.grid", self.grid, 0.0, 1.0, lo_open=True, unit="s")
         check_range(f"{name}.weight", self.weight, 0.0, 1e9, unit="1/s^2")
         check_range(f"{name}.min_remaining", self.min_remaining, 0.0, 10.0, unit="s")
+        check_range(f"{name}.min_double_support", self.min_double_support, 0.0, 10.0,
+                    lo_open=True, unit="s")
+        check_range(f"{name}.max_double_support", self.max_double_support,
+                    self.min_double_support, 10.0, unit="s")
 
 
 @dc.dataclass

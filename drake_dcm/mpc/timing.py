@@ -5,18 +5,22 @@ the current step's single-support durations on a grid from the nominal
 duration down to `min_single_support` (and, with `adapt_next`, the next
 step's on the same grid); a candidate that would land less than
 `min_remaining` after the update is infeasible, except the duration already
-in effect. Each candidate retimes the plan (every later phase shifts),
+in effect. With `adapt_double_support`, an update in the double support
+after step i (before step i + 1 lifts off) chooses that double support's
+duration instead, on the grid from `max_double_support` down to
+`min_double_support`, with the same rule for `min_remaining`. Each candidate
+retimes the plan (every later phase shifts),
 re-plans omega(t) for it, and is the MPC of section IV on that plan; its
 objective is the eq. 20 optimum plus the timing cost
 
-    weight * sum_j (T_ss,j - T_ss,j^nominal)^2      (s^2, over the adapted steps).
+    weight * sum_j (T_j - T_j^nominal)^2      (s^2, over the adapted durations).
 
 The search is exact over the discrete set (best first with bounds): the
 unconstrained minimum of a candidate's condensed cost is a lower bound of its
 constrained optimum, so a candidate whose bound plus timing cost is not below
 the incumbent cannot win, and one whose timing cost alone is not below it
-needs no window at all. In double support and in the frozen end of a swing
-the timing stays as it is.
+needs no window at all. In the frozen end of a phase (and in double support
+without `adapt_double_support`) the timing stays as it is.
 """
 
 from __future__ import annotations
@@ -39,15 +43,24 @@ OmegaOf = Callable[[FootstepPlan], OmegaTrajectory]
 
 @dc.dataclass(frozen=True)
 class TimingCandidate:
-    """Single-support durations (s) of the current step and of the next (None: unchanged)."""
+    """Single-support durations (s) of the current step and of the next, and the double
+    support after the current step (None: unchanged)."""
 
     step_index: int
-    single_support: float
+    single_support: float | None
     next_single_support: float | None
     timing_cost: float
+    double_support: float | None = None
 
     def apply(self, plan: FootstepPlan) -> FootstepPlan:
-        return plan.retimed(self.step_index, self.single_support, self.next_single_support)
+        return plan.retimed(self.step_index, self.single_support, self.next_single_support,
+                            self.double_support)
+
+    def in_effect(self, plan: FootstepPlan) -> bool:
+        """Whether `plan` already has this timing."""
+        new = self.apply(plan)
+        return all(abs(a - b) < 1e-9 for a, b in zip(new.step_durations, plan.step_durations,
+                                                     strict=True))
 
 
 @dc.dataclass(frozen=True)
@@ -101,10 +114,32 @@ class OmegaForTiming:
         return omega
 
 
-def _grid(nominal: float, config: MpcTimingConfig) -> list[float]:
-    """Single supports (s) from `nominal` down to `min_single_support` in steps of `grid`."""
-    k = int(np.floor((nominal - config.min_single_support) / config.grid + 1e-9))
+def _grid(nominal: float, config: MpcTimingConfig, lowest: float | None = None) -> list[float]:
+    """Durations (s) from `nominal` down to `lowest` (default `min_single_support`) in steps
+    of `grid`."""
+    lowest = config.min_single_support if lowest is None else lowest
+    k = int(np.floor((nominal - lowest) / config.grid + 1e-9))
     return [round(nominal - j * config.grid, 12) for j in range(max(k, 0) + 1)]
+
+
+def _double_support_candidates(nominal: FootstepPlan, current: FootstepPlan, t0: float,
+                               config: MpcTimingConfig, freeze_time: float,
+                               i: int) -> list[TimingCandidate]:
+    """Durations of the double support after step i (the update at t0 lies in it)."""
+    earliest = t0 + max(config.min_remaining, freeze_time) - 1e-9
+    start = current.touchdown_time(i)
+    in_effect = current.double_support_durations[i]
+    nominal_i = nominal.double_support_durations[i]
+    top = max(config.max_double_support, config.min_double_support)
+    grid = _grid(top, config, config.min_double_support)
+    grid += [nominal_i] if all(abs(d - nominal_i) > 1e-9 for d in grid) else []
+    ds = [d for d in grid if start + d >= earliest or abs(d - in_effect) < 1e-9]
+    if not any(abs(d - in_effect) < 1e-9 for d in ds):
+        ds.append(in_effect)
+    out = [TimingCandidate(i, None, None, config.weight * (d - nominal_i) ** 2, float(d))
+           for d in ds]
+    out.sort(key=lambda c: (c.timing_cost, -c.double_support))
+    return out
 
 
 def timing_candidates(nominal: FootstepPlan, current: FootstepPlan, t0: float,
@@ -117,8 +152,13 @@ def timing_candidates(nominal: FootstepPlan, current: FootstepPlan, t0: float,
     if not current.steps:
         return []
     phase = current.phase_at(t0)
-    if phase.kind != "single" or t0 >= phase.t_end - freeze_time - 1e-9:
+    if t0 >= phase.t_end - freeze_time - 1e-9:
         return []
+    if phase.kind == "double":
+        i = phase.step_index
+        if not config.adapt_double_support or not 0 <= i < current.num_steps - 1:
+            return []
+        return _double_support_candidates(nominal, current, t0, config, freeze_time, i)
     i = phase.step_index
     earliest = t0 + max(config.min_remaining, freeze_time) - 1e-9
     in_effect = current.single_support_duration(i)
@@ -182,13 +222,8 @@ def search_timing(solver: DcmMpcSolver, nominal: FootstepPlan, current: Footstep
         return TimingResult(sol, current, omega, None, sol.objective, 0, 0, 1,
                             1e3 * (time.perf_counter() - t_start), window_ms)
 
-    in_effect = current.single_support_duration(candidates[0].step_index)
-    next_in_effect = (current.single_support_duration(candidates[0].step_index + 1)
-                      if candidates[0].step_index + 1 < current.num_steps else None)
-
     def is_in_effect(c: TimingCandidate) -> bool:
-        return abs(c.single_support - in_effect) < 1e-9 and (
-            c.next_single_support is None or abs(c.next_single_support - next_in_effect) < 1e-9)
+        return c.in_effect(current)
 
     # the timing in effect first: it gives the incumbent (and wins ties)
     order = sorted(candidates, key=lambda c: not is_in_effect(c))

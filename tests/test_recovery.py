@@ -1,0 +1,119 @@
+"""Push recovery (diagrams/fig9_recovery.yaml): double-support retiming in the timing search,
+and closed-loop pushes toward the stance side and late in the swing."""
+
+import dataclasses as dc
+
+import numpy as np
+import pytest
+
+from drake_dcm.cop_reference import build_cop_reference
+from drake_dcm.footsteps import WalkConfig, generate_walk
+from drake_dcm.mpc.bench import pushed_dcm_state
+from drake_dcm.mpc.config import MpcConfig, MpcTimingConfig
+from drake_dcm.mpc.dcm_mpc import DcmMpcSolver
+from drake_dcm.mpc.timing import OmegaForTiming, search_timing, timing_candidates
+from drake_dcm.omega import ComHeightPlan, plan_omega
+from drake_dcm.reference import plan_reference
+from drake_dcm.robot.config import REPO_ROOT
+from drake_dcm.simulation import load_simulation_scenario, run_scenario
+from drake_dcm.validation import ConfigError
+
+DS_TIMING = dict(enabled=True, adapt_double_support=True, min_double_support=0.1,
+                 max_double_support=1.0)
+
+
+@pytest.fixture(scope="module")
+def setup():
+    plan = generate_walk(WalkConfig(num_steps=6, step_length=0.2, step_duration=1.5,
+                                    double_support_duration=0.45))
+    ref = plan_reference(plan)
+    omega_of = OmegaForTiming(lambda p: plan_omega(ComHeightPlan(build_cop_reference(p), 0.925)))
+    return plan, ref, omega_of
+
+
+def test_retimed_double_support_shifts_every_later_phase(setup):
+    plan, _, _ = setup
+    new = plan.retimed(2, double_support=0.2)
+    assert new.double_support_durations[2] == pytest.approx(0.2)
+    assert new.single_support_duration(2) == pytest.approx(plan.single_support_duration(2))
+    assert new.touchdown_time(2) == pytest.approx(plan.touchdown_time(2))
+    for j in range(3, plan.num_steps):
+        assert new.liftoff_time(j) == pytest.approx(plan.liftoff_time(j) - 0.25)
+    both = plan.retimed(2, 0.8, 0.9, 0.3)
+    assert both.single_support_duration(2) == pytest.approx(0.8)
+    assert both.double_support_durations[2] == pytest.approx(0.3)
+    assert both.single_support_duration(3) == pytest.approx(0.9)
+    assert plan.retimed(2, double_support=0.45).step_durations == plan.step_durations
+    with pytest.raises(ConfigError, match="double support after step 2"):
+        plan.retimed(2, double_support=0.0)
+
+
+def test_double_support_candidates_respect_grid_and_min_remaining(setup):
+    plan, _, _ = setup
+    cfg = MpcTimingConfig(**DS_TIMING)
+    t0 = plan.touchdown_time(2) + 0.1
+    c = timing_candidates(plan, plan, t0, cfg, freeze_time=0.05)
+    ds = sorted(x.double_support for x in c)
+    # the double support ends at or after t0 + 0.15: 0.25 s up to 1.0 s
+    np.testing.assert_allclose(ds, np.arange(0.25, 1.001, 0.05))
+    assert c[0].double_support == pytest.approx(0.45) and c[0].timing_cost == 0.0
+    assert all(x.single_support is None for x in c)
+    # off: no adaptation in double support; the initial and the last double support neither
+    assert timing_candidates(plan, plan, t0, dc.replace(cfg, adapt_double_support=False),
+                             0.05) == []
+    assert timing_candidates(plan, plan, 0.5, cfg, 0.05) == []
+    assert timing_candidates(plan, plan, plan.touchdown_time(5) + 0.1, cfg, 0.05) == []
+    assert timing_candidates(plan, plan, plan.end_of_double_support(2) - 0.03, cfg, 0.05) == []
+
+
+@pytest.mark.parametrize("force,angle", [(0.0, 0.0), (250.0, 90.0), (250.0, 270.0)])
+def test_double_support_search_equals_brute_force(setup, force, angle):
+    plan, ref, omega_of = setup
+    t0 = plan.touchdown_time(2) + 0.15
+    a = np.radians(angle)
+    x0 = pushed_dcm_state(ref.dcm, t0, force * np.array([np.cos(a), np.sin(a)]))
+    s = DcmMpcSolver(MpcConfig(num_steps=2, timing=MpcTimingConfig(**DS_TIMING)))
+    fast = search_timing(s, plan, plan, t0, x0, omega_of)
+    brute = search_timing(s, plan, plan, t0, x0, omega_of, exhaustive=True)
+    assert brute.solved == brute.candidates > 1
+    assert fast.objective == pytest.approx(brute.objective, rel=1e-7, abs=1e-10)
+    assert fast.candidate == brute.candidate
+    assert fast.plan.liftoff_time(3) == pytest.approx(
+        plan.touchdown_time(2) + fast.candidate.double_support)
+    if force == 0.0:
+        assert fast.candidate.double_support == pytest.approx(0.45)
+
+
+@pytest.mark.parametrize("field,value", [("min_double_support", 0.0),
+                                         ("max_double_support", 0.05)])
+def test_double_support_fields_are_validated(field, value):
+    with pytest.raises(ConfigError, match=f"mpc.timing.{field}"):
+        MpcConfig(timing=MpcTimingConfig(**{**DS_TIMING, field: value})).validate()
+
+
+# -- closed loop on diagrams/fig9_recovery.yaml (0.1 s torso pushes on step 3) ---------------
+
+
+def run_recovery(out, force, phase=0.5, mpc=True):
+    scenario = load_simulation_scenario(REPO_ROOT / "diagrams" / "fig9_recovery.yaml")
+    scenario.push.force = list(force)
+    scenario.push.phase = phase
+    scenario.mpc.enabled = mpc
+    scenario.run.figures = False
+    return run_scenario(scenario, out, progress=False)
+
+
+def test_fig9_recovery_survives_twice_the_paper_push_at_mid_swing(tmp_path):
+    summary = run_recovery(tmp_path, [0.0, 400.0, 0.0])
+    assert not summary["fell"], summary["fall_reason"]
+    assert summary["steps_taken"] == 6 and summary["mpc_failures"] == 0
+    assert summary["step_adjustments"][2]["outward"] > 0.05
+
+
+@pytest.mark.slow
+def test_late_push_that_fixed_steps_survive_is_survived(tmp_path):
+    fixed = run_recovery(tmp_path / "fixed", [0.0, 425.0, 0.0], phase=0.9, mpc=False)
+    assert not fixed["fell"], fixed["fall_reason"]
+    summary = run_recovery(tmp_path / "mpc", [0.0, 425.0, 0.0], phase=0.9)
+    assert not summary["fell"], summary["fall_reason"]
+    assert summary["steps_taken"] == 6
