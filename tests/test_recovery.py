@@ -117,3 +117,18 @@ def test_late_push_that_fixed_steps_survive_is_survived(tmp_path):
     summary = run_recovery(tmp_path / "mpc", [0.0, 425.0, 0.0], phase=0.9)
     assert not summary["fell"], summary["fall_reason"]
     assert summary["steps_taken"] == 6
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("name", ["fig8_turning_walk", "fig10_diagonal_push"])
+def test_paper_experiments_with_the_recovery_mpc(tmp_path, name):
+    """Figs. 8 and 10 with fig9_recovery's MPC section (timing, CoP, swing reach, T = 20)."""
+    scenario = load_simulation_scenario(REPO_ROOT / "diagrams" / f"{name}.yaml")
+    recovery = load_simulation_scenario(REPO_ROOT / "diagrams" / "fig9_recovery.yaml")
+    scenario.mpc, scenario.robot.reachability = recovery.mpc, recovery.robot.reachability
+    scenario.run.figures = False
+    summary = run_scenario(scenario, tmp_path, progress=False)
+    assert not summary["fell"], summary["fall_reason"]
+    assert summary["steps_taken"] == 6 and summary["mpc_failures"] == 0
+    if name == "fig8_turning_walk":
+        assert summary["final_yaw_rad"] == pytest.approx(0.9, abs=0.05)
