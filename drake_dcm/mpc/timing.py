@@ -130,8 +130,7 @@ def _double_support_candidates(nominal: FootstepPlan, current: FootstepPlan, t0:
     start = current.touchdown_time(i)
     in_effect = current.double_support_durations[i]
     nominal_i = nominal.double_support_durations[i]
-    top = max(config.max_double_support, config.min_double_support)
-    grid = _grid(top, config, config.min_double_support)
+    grid = _grid(config.max_double_support, config, config.min_double_support)
     grid += [nominal_i] if all(abs(d - nominal_i) > 1e-9 for d in grid) else []
     ds = [d for d in grid if start + d >= earliest or abs(d - in_effect) < 1e-9]
     if not any(abs(d - in_effect) < 1e-9 for d in ds):
