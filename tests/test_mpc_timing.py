@@ -7,24 +7,12 @@ import numpy as np
 import pytest
 
 from drake_dcm.bench.mpc import pushed_dcm_state
-from drake_dcm.cop_reference import build_cop_reference
-from drake_dcm.footsteps import WalkConfig, generate_walk
 from drake_dcm.mpc.config import MpcConfig, MpcTimingConfig
 from drake_dcm.mpc.dcm_mpc import DcmMpcSolver
-from drake_dcm.mpc.timing import OmegaForTiming, search_timing, timing_candidates
-from drake_dcm.omega import ComHeightPlan, plan_omega
+from drake_dcm.mpc.timing import search_timing, timing_candidates
 from drake_dcm.reference import plan_reference
 
 OMEGA = 3.2566  # rad/s, sqrt(g / 0.925)
-
-
-@pytest.fixture(scope="module")
-def setup():
-    plan = generate_walk(WalkConfig(num_steps=6, step_length=0.2, step_duration=1.5,
-                                    double_support_duration=0.45))
-    ref = plan_reference(plan)
-    omega_of = OmegaForTiming(lambda p: plan_omega(ComHeightPlan(build_cop_reference(p), 0.925)))
-    return plan, ref, omega_of
 
 
 def solver(**timing):
@@ -38,8 +26,8 @@ def state(ref, t0, dy=0.0, dx=0.0):
     return np.c_[s.dcm[:2] + d, s.dcm_dot[:2] + OMEGA * d]
 
 
-def test_unpushed_keeps_the_nominal_timing(setup):
-    plan, ref, omega_of = setup
+def test_unpushed_keeps_the_nominal_timing(fig9_gait):
+    plan, ref, omega_of = fig9_gait
     t0 = plan.liftoff_time(2) + 0.5
     r = search_timing(solver(), plan, plan, t0, state(ref, t0), omega_of)
     assert r.solution.ok and r.candidate.single_support == pytest.approx(1.05)
@@ -47,8 +35,8 @@ def test_unpushed_keeps_the_nominal_timing(setup):
 
 
 @pytest.mark.parametrize("dx,dy", [(0.0, 0.08), (0.0, 0.10), (0.08, 0.0)])
-def test_pushed_dcm_shortens_the_swing(setup, dx, dy):
-    plan, ref, omega_of = setup
+def test_pushed_dcm_shortens_the_swing(fig9_gait, dx, dy):
+    plan, ref, omega_of = fig9_gait
     t0 = plan.liftoff_time(2) + 0.5  # mid swing of step 3 (left foot)
     r = search_timing(solver(), plan, plan, t0, state(ref, t0, dy, dx), omega_of)
     assert r.solution.ok
@@ -63,8 +51,8 @@ def test_pushed_dcm_shortens_the_swing(setup, dx, dy):
 @pytest.mark.parametrize("force,angle,t_off", [(0.0, 0.0, 0.3), (150.0, 90.0, 0.5),
                                                (300.0, 90.0, 0.4), (250.0, 200.0, 0.6),
                                                (300.0, 0.0, 0.2)])
-def test_search_equals_brute_force(setup, adapt_next, force, angle, t_off):
-    plan, ref, omega_of = setup
+def test_search_equals_brute_force(fig9_gait, adapt_next, force, angle, t_off):
+    plan, ref, omega_of = fig9_gait
     t0 = plan.liftoff_time(2) + t_off
     a = np.radians(angle)
     x0 = pushed_dcm_state(ref.dcm, t0, force * np.array([np.cos(a), np.sin(a)]))
@@ -79,8 +67,8 @@ def test_search_equals_brute_force(setup, adapt_next, force, angle, t_off):
     assert fast.solved <= brute.solved
 
 
-def test_candidates_respect_min_remaining_and_grid(setup):
-    plan, _, _ = setup
+def test_candidates_respect_min_remaining_and_grid(fig9_gait):
+    plan, _, _ = fig9_gait
     cfg = MpcTimingConfig(enabled=True, min_single_support=0.5, grid=0.05, min_remaining=0.15)
     t0 = plan.liftoff_time(2) + 0.6
     c = timing_candidates(plan, plan, t0, cfg, freeze_time=0.05)
@@ -92,8 +80,8 @@ def test_candidates_respect_min_remaining_and_grid(setup):
     assert len(both) == len(c) * 12  # the next step: 1.05 down to 0.5
 
 
-def test_no_adaptation_in_double_support_or_frozen_swing(setup):
-    plan, ref, omega_of = setup
+def test_no_adaptation_in_double_support_or_frozen_swing(fig9_gait):
+    plan, ref, omega_of = fig9_gait
     cfg = MpcTimingConfig(enabled=True)
     ds = plan.touchdown_time(1) + 0.2
     frozen = plan.touchdown_time(2) - 0.03
@@ -107,8 +95,8 @@ def test_no_adaptation_in_double_support_or_frozen_swing(setup):
         np.testing.assert_array_equal(r.solution.dcm, direct.dcm)
 
 
-def test_a_retimed_plan_in_effect_stays_a_candidate_when_late(setup):
-    plan, ref, omega_of = setup
+def test_a_retimed_plan_in_effect_stays_a_candidate_when_late(fig9_gait):
+    plan, ref, omega_of = fig9_gait
     short = plan.retimed(2, 0.75)
     t0 = short.touchdown_time(2) - 0.1  # 0.1 s left: no earlier candidate, the current one stays
     c = timing_candidates(plan, short, t0, MpcTimingConfig(enabled=True), 0.05)
@@ -153,8 +141,8 @@ def _run_updates(diagram, t_start, t_end):
     return sim.get_context()
 
 
-def test_system_with_timing_off_is_the_plain_solver(setup):
-    plan, _, _ = setup
+def test_system_with_timing_off_is_the_plain_solver(fig9_gait):
+    plan, _, _ = fig9_gait
     ref = plan_reference(plan)
     t0 = plan.liftoff_time(2) + 0.5
     diagram, mpc, _ = _mpc_diagram(plan, ref, False, (0.0, 0.08), t0)
@@ -169,8 +157,8 @@ def test_system_with_timing_off_is_the_plain_solver(setup):
         assert [out.steps[j].x, out.steps[j].y, out.steps[j].yaw] == list(row)
 
 
-def test_system_with_timing_on_outputs_the_retimed_plan_and_its_reference(setup):
-    plan, _, _ = setup
+def test_system_with_timing_on_outputs_the_retimed_plan_and_its_reference(fig9_gait):
+    plan, _, _ = fig9_gait
     ref = plan_reference(plan)
     t0 = plan.liftoff_time(2) + 0.5
     diagram, mpc, omega = _mpc_diagram(plan, ref, True, (0.0, 0.08), t0)

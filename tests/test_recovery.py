@@ -7,13 +7,9 @@ import numpy as np
 import pytest
 
 from drake_dcm.bench.mpc import pushed_dcm_state
-from drake_dcm.cop_reference import build_cop_reference
-from drake_dcm.footsteps import WalkConfig, generate_walk
 from drake_dcm.mpc.config import MpcConfig, MpcTimingConfig
 from drake_dcm.mpc.dcm_mpc import DcmMpcSolver
-from drake_dcm.mpc.timing import OmegaForTiming, search_timing, timing_candidates
-from drake_dcm.omega import ComHeightPlan, plan_omega
-from drake_dcm.reference import plan_reference
+from drake_dcm.mpc.timing import search_timing, timing_candidates
 from drake_dcm.robot.config import REPO_ROOT
 from drake_dcm.runner import run_scenario
 from drake_dcm.scenario import load_simulation_scenario
@@ -23,17 +19,8 @@ DS_TIMING = dict(enabled=True, adapt_double_support=True, min_double_support=0.1
                  max_double_support=1.0)
 
 
-@pytest.fixture(scope="module")
-def setup():
-    plan = generate_walk(WalkConfig(num_steps=6, step_length=0.2, step_duration=1.5,
-                                    double_support_duration=0.45))
-    ref = plan_reference(plan)
-    omega_of = OmegaForTiming(lambda p: plan_omega(ComHeightPlan(build_cop_reference(p), 0.925)))
-    return plan, ref, omega_of
-
-
-def test_retimed_double_support_shifts_every_later_phase(setup):
-    plan, _, _ = setup
+def test_retimed_double_support_shifts_every_later_phase(fig9_gait):
+    plan, _, _ = fig9_gait
     new = plan.retimed(2, double_support=0.2)
     assert new.double_support_durations[2] == pytest.approx(0.2)
     assert new.single_support_duration(2) == pytest.approx(plan.single_support_duration(2))
@@ -49,8 +36,8 @@ def test_retimed_double_support_shifts_every_later_phase(setup):
         plan.retimed(2, double_support=0.0)
 
 
-def test_double_support_candidates_respect_grid_and_min_remaining(setup):
-    plan, _, _ = setup
+def test_double_support_candidates_respect_grid_and_min_remaining(fig9_gait):
+    plan, _, _ = fig9_gait
     cfg = MpcTimingConfig(**DS_TIMING)
     t0 = plan.touchdown_time(2) + 0.1
     c = timing_candidates(plan, plan, t0, cfg, freeze_time=0.05)
@@ -68,8 +55,8 @@ def test_double_support_candidates_respect_grid_and_min_remaining(setup):
 
 
 @pytest.mark.parametrize("force,angle", [(0.0, 0.0), (250.0, 90.0), (250.0, 270.0)])
-def test_double_support_search_equals_brute_force(setup, force, angle):
-    plan, ref, omega_of = setup
+def test_double_support_search_equals_brute_force(fig9_gait, force, angle):
+    plan, ref, omega_of = fig9_gait
     t0 = plan.touchdown_time(2) + 0.15
     a = np.radians(angle)
     x0 = pushed_dcm_state(ref.dcm, t0, force * np.array([np.cos(a), np.sin(a)]))

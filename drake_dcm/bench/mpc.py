@@ -86,8 +86,8 @@ def _cop_form(m: int, instances: list, plan, ref, scip_checks: int) -> dict:
     solver = DcmMpcSolver(MpcConfig(num_steps=m, feasibility=FeasibilityConfig(
         cop_constraints=True)), sole=default_sole())
     solver.solve(plan, plan, 1.0, pushed_dcm_state(ref.dcm, 1.0, np.zeros(2)), ref.omega)
-    ours, total, nodes, statuses, gaps, scip_status = [], [], [], {}, [], {}
-    violations: list[float] = []
+    ours, total, nodes, statuses = [], [], [], {}
+    checks = _ScipChecks()
     for i, (t0, x0) in enumerate(instances):
         sol = solver.solve(plan, plan, t0, x0, ref.omega)
         statuses[sol.status] = statuses.get(sol.status, 0) + 1
@@ -95,20 +95,13 @@ def _cop_form(m: int, instances: list, plan, ref, scip_checks: int) -> dict:
         total.append(sol.solve_ms + sol.window_ms)
         nodes.append(sol.nodes)
         if i < scip_checks and sol.ok:
-            gap, status, violation = _scip_gap(solver, sol)
-            if status is not None:
-                scip_status[status] = scip_status.get(status, 0) + 1
-            if gap is not None:
-                gaps.append(gap)
-            if violation is not None:
-                violations.append(violation)
+            checks.add(solver, sol)
     return {"m": m, "solves": len(instances), **_stats(ours),
             "with_window": _stats(total),
             "nodes_median": float(np.median(nodes)), "nodes_max": int(np.max(nodes)),
             "shortcut_fraction": float(np.mean(np.asarray(nodes) == 0)),
             "branch_and_bound": _constrained(ours, nodes), "status": statuses,
-            "scip_checks": sum(scip_status.values()), "scip_status": scip_status,
-            **_gap_entry(gaps, violations)}
+            **checks.entry()}
 
 
 def _recovery_form(m: int, instances: list, plan, ref, scip_checks: int) -> dict:
@@ -120,8 +113,8 @@ def _recovery_form(m: int, instances: list, plan, ref, scip_checks: int) -> dict
     omega_of = OmegaForTiming(lambda _: ref.omega)  # flat ground: omega is one constant
     search_timing(solver, plan, plan, 1.0, pushed_dcm_state(ref.dcm, 1.0, np.zeros(2)),
                   omega_of)
-    total, no_windows, solved, bounded, statuses, gaps, scip_status = [], [], [], [], {}, [], {}
-    violations: list[float] = []
+    total, no_windows, solved, bounded, statuses = [], [], [], [], {}
+    checks = _ScipChecks()
     for i, (t0, x0) in enumerate(instances):
         r = search_timing(solver, plan, plan, t0, x0, omega_of)
         sol = r.solution
@@ -131,19 +124,12 @@ def _recovery_form(m: int, instances: list, plan, ref, scip_checks: int) -> dict
         solved.append(r.solved)
         bounded.append(r.bounded)
         if i < scip_checks and sol.ok:
-            gap, status, violation = _scip_gap(solver, sol)
-            if status is not None:
-                scip_status[status] = scip_status.get(status, 0) + 1
-            if gap is not None:
-                gaps.append(gap)
-            if violation is not None:
-                violations.append(violation)
+            checks.add(solver, sol)
     return {"m": m, "solves": len(instances), **_stats(total),
             "without_windows": _stats(no_windows), "status": statuses,
             "solved_median": float(np.median(solved)), "solved_max": int(np.max(solved)),
             "bounded_median": float(np.median(bounded)), "bounded_max": int(np.max(bounded)),
-            "scip_checks": sum(scip_status.values()), "scip_status": scip_status,
-            **_gap_entry(gaps, violations)}
+            **checks.entry()}
 
 
 def _scip_gap(solver: DcmMpcSolver, sol) -> tuple[float | None, str | None, float | None]:
@@ -170,17 +156,37 @@ def _scip_gap(solver: DcmMpcSolver, sol) -> tuple[float | None, str | None, floa
     return None, scip.status, None
 
 
-def _gap_entry(gaps: list[float], violations: list[float]) -> dict:
-    """max_rel_gap: how much ours is above SCIP at most (0 if never); max_rel_diff: the
-    largest relative difference either way (SCIP above ours: its tolerances);
-    scip_max_violation: the largest violation of the reachability cones and yaw limits by
-    SCIP's optima (within its feasibility tolerance, it can buy a lower objective)."""
-    worst = max(violations, default=None)
-    if not gaps:
-        return {"max_rel_gap": None, "max_rel_diff": None, "scip_max_violation": worst}
-    g = np.asarray(gaps)
-    return {"max_rel_gap": float(max(0.0, g.max())), "max_rel_diff": float(np.abs(g).max()),
-            "scip_max_violation": worst}
+class _ScipChecks:
+    """SCIP on the first instances of a form (`_scip_gap`), gathered into the report's entry."""
+
+    def __init__(self) -> None:
+        self.gaps: list[float] = []
+        self.violations: list[float] = []
+        self.status: dict[str, int] = {}
+
+    def add(self, solver: DcmMpcSolver, sol) -> None:
+        gap, status, violation = _scip_gap(solver, sol)
+        if status is not None:
+            self.status[status] = self.status.get(status, 0) + 1
+        if gap is not None:
+            self.gaps.append(gap)
+        if violation is not None:
+            self.violations.append(violation)
+
+    def entry(self) -> dict:
+        """scip_checks, scip_status; max_rel_gap: how much ours is above SCIP at most (0 if
+        never); max_rel_diff: the largest relative difference either way (SCIP above ours: its
+        tolerances); scip_max_violation: the largest violation of the reachability cones and
+        yaw limits by SCIP's optima (within its feasibility tolerance, it can buy a lower
+        objective)."""
+        out = {"scip_checks": sum(self.status.values()), "scip_status": self.status,
+               "scip_max_violation": max(self.violations, default=None),
+               "max_rel_gap": None, "max_rel_diff": None}
+        if self.gaps:
+            g = np.asarray(self.gaps)
+            out |= {"max_rel_gap": float(max(0.0, g.max())),
+                    "max_rel_diff": float(np.abs(g).max())}
+        return out
 
 
 SCIP_COP_TIME_LIMIT = 30.0  # s per SCIP check of the new form
