@@ -286,18 +286,8 @@ def format_table(report: dict) -> str:
     """The per-m tables of a report (paper form, then the new form), as text."""
     lines = [_paper_table(report)] if report["per_m"] else []
     if report.get("per_m_cop"):
-        head = (f"{'m':>2} {'solves':>6} {'median':>8} {'p99':>8} {'max':>8} {'+window med':>11} "
-                f"{'+window p99':>11} {'max_rel_gap':>11} {'scip':>12} {'nodes':>9}")
-        lines += ["new form (CoP on the soles):", head, "-" * len(head)]
-        for e in report["per_m_cop"].values():
-            w = e["with_window"]
-            gap = "-" if e["max_rel_gap"] is None else f"{e['max_rel_gap']:.1e}"
-            scip = f"{e['scip_status'].get('optimal', 0)}/{e['scip_checks']} opt"
-            lines.append(
-                f"{e['m']:>2} {e['solves']:>6} {e['median_ms']:>8.2f} {e['p99_ms']:>8.2f} "
-                f"{e['max_ms']:>8.2f} {w['median_ms']:>11.2f} {w['p99_ms']:>11.2f} {gap:>11} "
-                f"{scip:>12} "
-                f"{e['nodes_median']:>4.0f}/{e['nodes_max']:<4d}")
+        lines += _form_table("new form (CoP on the soles):", report["per_m_cop"],
+                             ("with_window", "+window"), ("nodes", "nodes"))
         lines.append("scip: checks where SCIP proved optimality; max_rel_gap: how much ours is "
                      "above SCIP's objective at most (SCIP incumbents at its time limit too)")
         for e in report["per_m_cop"].values():
@@ -305,21 +295,32 @@ def format_table(report: dict) -> str:
                 lines.append(f"  m={e['m']}: SCIP's optima violate the step constraints by up to "
                              f"{e['scip_max_violation']:.1e} m (its feasibility tolerance)")
     if report.get("per_m_recovery"):
-        head = (f"{'m':>2} {'solves':>6} {'median':>8} {'p99':>8} {'max':>8} {'-window med':>11} "
-                f"{'-window p99':>11} {'max_rel_gap':>11} {'scip':>12} {'solved':>9}")
-        lines += ["recovery form (CoP on the soles and timing candidates, windows included):",
-                  head, "-" * len(head)]
-        for e in report["per_m_recovery"].values():
-            w = e["without_windows"]
-            gap = "-" if e["max_rel_gap"] is None else f"{e['max_rel_gap']:.1e}"
-            scip = f"{e['scip_status'].get('optimal', 0)}/{e['scip_checks']} opt"
-            lines.append(
-                f"{e['m']:>2} {e['solves']:>6} {e['median_ms']:>8.2f} {e['p99_ms']:>8.2f} "
-                f"{e['max_ms']:>8.2f} {w['median_ms']:>11.2f} {w['p99_ms']:>11.2f} {gap:>11} "
-                f"{scip:>12} {e['solved_median']:>4.0f}/{e['solved_max']:<4d}")
+        lines += _form_table("recovery form (CoP on the soles and timing candidates, windows "
+                             "included):", report["per_m_recovery"],
+                             ("without_windows", "-window"), ("solved", "solved"))
         lines.append("solved: median/max candidates solved in full; gap: SCIP on the chosen "
                      "candidate's program")
     return "\n".join(lines)
+
+
+def _form_table(title: str, entries: dict, window: tuple[str, str],
+                count: tuple[str, str]) -> list[str]:
+    """Rows of a new form's entries: times, the times `window` = (entry key, column label)
+    with or without the windows, the gap to SCIP, and the median/max of `count` = (entry key
+    prefix, column label)."""
+    (wkey, wlabel), (ckey, clabel) = window, count
+    head = (f"{'m':>2} {'solves':>6} {'median':>8} {'p99':>8} {'max':>8} {wlabel + ' med':>11} "
+            f"{wlabel + ' p99':>11} {'max_rel_gap':>11} {'scip':>12} {clabel:>9}")
+    lines = [title, head, "-" * len(head)]
+    for e in entries.values():
+        w = e[wkey]
+        gap = "-" if e["max_rel_gap"] is None else f"{e['max_rel_gap']:.1e}"
+        scip = f"{e['scip_status'].get('optimal', 0)}/{e['scip_checks']} opt"
+        lines.append(
+            f"{e['m']:>2} {e['solves']:>6} {e['median_ms']:>8.2f} {e['p99_ms']:>8.2f} "
+            f"{e['max_ms']:>8.2f} {w['median_ms']:>11.2f} {w['p99_ms']:>11.2f} {gap:>11} "
+            f"{scip:>12} {e[ckey + '_median']:>4.0f}/{e[ckey + '_max']:<4d}")
+    return lines
 
 
 def _paper_table(report: dict) -> str:
