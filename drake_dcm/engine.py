@@ -31,15 +31,13 @@ import json
 import logging
 import os
 import signal
-import sys
-import time
 import warnings
 from collections.abc import Callable, Generator, Iterable
 from pathlib import Path
 
 from drake_dcm.blas import limit_blas_threads
 from drake_dcm.json_output import write_json
-from drake_dcm.runner import run_scenario
+from drake_dcm.runner import ProgressBar, run_scenario
 from drake_dcm.scenario import SimulationScenario
 from drake_dcm.validation import ConfigError
 from drake_dcm.yaml_input import load_yaml
@@ -104,27 +102,19 @@ Chain = Generator[Run, Outcome, object]
 
 
 class RunBar:
-    """A one-line progress bar of runs on stderr."""
+    """The engine's progress: runs done of those expected (`total` grows if more are done)."""
 
-    def __init__(self, label: str, total: int, enabled: bool = True, width: int = 30):
-        self.label, self.total, self.enabled, self.width = label, max(total, 1), enabled, width
-        self.start = time.perf_counter()
+    def __init__(self, label: str, total: int, enabled: bool = True):
+        self.bar = ProgressBar(label, enabled)
+        self.total = max(total, 1)
 
     def update(self, done: int, simulated: int, cached: int, errors: int, running: int) -> None:
-        if not self.enabled:
-            return
         self.total = max(self.total, done)
-        filled = round(self.width * done / self.total)
-        sys.stderr.write(
-            f"\r{self.label} [{'#' * filled}{'.' * (self.width - filled)}] {done}/{self.total}"
-            f" runs ({simulated} simulated, {cached} cached, {errors} errors, {running} in flight)"
-            f" {time.perf_counter() - self.start:6.0f} s")
-        sys.stderr.flush()
+        self.bar.show(done / self.total, f"{done}/{self.total} runs ({simulated} simulated, "
+                      f"{cached} cached, {errors} errors, {running} in flight)")
 
     def close(self) -> None:
-        if self.enabled:
-            sys.stderr.write("\n")
-            sys.stderr.flush()
+        self.bar.close()
 
 
 class Engine:

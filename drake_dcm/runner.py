@@ -23,13 +23,15 @@ def simulate(diagram: Diagram, handles: DiagramHandles, progress: bool = True) -
     plant_context = handles.plant.GetMyMutableContextFromRoot(root)
     handles.plant.SetPositions(plant_context, handles.q0)
     simulator.Initialize()
-    bar = ProgressBar(handles.duration, handles.scenario.name, enabled=progress)
+    bar = ProgressBar(handles.scenario.name, enabled=progress)
     wall = time.perf_counter()
     t = 0.0
     while t < handles.duration - 1e-9:
         t = min(t + 0.1, handles.duration)
         status = simulator.AdvanceTo(t)
-        bar.update(root.get_time())
+        done = root.get_time()
+        bar.show(done / handles.duration if handles.duration > 0 else 1.0,
+                 f"{done:6.2f}/{handles.duration:.2f} s sim")
         if status.reason() == status.ReturnReason.kReachedTerminationCondition:
             break
     wall = time.perf_counter() - wall
@@ -40,20 +42,22 @@ def simulate(diagram: Diagram, handles: DiagramHandles, progress: bool = True) -
 
 
 class ProgressBar:
-    """A one-line progress bar on stderr."""
+    """A one-line progress bar on stderr, redrawn by `show` (a simulation's seconds, the
+    engine's runs)."""
 
-    def __init__(self, total: float, label: str, enabled: bool = True, width: int = 30):
-        self.total, self.label, self.enabled, self.width = total, label, enabled, width
+    def __init__(self, label: str, enabled: bool = True, width: int = 30):
+        self.label, self.enabled, self.width = label, enabled, width
         self.start = time.perf_counter()
 
-    def update(self, done: float) -> None:
+    def show(self, fraction: float, text: str) -> None:
+        """Fill `fraction` (clipped to [0, 1]) of the bar; `text` follows it, then the wall
+        time since the bar was made."""
         if not self.enabled:
             return
-        frac = min(done / self.total, 1.0) if self.total > 0 else 1.0
-        filled = round(frac * self.width)
+        filled = round(min(max(fraction, 0.0), 1.0) * self.width)
         elapsed = time.perf_counter() - self.start
         sys.stderr.write(f"\r{self.label} [{'#' * filled}{'.' * (self.width - filled)}] "
-                         f"{done:6.2f}/{self.total:.2f} s sim, {elapsed:6.1f} s wall")
+                         f"{text}, {elapsed:6.1f} s wall")
         sys.stderr.flush()
 
     def close(self) -> None:
