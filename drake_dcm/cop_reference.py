@@ -22,36 +22,9 @@ import dataclasses as dc
 
 import numpy as np
 
-from drake_dcm.footsteps import FootstepPlan, rot2, side_sign
+from drake_dcm.footsteps import FootstepPlan
+from drake_dcm.geometry import SIDES, min_jerk_basis, other_side, rot2, side_sign
 from drake_dcm.validation import ConfigError, check_range
-
-
-def min_jerk_basis(s: np.ndarray, duration: float | np.ndarray, derivative: int = 0) -> np.ndarray:
-    """Quintic Hermite basis with zero end accelerations, shape (len(s), 4).
-
-    Columns multiply (p0, p0dot, pf, pfdot); `s` in [0, 1] is normalised time
-    over a segment of `duration` seconds (a scalar, or one per entry of `s`).
-    `derivative` (0, 1, 2) differentiates with respect to time.
-    """
-    s = np.asarray(s, dtype=float)
-    T = np.asarray(duration, dtype=float)
-    if derivative == 0:
-        h0 = 1 - 10 * s**3 + 15 * s**4 - 6 * s**5
-        h1 = s - 6 * s**3 + 8 * s**4 - 3 * s**5
-        h2 = 10 * s**3 - 15 * s**4 + 6 * s**5
-        h3 = -4 * s**3 + 7 * s**4 - 3 * s**5
-        return np.stack([h0, T * h1, h2, T * h3], axis=-1)
-    if derivative == 1:
-        d0 = (-30 * s**2 + 60 * s**3 - 30 * s**4) / T
-        d1 = 1 - 18 * s**2 + 32 * s**3 - 15 * s**4
-        d3 = -12 * s**2 + 28 * s**3 - 15 * s**4
-        return np.stack([d0, d1, -d0, d3], axis=-1)
-    if derivative == 2:
-        a0 = (-60 * s + 180 * s**2 - 120 * s**3) / T**2
-        a1 = (-36 * s + 96 * s**2 - 60 * s**3) / T
-        a3 = (-24 * s + 84 * s**2 - 60 * s**3) / T
-        return np.stack([a0, a1, -a0, a3], axis=-1)
-    raise ValueError(f"derivative = {derivative}: must be 0, 1 or 2")
 
 
 @dc.dataclass
@@ -148,7 +121,7 @@ def build_cop_reference(
         for j in range(min(step, plan.num_steps) - 1, -1, -1):
             if plan.steps[j].side == side:
                 return foot_index(j)
-        return 0 if side == "left" else 1
+        return SIDES.index(side)
 
     def stance_anchor(col: int) -> tuple[np.ndarray, np.ndarray]:
         w = np.zeros(F)
@@ -174,7 +147,7 @@ def build_cop_reference(
         ends.append((a, b))
 
     for i, step in enumerate(plan.steps):
-        stance_side = "right" if step.side == "left" else "left"
+        stance_side = other_side(step.side)
         anchors.append(stance_anchor(foot_col(i, stance_side)))
         prev, cur = len(anchors) - 2, len(anchors) - 1
         t_lift = plan.liftoff_time(i)
@@ -183,7 +156,7 @@ def build_cop_reference(
                       else plan.double_support_durations[i - 1]), t_lift, prev, cur)
         add(t_lift, plan.touchdown_time(i), cur, cur)  # hold during single support
     n = plan.num_steps
-    anchors.append(midpoint_anchor(foot_col(n, "left"), foot_col(n, "right")))
+    anchors.append(midpoint_anchor(*(foot_col(n, side) for side in SIDES)))
     add(plan.touchdown_time(n - 1), plan.duration, len(anchors) - 2, len(anchors) - 1)
 
     S = len(t_start)

@@ -14,7 +14,6 @@ applied-spatial-force input.
 from __future__ import annotations
 
 import dataclasses as dc
-import math
 from collections.abc import Callable
 
 import numpy as np
@@ -24,6 +23,7 @@ from pydrake.systems.framework import Diagram, DiagramBuilder, OutputPort
 from pydrake.systems.primitives import ConstantValueSource, LogVectorOutput, VectorLogSink
 
 from drake_dcm.footsteps import FootstepPlan
+from drake_dcm.geometry import mean_yaw
 from drake_dcm.mpc.feasibility import SoleRectangle
 from drake_dcm.reference import nominal_reference, plan_reference
 from drake_dcm.robot import RobotModel, add_robot_plant
@@ -221,8 +221,7 @@ def initial_posture(robot: RobotModel, plan: FootstepPlan) -> np.ndarray:
     `check_fits_robot` makes sure they stand the robot's nominal step width apart."""
     left, right = plan.initial_left, plan.initial_right
     q = nominal_posture(robot).copy()
-    yaw = math.atan2(math.sin(left.yaw) + math.sin(right.yaw),
-                     math.cos(left.yaw) + math.cos(right.yaw))
+    yaw = mean_yaw((left.yaw, right.yaw))
     X_move = RigidTransform(RotationMatrix.MakeZRotation(yaw),
                             0.5 * (left.position + right.position))
     context = robot.plant.CreateDefaultContext()

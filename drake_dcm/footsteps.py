@@ -22,13 +22,13 @@ import math
 
 import numpy as np
 
+from drake_dcm.geometry import SIDES, Side, other_side, side_sign
 from drake_dcm.validation import (
     ConfigError,
     check_choice,
     check_range,
 )
 
-SIDES = ("left", "right")
 MAX_POSITION = 100.0  #: m: how far from the world origin a foot or a walk's start may be
 MAX_HEIGHT = 10.0  #: m: how far above or below the ground (z = 0) a foot may be
 MAX_YAW = 4 * math.pi  #: rad: the largest yaw of a foot (two turns either way)
@@ -37,32 +37,11 @@ MAX_STAND_DURATION = 60.0  #: s: the longest initial double support
 MAX_STEPS = 200  #: the most steps of a plan
 
 
-def other_side(side: str) -> str:
-    """The opposite foot."""
-    return "right" if side == "left" else "left"
-
-
-def side_sign(side: str) -> float:
-    """+1 for the left foot, -1 for the right (lateral direction from the body centre)."""
-    return 1.0 if side == "left" else -1.0
-
-
-def rot2(yaw: float) -> np.ndarray:
-    """2x2 rotation matrix about +z."""
-    c, s = math.cos(yaw), math.sin(yaw)
-    return np.array([[c, -s], [s, c]])
-
-
-def wrap_angle(a: float) -> float:
-    """Wrap an angle to (-pi, pi]."""
-    return math.atan2(math.sin(a), math.cos(a))
-
-
 @dc.dataclass
 class Footstep:
     """A foot placement: which foot, sole centre position (m) and yaw (rad), world frame."""
 
-    side: str = "left"
+    side: str = Side.LEFT
     x: float = 0.0
     y: float = 0.0
     z: float = 0.0
@@ -117,8 +96,8 @@ class FootstepPlan:
     touchdown (section V). Steps alternate feet.
     """
 
-    initial_left: Footstep = dc.field(default_factory=lambda: Footstep("left", 0.0, 0.125))
-    initial_right: Footstep = dc.field(default_factory=lambda: Footstep("right", 0.0, -0.125))
+    initial_left: Footstep = dc.field(default_factory=lambda: Footstep(Side.LEFT, 0.0, 0.125))
+    initial_right: Footstep = dc.field(default_factory=lambda: Footstep(Side.RIGHT, 0.0, -0.125))
     steps: list[Footstep] = dc.field(default_factory=list)
     step_durations: list[float] = dc.field(default_factory=list)
     double_support_durations: list[float] = dc.field(default_factory=list)
@@ -127,11 +106,11 @@ class FootstepPlan:
     def validate(self, name: str = "plan") -> None:
         self.initial_left.validate(f"{name}.initial_left")
         self.initial_right.validate(f"{name}.initial_right")
-        if self.initial_left.side != "left":
+        if self.initial_left.side != Side.LEFT:
             raise ConfigError(
                 f"{name}.initial_left.side = {self.initial_left.side!r}: must be 'left'"
             )
-        if self.initial_right.side != "right":
+        if self.initial_right.side != Side.RIGHT:
             raise ConfigError(
                 f"{name}.initial_right.side = {self.initial_right.side!r}: must be 'right'"
             )
@@ -166,7 +145,7 @@ class FootstepPlan:
         return len(self.steps)
 
     def initial_foot(self, side: str) -> Footstep:
-        return self.initial_left if side == "left" else self.initial_right
+        return self.initial_left if side == Side.LEFT else self.initial_right
 
     def foot_before_step(self, i: int, side: str) -> Footstep:
         """Where foot `side` stands just before step i lifts off (i may equal num_steps)."""
@@ -182,7 +161,7 @@ class FootstepPlan:
     def final_feet(self) -> tuple[Footstep, Footstep]:
         """(left, right) after the last step."""
         n = self.num_steps
-        return self.foot_before_step(n, "left"), self.foot_before_step(n, "right")
+        return self.foot_before_step(n, Side.LEFT), self.foot_before_step(n, Side.RIGHT)
 
     def with_steps(self, steps: list[Footstep]) -> FootstepPlan:
         """A copy with the same timing and new step poses."""
@@ -291,7 +270,7 @@ class WalkConfig:
     step_duration: float = 1.5
     double_support_duration: float = 0.45
     initial_double_support_duration: float = 1.0
-    first_side: str = "left"
+    first_side: str = Side.LEFT
     start_x: float = 0.0
     start_y: float = 0.0
     start_yaw: float = 0.0
@@ -339,8 +318,8 @@ def generate_walk(config: WalkConfig) -> FootstepPlan:
     mid = np.array([config.start_x, config.start_y])
     heading = config.start_yaw
     plan = FootstepPlan(
-        initial_left=foot("left", mid, heading),
-        initial_right=foot("right", mid, heading),
+        initial_left=foot(Side.LEFT, mid, heading),
+        initial_right=foot(Side.RIGHT, mid, heading),
         initial_double_support_duration=config.initial_double_support_duration,
     )
     side = config.first_side

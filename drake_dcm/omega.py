@@ -19,10 +19,9 @@ import math
 import numpy as np
 
 from drake_dcm.cop_reference import CopReference
+from drake_dcm.geometry import GRAVITY
 from drake_dcm.interpolation import hermite_interpolate
 from drake_dcm.validation import ConfigError, check_positive
-
-GRAVITY = 9.81  # m/s², along -z
 
 
 @dc.dataclass(frozen=True)

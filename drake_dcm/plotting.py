@@ -11,7 +11,8 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt
 import numpy as np
 
-from drake_dcm.footsteps import Footstep, rot2
+from drake_dcm.footsteps import Footstep
+from drake_dcm.geometry import rot2
 from drake_dcm.reference import PlanReference
 
 FOOT_LENGTH = 0.22  # m, drawing only

@@ -20,7 +20,8 @@ import math
 
 import numpy as np
 
-from drake_dcm.footsteps import Footstep, rot2, side_sign, wrap_angle
+from drake_dcm.footsteps import Footstep
+from drake_dcm.geometry import rot2, side_sign, wrap_angle
 from drake_dcm.validation import ConfigError, check_range
 
 

@@ -17,8 +17,9 @@ import numpy as np
 from drake_dcm.cop_reference import CopReference, CopReferenceConfig, build_cop_reference
 from drake_dcm.dcm_reverse import reverse_dcm_trajectory
 from drake_dcm.footsteps import FootstepPlan
+from drake_dcm.geometry import GRAVITY
 from drake_dcm.interpolation import hermite_interpolate
-from drake_dcm.omega import GRAVITY, ComHeightPlan, OmegaTrajectory, plan_omega
+from drake_dcm.omega import ComHeightPlan, OmegaTrajectory, plan_omega
 from drake_dcm.validation import check_range
 from drake_dcm.wbc.grid import grid_row, grid_times
 

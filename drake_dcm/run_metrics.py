@@ -34,7 +34,8 @@ import math
 
 import numpy as np
 
-from drake_dcm.footsteps import Footstep, rot2, side_sign, wrap_angle
+from drake_dcm.footsteps import Footstep
+from drake_dcm.geometry import rot2, side_sign, wrap_angle
 
 #: m: a CoP closer than this to the support polygon's edge counts as at the edge
 EDGE_TOLERANCE = 0.005

@@ -12,7 +12,8 @@ import math
 from typing import TYPE_CHECKING
 
 from drake_dcm.cop_reference import build_cop_reference
-from drake_dcm.footsteps import Footstep, FootstepPlan, rot2, side_sign, wrap_angle
+from drake_dcm.footsteps import Footstep, FootstepPlan
+from drake_dcm.geometry import rot2, side_sign, wrap_angle
 from drake_dcm.omega import ComHeightPlan, plan_omega
 from drake_dcm.robot.config import RobotConfig, model_contents
 from drake_dcm.terrain import terrain_height

@@ -15,7 +15,8 @@ from pathlib import Path
 import numpy as np
 
 from drake_dcm.diagram import DiagramHandles
-from drake_dcm.footsteps import Footstep, FootstepPlan, rot2
+from drake_dcm.footsteps import Footstep, FootstepPlan
+from drake_dcm.geometry import SIDES, mean_yaw, rot2
 from drake_dcm.mpc.stats import STATS, STATUS_CODES, MpcStats
 from drake_dcm.reference import DcmReference, nominal_reference
 from drake_dcm.run_metrics import (
@@ -127,13 +128,13 @@ def write_log(handles: DiagramHandles, result: dict, out: Path) -> dict[str, np.
 def _final_yaw(log: dict[str, np.ndarray]) -> float | None:
     """Mean yaw (rad) of the last touchdown of each foot."""
     yaws = []
-    for side in ("left", "right"):
+    for side in SIDES:
         steps = [k for k, i in enumerate(log["touchdown_step"]) if log["planned_sides"][i] == side]
         if steps:
             yaws.append(log["touchdown_feet"][steps[-1], 3])
     if not yaws:
         return None
-    return float(math.atan2(np.mean(np.sin(yaws)), np.mean(np.cos(yaws))))
+    return mean_yaw(yaws)
 
 
 def nominal_dcm_reference(handles: DiagramHandles) -> DcmReference:

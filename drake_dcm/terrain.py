@@ -18,6 +18,7 @@ from collections.abc import Sequence
 
 import numpy as np
 
+from drake_dcm.geometry import rot2
 from drake_dcm.validation import ConfigError, check_range
 
 GROUND_HEIGHT = 0.0  # m: top of the ground half-space
@@ -58,9 +59,8 @@ class TerrainBox:
 
     def holds(self, xy: np.ndarray) -> np.ndarray:
         """Whether each point of xy (K, 2) lies on the footprint (boundary included)."""
-        c, s = math.cos(self.yaw), math.sin(self.yaw)
         d = np.atleast_2d(xy) - np.asarray(self.center[:2])
-        along, across = d @ np.array([c, s]), d @ np.array([-s, c])
+        along, across = (d @ rot2(self.yaw)).T  # in the box's frame
         return ((np.abs(along) <= 0.5 * self.size[0] + 1e-12)
                 & (np.abs(across) <= 0.5 * self.size[1] + 1e-12))
 
@@ -86,6 +86,5 @@ def footprint_heights(boxes: Sequence[TerrainBox], xy: np.ndarray, yaw: float,
     (edges included; terrain narrower than the grid spacing can slip between samples)."""
     u = np.linspace(-1.0, 1.0, samples)
     local = np.stack(np.meshgrid(u * half_size[0], u * half_size[1]), axis=-1).reshape(-1, 2)
-    c, s = math.cos(yaw), math.sin(yaw)
-    h = terrain_height(boxes, np.asarray(xy, dtype=float) + local @ np.array([[c, s], [-s, c]]))
+    h = terrain_height(boxes, np.asarray(xy, dtype=float) + local @ rot2(yaw).T)
     return float(h.min()), float(h.max())

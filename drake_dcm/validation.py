@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import enum
 import math
 import numbers
 from collections.abc import Sequence
@@ -9,6 +10,14 @@ from collections.abc import Sequence
 
 class ConfigError(ValueError):
     """A configuration or input value outside its allowed range."""
+
+
+class Choice(enum.StrEnum):
+    """A string-valued enum: its members compare, hash, format and print (repr too) as their
+    values, so configs, logs, outputs and messages hold the same strings as plain text."""
+
+    def __repr__(self) -> str:
+        return repr(self.value)
 
 
 def _as_float(name: str, value: object) -> float:

@@ -1,8 +1,9 @@
 import numpy as np
 import pytest
 
-from drake_dcm.cop_reference import build_cop_reference, foot_index, min_jerk_basis
-from drake_dcm.footsteps import WalkConfig, generate_walk, rot2, side_sign
+from drake_dcm.cop_reference import build_cop_reference, foot_index
+from drake_dcm.footsteps import WalkConfig, generate_walk
+from drake_dcm.geometry import min_jerk_basis, rot2, side_sign
 
 
 @pytest.fixture(params=[0.0, 0.9])

@@ -3,7 +3,8 @@
 import numpy as np
 import pytest
 
-from drake_dcm.footsteps import WalkConfig, generate_walk, side_sign
+from drake_dcm.footsteps import WalkConfig, generate_walk
+from drake_dcm.geometry import side_sign
 from drake_dcm.mpc.condense import condense
 from drake_dcm.mpc.config import WEIGHT_PRESETS, MpcConfig
 from drake_dcm.mpc.dcm_mpc import DcmMpcSolver

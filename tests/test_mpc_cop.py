@@ -6,7 +6,8 @@ import numpy as np
 import pytest
 from pydrake.systems.framework import DiagramBuilder
 
-from drake_dcm.footsteps import WalkConfig, generate_walk, rot2
+from drake_dcm.footsteps import WalkConfig, generate_walk
+from drake_dcm.geometry import rot2
 from drake_dcm.mpc import reference_solvers as rs
 from drake_dcm.mpc.condense import full_cost_matrices
 from drake_dcm.mpc.config import FeasibilityConfig, MpcConfig

@@ -6,7 +6,8 @@ import pytest
 
 from drake_dcm.cop_reference import build_cop_reference
 from drake_dcm.footsteps import WalkConfig, generate_walk
-from drake_dcm.omega import GRAVITY, ComHeightPlan, OmegaTrajectory, plan_omega
+from drake_dcm.geometry import GRAVITY
+from drake_dcm.omega import ComHeightPlan, OmegaTrajectory, plan_omega
 from drake_dcm.validation import ConfigError
 
 

@@ -5,7 +5,8 @@ import pytest
 from hypothesis import given
 from hypothesis import strategies as st
 
-from drake_dcm.footsteps import Footstep, WalkConfig, generate_walk, rot2
+from drake_dcm.footsteps import Footstep, WalkConfig, generate_walk
+from drake_dcm.geometry import rot2
 from drake_dcm.reachability import ReachabilityConfig, TwoCircleRegion
 from drake_dcm.validation import ConfigError
 

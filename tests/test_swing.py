@@ -10,10 +10,11 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from drake_dcm.footsteps import Footstep, WalkConfig, generate_walk
+from drake_dcm.geometry import Quintic
 from drake_dcm.validation import ConfigError
 from drake_dcm.wbc.contact import ContactConfig, advance, initial_contact_state
 from drake_dcm.wbc.grid import grid_times
-from drake_dcm.wbc.swing import Quintic, SwingConfig, SwingTrajectory
+from drake_dcm.wbc.swing import SwingConfig, SwingTrajectory
 
 finite = st.floats(-2.0, 2.0)
 

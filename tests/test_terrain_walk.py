@@ -8,7 +8,7 @@ import math
 import numpy as np
 import pytest
 
-from drake_dcm.omega import GRAVITY
+from drake_dcm.geometry import GRAVITY
 from drake_dcm.robot.config import REPO_ROOT
 from drake_dcm.runner import run_scenario
 from drake_dcm.scenario import load_simulation_scenario

@@ -16,7 +16,7 @@ import numpy as np
 import scipy.sparse as sp
 from pydrake.solvers import MathematicalProgram
 
-from drake_dcm.footsteps import rot2
+from drake_dcm.geometry import rot2
 from drake_dcm.mpc.condense import CondensedCost, full_cost_matrices
 from drake_dcm.mpc.config import MpcWeights
 from drake_dcm.mpc.feasibility import VrpConstraints

@@ -17,7 +17,8 @@ import numpy as np
 
 from drake_dcm.cop_reference import CopReferenceConfig, build_cop_reference, foot_index
 from drake_dcm.dcm_reverse import reverse_dcm_initial_value
-from drake_dcm.footsteps import Footstep, FootstepPlan, wrap_angle
+from drake_dcm.footsteps import Footstep, FootstepPlan
+from drake_dcm.geometry import wrap_angle
 from drake_dcm.omega import OmegaTrajectory
 from drake_dcm.validation import ConfigError, check_finite
 

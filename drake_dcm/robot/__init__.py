@@ -2,11 +2,10 @@
 
 from drake_dcm.robot.config import RobotConfig
 from drake_dcm.robot.fall import fall_reason, ground_contact_bodies
-from drake_dcm.robot.plant import SIDES, PlantConfig, RobotModel, RobotPlant, add_robot_plant
+from drake_dcm.robot.plant import PlantConfig, RobotModel, RobotPlant, add_robot_plant
 from drake_dcm.robot.posture import nominal_posture
 
 __all__ = [
-    "SIDES",
     "PlantConfig",
     "RobotConfig",
     "RobotModel",

@@ -15,6 +15,7 @@ from pathlib import Path
 from pydrake.multibody.parsing import Parser
 from pydrake.multibody.plant import MultibodyPlant
 
+from drake_dcm.geometry import SIDES, Side
 from drake_dcm.reachability import ReachabilityConfig
 from drake_dcm.validation import ConfigError, check_choice, check_range, show
 from drake_dcm.yaml_input import check_path_text, load_yaml
@@ -104,7 +105,7 @@ class RobotConfig:
         if self.left_foot_body == self.right_foot_body:
             raise ConfigError(f"{name}.right_foot_body = {self.right_foot_body!r}: must differ "
                               f"from {name}.left_foot_body")
-        for side in ("left", "right"):
+        for side in SIDES:
             frame, foot = self.sole_frame(side), self.foot_body(side)
             if frame not in model.frames:
                 raise ConfigError(f"{name}.{side}_sole_frame = {frame!r}: no frame of that name "
@@ -129,12 +130,12 @@ class RobotConfig:
         return resolve_path(self.model_path)
 
     def foot_body(self, side: str) -> str:
-        check_choice("side", side, ("left", "right"))
-        return self.left_foot_body if side == "left" else self.right_foot_body
+        check_choice("side", side, SIDES)
+        return self.left_foot_body if side == Side.LEFT else self.right_foot_body
 
     def sole_frame(self, side: str) -> str:
-        check_choice("side", side, ("left", "right"))
-        return self.left_sole_frame if side == "left" else self.right_sole_frame
+        check_choice("side", side, SIDES)
+        return self.left_sole_frame if side == Side.LEFT else self.right_sole_frame
 
 
 def resolve_path(path: str | Path) -> Path:

@@ -15,7 +15,8 @@ from collections.abc import Sequence
 
 from pydrake.multibody.plant import ContactResults
 
-from drake_dcm.robot.plant import SIDES, RobotModel
+from drake_dcm.geometry import SIDES
+from drake_dcm.robot.plant import RobotModel
 
 
 def ground_contact_bodies(robot: RobotModel, contact_results: ContactResults) -> set[str]:

@@ -17,11 +17,10 @@ from pydrake.multibody.plant import (
 from pydrake.multibody.tree import JointActuatorIndex, ModelInstanceIndex
 from pydrake.systems.framework import DiagramBuilder
 
+from drake_dcm.geometry import SIDES
 from drake_dcm.robot.config import RobotConfig
 from drake_dcm.terrain import TerrainBox, validate_terrain
 from drake_dcm.validation import ConfigError, check_choice, check_range
-
-SIDES = ("left", "right")
 
 
 def default_multibody_config() -> MultibodyPlantConfig:

@@ -3,14 +3,14 @@
 from __future__ import annotations
 
 import dataclasses as dc
-import math
 
 import numpy as np
 from pydrake.common.value import Value
 from pydrake.systems.framework import LeafSystem
 
 from drake_dcm.footsteps import FootstepPlan
-from drake_dcm.robot.plant import SIDES, RobotModel
+from drake_dcm.geometry import SIDES, mean_yaw, rot_z, yaw_of
+from drake_dcm.robot.plant import RobotModel
 from drake_dcm.systems.plant_context import declare_plant_context
 from drake_dcm.wbc.contact import ContactConfig, ContactState, advance, initial_contact_state
 from drake_dcm.wbc.swing import SwingTrajectory
@@ -36,9 +36,7 @@ class ContactCommand:
     def of(state: ContactState, plan: FootstepPlan) -> ContactCommand:
         """The command of a contact state; heading = mean yaw of the feet's targets."""
         yaw = heading(plan, state.step_index)
-        c, s = math.cos(yaw), math.sin(yaw)
-        return ContactCommand(state, plan, yaw, np.array([[c, -s, 0.0], [s, c, 0.0],
-                                                           [0.0, 0.0, 1.0]]))
+        return ContactCommand(state, plan, yaw, rot_z(yaw))
 
     @property
     def contact(self) -> dict[str, bool]:
@@ -52,8 +50,7 @@ class ContactCommand:
 def heading(plan: FootstepPlan, step_index: int) -> float:
     """Mean yaw (rad) of where both feet are or are going once step `step_index` lands."""
     i = min(step_index + 1, plan.num_steps)
-    a, b = (plan.foot_before_step(i, side).yaw for side in SIDES)
-    return math.atan2(math.sin(a) + math.sin(b), math.cos(a) + math.cos(b))
+    return mean_yaw(plan.foot_before_step(i, side).yaw for side in SIDES)
 
 
 class ContactSequencer(LeafSystem):
@@ -97,11 +94,11 @@ class ContactSequencer(LeafSystem):
         """Sole position (m, W), yaw (rad) and vertical velocity (m/s) of one foot."""
         if self._kinematics.HasValue(context):
             foot = self._kinematics.Eval(context).feet[side]
-            return foot.p, math.atan2(foot.R[1, 0], foot.R[0, 0]), float(foot.V[5])
+            return foot.p, yaw_of(foot.R), float(foot.V[5])
         ctx, frame = self._plant_context.Eval(context), self._soles[side]
         X = frame.CalcPoseInWorld(ctx).GetAsMatrix34()
         vz = frame.CalcSpatialVelocityInWorld(ctx).get_coeffs()[5]
-        return X[:, 3], math.atan2(X[1, 0], X[0, 0]), float(vz)
+        return X[:, 3], yaw_of(X), float(vz)
 
     def _update(self, context, state) -> None:
         old = context.get_abstract_state(self._command).get_value()

@@ -8,8 +8,9 @@ from pydrake.common.value import Value
 from pydrake.multibody.plant import ContactResults
 from pydrake.systems.framework import EventStatus, LeafSystem
 
+from drake_dcm.geometry import SIDES
 from drake_dcm.robot.fall import fall_reason, pelvis_height_above_feet
-from drake_dcm.robot.plant import SIDES, RobotModel
+from drake_dcm.robot.plant import RobotModel
 from drake_dcm.systems.plant_context import declare_plant_context
 
 

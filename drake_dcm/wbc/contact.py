@@ -21,7 +21,7 @@ from collections.abc import Callable
 import numpy as np
 
 from drake_dcm.footsteps import Footstep, FootstepPlan
-from drake_dcm.robot.plant import SIDES
+from drake_dcm.geometry import SIDES
 from drake_dcm.validation import check_range
 from drake_dcm.wbc.swing import SwingConfig, SwingTrajectory
 

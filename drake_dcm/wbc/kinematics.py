@@ -12,7 +12,8 @@ import dataclasses as dc
 import numpy as np
 from pydrake.multibody.tree import JacobianWrtVariable, MultibodyForces
 
-from drake_dcm.robot.plant import SIDES, RobotModel
+from drake_dcm.geometry import SIDES, plant_gravity
+from drake_dcm.robot.plant import RobotModel
 
 _KV = JacobianWrtVariable.kV
 
@@ -84,7 +85,7 @@ class KinematicsEvaluator:
         # base accelerating at +g z (world frame) and the joints at rest, inverse dynamics
         # returns C(q, v) v - tau_g(q) in one call.
         self._vdot_gravity = np.zeros(robot.nv)
-        self._vdot_gravity[5] = -self.plant.gravity_field().gravity_vector()[2]
+        self._vdot_gravity[5] = plant_gravity(self.plant)
 
     def at_state(self, x: np.ndarray):
         """A new plant context holding state x = [q; v] (for one-off evaluations)."""

@@ -45,7 +45,8 @@ import daqp
 import numpy as np
 from scipy.linalg import lapack
 
-from drake_dcm.robot.plant import SIDES, RobotModel
+from drake_dcm.geometry import SIDES, plant_gravity
+from drake_dcm.robot.plant import RobotModel
 from drake_dcm.validation import ConfigError
 from drake_dcm.wbc.config import WbcConfig
 from drake_dcm.wbc.kinematics import WbcKinematics
@@ -209,7 +210,7 @@ class WbcQp:
         self.nc = sum(self.corner_counts)
         self.nf = 3 * self.nc
         self.n = self.nf + nv
-        self.gravity = -robot.plant.gravity_field().gravity_vector()[2]  # m/s^2
+        self.gravity = plant_gravity(robot.plant)  # m/s^2
         self.f_scale = robot.mass * self.gravity / self.nc
         self._act = robot.actuated_v
         self._to_actuators = robot.actuated_v - robot.joint_v.start  # joint row of actuator k

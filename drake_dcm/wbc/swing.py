@@ -36,12 +36,12 @@ from typing import ClassVar
 import numpy as np
 
 from drake_dcm.footsteps import Footstep
+from drake_dcm.geometry import Quintic, min_jerk_inverse, wrap_angle
 from drake_dcm.validation import check_range
 from drake_dcm.wbc.grid import grid_row, grid_times
 
 _XYZ = [0, 1, 3]  # columns x, y, z of a sample's [x, y, yaw, z]
 LEVEL_TOLERANCE = 0.005  # m: swing ends closer in height than this count as level
-_POWERS = np.arange(6.0)
 
 
 @dc.dataclass
@@ -63,49 +63,6 @@ class SwingConfig:
         check_range(f"{name}.touchdown_speed", self.touchdown_speed, 0.0, 1.0, unit="m/s")
         check_range(f"{name}.max_acceleration", self.max_acceleration, 0.0, 1e3, lo_open=True,
                     unit="m/s^2")
-
-
-@dc.dataclass(frozen=True)
-class Quintic:
-    """Minimum-jerk polynomial on [t0, t0 + T] for k channels; clamped at both ends."""
-
-    t0: float
-    T: float
-    coeffs: np.ndarray  # (6, k): p(s) = sum_j c_j s^j, s = t - t0
-
-    @staticmethod
-    def fit(t0: float, T: float, p0, v0, a0, p1, v1, a1) -> Quintic:
-        """The quintic meeting (p, v, a) at t0 and at t0 + T (each of shape (k,))."""
-        p0, v0, a0, p1, v1, a1 = (np.atleast_1d(np.asarray(x, dtype=float))
-                                  for x in (p0, v0, a0, p1, v1, a1))
-        T = max(float(T), 1e-6)
-        c0, c1, c2 = p0, v0, 0.5 * a0
-        # Remaining coefficients from the end conditions (standard closed form).
-        dp = p1 - (c0 + c1 * T + c2 * T**2)
-        dv = v1 - (c1 + 2 * c2 * T)
-        da = a1 - 2 * c2
-        c3 = (10 * dp - 4 * dv * T + 0.5 * da * T**2) / T**3
-        c4 = (-15 * dp + 7 * dv * T - da * T**2) / T**4
-        c5 = (6 * dp - 3 * dv * T + 0.5 * da * T**2) / T**5
-        return Quintic(float(t0), T, np.stack([c0, c1, c2, c3, c4, c5]))
-
-    def __call__(self, t: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """(p, v, a) at time t, held at the end values outside the interval."""
-        p, v, a = self.evaluate(np.array([t]))[:, 0]
-        return p, v, a
-
-    def evaluate(self, t: np.ndarray) -> np.ndarray:
-        """Rows p, v, a at the times t (K,): (3, K, k), held at the end values, at rest,
-        outside the interval."""
-        powers = np.ones((len(t), 6))
-        powers[:, 1:] = np.minimum(np.maximum(t - self.t0, 0.0), self.T)[:, None]
-        np.cumprod(powers, axis=1, out=powers)  # 1, s, ..., s^5
-        basis = np.zeros((3, len(t), 6))
-        basis[0] = powers
-        basis[1, :, 1:] = powers[:, :5] * _POWERS[1:]
-        basis[2, :, 2:] = powers[:, :4] * (_POWERS[2:] * _POWERS[1:5])
-        basis[1:, (t < self.t0) | (t > self.t0 + self.T)] = 0.0
-        return basis @ self.coeffs
 
 
 @dc.dataclass(frozen=True)
@@ -147,7 +104,7 @@ class SwingTrajectory:
     def plan(t_start: float, t_end: float, p0: np.ndarray, yaw0: float, target: Footstep,
              config: SwingConfig) -> SwingTrajectory:
         """Swing from rest at (p0, yaw0) to `target`, lifting `lift_height` at mid-swing."""
-        yaw1 = yaw0 + _wrap(target.yaw - yaw0)
+        yaw1 = yaw0 + wrap_angle(target.yaw - yaw0)
         t_mid = 0.5 * (t_start + t_end)
         z0, z1 = float(p0[2]), target.z
         high = max(z0, z1)
@@ -157,8 +114,8 @@ class SwingTrajectory:
         t_a, t_b = t_start, t_end
         if abs(z1 - z0) > LEVEL_TOLERANCE:  # x-y while z >= clear: between the two crossings
             clear = high + config.edge_clearance
-            t_a += up.T * _min_jerk_inverse((clear - z0) / (apex - z0))
-            t_b = t_mid + down.T * _min_jerk_inverse((apex - clear) / (apex - z1))
+            t_a += up.T * min_jerk_inverse((clear - z0) / (apex - z0))
+            t_b = t_mid + down.T * min_jerk_inverse((apex - clear) / (apex - z1))
         planar = Quintic.fit(t_a, t_b - t_a, [p0[0], p0[1], yaw0], np.zeros(3), np.zeros(3),
                              [target.x, target.y, yaw1], np.zeros(3), np.zeros(3))
         return SwingTrajectory(t_start, t_end, target, planar, None, up, down,
@@ -169,7 +126,7 @@ class SwingTrajectory:
         now = self.sample(t)
         t_rest = max(self.t_end - t, 1e-3)
         end = self.planar(self.t_end)[0]  # where the planar quintic ends: x, y, yaw
-        goal = np.array([target.x, target.y, now.yaw + _wrap(target.yaw - now.yaw)])
+        goal = np.array([target.x, target.y, now.yaw + wrap_angle(target.yaw - now.yaw)])
         t_c = max(t, self.planar.t0)
         if self.correction is None:
             c0 = np.zeros((3, 3))
@@ -205,7 +162,7 @@ class SwingTrajectory:
         continuous. Edge clearance (terrain) is not re-planned.
         """
         now = self.sample(t)
-        goal = np.array([target.x, target.y, now.yaw + _wrap(target.yaw - now.yaw)])
+        goal = np.array([target.x, target.y, now.yaw + wrap_angle(target.yaw - now.yaw)])
         start = (np.array([now.p[0], now.p[1], now.yaw]),
                  np.array([now.v[0], now.v[1], now.yaw_rate]),
                  np.array([now.a[0], now.a[1], now.yaw_acc]))
@@ -291,18 +248,3 @@ class SwingTable:
     def index(self, t: float) -> int | None:
         """The row at time t, or None if t is not on the grid or outside it."""
         return grid_row(self.t0, self.dt, len(self.p), t)
-
-
-def _min_jerk_inverse(y: float) -> float:
-    """The s in [0, 1] with 10 s^3 - 15 s^4 + 6 s^5 = y (clamped to [0, 1]), by bisection."""
-    lo, hi = 0.0, 1.0
-    if y <= 0.0 or y >= 1.0:
-        return lo if y <= 0.0 else hi
-    for _ in range(60):
-        mid = 0.5 * (lo + hi)
-        lo, hi = (mid, hi) if mid**3 * (10.0 - 15.0 * mid + 6.0 * mid * mid) < y else (lo, mid)
-    return 0.5 * (lo + hi)
-
-
-def _wrap(a: float) -> float:
-    return math.atan2(math.sin(a), math.cos(a))

@@ -1,0 +1,171 @@
+"""Planar geometry of feet and headings, the two feet, the minimum-jerk quintic, and gravity.
+
+Frames and units: world frame, x forward, y left, z up; metres, radians,
+seconds. A yaw is a rotation about +z.
+"""
+
+from __future__ import annotations
+
+import dataclasses as dc
+import math
+from collections.abc import Iterable
+
+import numpy as np
+
+from drake_dcm.validation import Choice
+
+# -- the two feet ---------------------------------------------------------------------------
+
+
+class Side(Choice):
+    """A foot. Its value is the string the configs, logs and outputs use."""
+
+    LEFT = "left"
+    RIGHT = "right"
+
+
+#: both feet, in the order every per-foot array uses (left, then right)
+SIDES = (Side.LEFT, Side.RIGHT)
+
+
+def other_side(side: str) -> Side:
+    """The opposite foot."""
+    return Side.RIGHT if side == Side.LEFT else Side.LEFT
+
+
+def side_sign(side: str) -> float:
+    """+1 for the left foot, -1 for the right (lateral direction from the body centre)."""
+    return 1.0 if side == Side.LEFT else -1.0
+
+
+# -- rotations about z and yaws -------------------------------------------------------------
+
+
+def rot2(yaw: float) -> np.ndarray:
+    """2x2 rotation matrix of `yaw` (rad) in the x-y plane."""
+    c, s = math.cos(yaw), math.sin(yaw)
+    return np.array([[c, -s], [s, c]])
+
+
+def rot_z(yaw: float) -> np.ndarray:
+    """3x3 rotation matrix about +z by `yaw` (rad)."""
+    c, s = math.cos(yaw), math.sin(yaw)
+    return np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
+
+
+def wrap_angle(a: float) -> float:
+    """`a` (rad) wrapped to (-pi, pi]."""
+    return math.atan2(math.sin(a), math.cos(a))
+
+
+def yaw_of(R: np.ndarray) -> float:
+    """Yaw (rad) of a rotation matrix (3x3 or 2x2): the heading of its x axis in the x-y
+    plane, in (-pi, pi]."""
+    return math.atan2(R[1, 0], R[0, 0])
+
+
+def mean_yaw(yaws: Iterable[float]) -> float:
+    """Circular mean (rad, in (-pi, pi]) of yaws: the heading of the sum of their unit
+    vectors (undefined, 0, for opposite yaws)."""
+    yaws = list(yaws)
+    return math.atan2(math.fsum(map(math.sin, yaws)), math.fsum(map(math.cos, yaws)))
+
+
+# -- the minimum-jerk quintic ---------------------------------------------------------------
+
+_POWERS = np.arange(6.0)
+
+
+@dc.dataclass(frozen=True)
+class Quintic:
+    """Minimum-jerk polynomial on [t0, t0 + T] for k channels; clamped at both ends."""
+
+    t0: float
+    T: float
+    coeffs: np.ndarray  # (6, k): p(s) = sum_j c_j s^j, s = t - t0
+
+    @staticmethod
+    def fit(t0: float, T: float, p0, v0, a0, p1, v1, a1) -> Quintic:
+        """The quintic meeting (p, v, a) at t0 and at t0 + T (each of shape (k,))."""
+        p0, v0, a0, p1, v1, a1 = (np.atleast_1d(np.asarray(x, dtype=float))
+                                  for x in (p0, v0, a0, p1, v1, a1))
+        T = max(float(T), 1e-6)
+        c0, c1, c2 = p0, v0, 0.5 * a0
+        # Remaining coefficients from the end conditions (standard closed form).
+        dp = p1 - (c0 + c1 * T + c2 * T**2)
+        dv = v1 - (c1 + 2 * c2 * T)
+        da = a1 - 2 * c2
+        c3 = (10 * dp - 4 * dv * T + 0.5 * da * T**2) / T**3
+        c4 = (-15 * dp + 7 * dv * T - da * T**2) / T**4
+        c5 = (6 * dp - 3 * dv * T + 0.5 * da * T**2) / T**5
+        return Quintic(float(t0), T, np.stack([c0, c1, c2, c3, c4, c5]))
+
+    def __call__(self, t: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """(p, v, a) at time t, held at the end values outside the interval."""
+        p, v, a = self.evaluate(np.array([t]))[:, 0]
+        return p, v, a
+
+    def evaluate(self, t: np.ndarray) -> np.ndarray:
+        """Rows p, v, a at the times t (K,): (3, K, k), held at the end values, at rest,
+        outside the interval."""
+        powers = np.ones((len(t), 6))
+        powers[:, 1:] = np.minimum(np.maximum(t - self.t0, 0.0), self.T)[:, None]
+        np.cumprod(powers, axis=1, out=powers)  # 1, s, ..., s^5
+        basis = np.zeros((3, len(t), 6))
+        basis[0] = powers
+        basis[1, :, 1:] = powers[:, :5] * _POWERS[1:]
+        basis[2, :, 2:] = powers[:, :4] * (_POWERS[2:] * _POWERS[1:5])
+        basis[1:, (t < self.t0) | (t > self.t0 + self.T)] = 0.0
+        return basis @ self.coeffs
+
+
+def min_jerk_basis(s: np.ndarray, duration: float | np.ndarray, derivative: int = 0) -> np.ndarray:
+    """The quintic of `Quintic.fit` with zero end accelerations, as a linear map of its end
+    values: shape (len(s), 4), columns multiplying (p0, p0dot, pf, pfdot).
+
+    `s` in [0, 1] is normalised time over a segment of `duration` seconds (a scalar, or one
+    per entry of `s`). `derivative` (0, 1, 2) differentiates with respect to time. The
+    columns are the quintic Hermite basis (`10 s^3 - 15 s^4 + 6 s^5` moves p0 to pf).
+    """
+    s = np.asarray(s, dtype=float)
+    T = np.asarray(duration, dtype=float)
+    if derivative == 0:
+        h0 = 1 - 10 * s**3 + 15 * s**4 - 6 * s**5
+        h1 = s - 6 * s**3 + 8 * s**4 - 3 * s**5
+        h2 = 10 * s**3 - 15 * s**4 + 6 * s**5
+        h3 = -4 * s**3 + 7 * s**4 - 3 * s**5
+        return np.stack([h0, T * h1, h2, T * h3], axis=-1)
+    if derivative == 1:
+        d0 = (-30 * s**2 + 60 * s**3 - 30 * s**4) / T
+        d1 = 1 - 18 * s**2 + 32 * s**3 - 15 * s**4
+        d3 = -12 * s**2 + 28 * s**3 - 15 * s**4
+        return np.stack([d0, d1, -d0, d3], axis=-1)
+    if derivative == 2:
+        a0 = (-60 * s + 180 * s**2 - 120 * s**3) / T**2
+        a1 = (-36 * s + 96 * s**2 - 60 * s**3) / T
+        a3 = (-24 * s + 84 * s**2 - 60 * s**3) / T
+        return np.stack([a0, a1, -a0, a3], axis=-1)
+    raise ValueError(f"derivative = {derivative}: must be 0, 1 or 2")
+
+
+def min_jerk_inverse(y: float) -> float:
+    """The s in [0, 1] with 10 s^3 - 15 s^4 + 6 s^5 = y (clamped to [0, 1]), by bisection:
+    when a rest-to-rest quintic has covered the fraction y of its way."""
+    lo, hi = 0.0, 1.0
+    if y <= 0.0 or y >= 1.0:
+        return lo if y <= 0.0 else hi
+    for _ in range(60):
+        mid = 0.5 * (lo + hi)
+        lo, hi = (mid, hi) if mid**3 * (10.0 - 15.0 * mid + 6.0 * mid * mid) < y else (lo, mid)
+    return 0.5 * (lo + hi)
+
+
+# -- gravity --------------------------------------------------------------------------------
+
+#: m/s^2, along -z: the planners' gravity when no plant is at hand (Drake's default field)
+GRAVITY = 9.81
+
+
+def plant_gravity(plant) -> float:
+    """The magnitude (m/s^2) of a `MultibodyPlant`'s uniform gravity, which points along -z."""
+    return float(-plant.gravity_field().gravity_vector()[2])
