@@ -62,7 +62,7 @@ def cmd_plan(args: argparse.Namespace) -> int:
         "adjusted_steps": result.adjusted_steps().tolist(),
         "objective": sol.objective,
         "solve_ms": sol.solve_ms,
-        "status": sol.status,
+        "status": f"{sol.status}: {sol.detail}" if sol.detail else sol.status,
         "gap": sol.gap,
         "nodes": sol.nodes,
     }

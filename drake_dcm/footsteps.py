@@ -24,6 +24,7 @@ import numpy as np
 
 from drake_dcm.geometry import SIDES, Side, other_side, side_sign
 from drake_dcm.validation import (
+    Choice,
     ConfigError,
     check_choice,
     check_range,
@@ -66,16 +67,22 @@ class Footstep:
         return dc.replace(self, x=float(x), y=float(y), yaw=float(yaw))
 
 
+class PhaseKind(Choice):
+    """The contact phase of an interval of the schedule: both feet down, or one swinging."""
+
+    DOUBLE = "double"
+    SINGLE = "single"
+
+
 @dc.dataclass
 class Phase:
     """One interval of the contact schedule.
 
-    `kind` is "double" or "single". In single support `swing_side` swings to
-    `steps[step_index]`. In double support `step_index` is the step just placed,
-    or -1 for the initial weight shift.
+    In single support `swing_side` swings to `steps[step_index]`. In double support
+    `step_index` is the step just placed, or -1 for the initial weight shift.
     """
 
-    kind: str
+    kind: PhaseKind
     t_start: float
     t_end: float
     step_index: int
@@ -232,12 +239,13 @@ class FootstepPlan:
     def phases(self) -> list[Phase]:
         """The contact schedule as a list of phases covering [0, duration]."""
         first_stance = other_side(self.steps[0].side) if self.steps else None
-        out = [Phase("double", 0.0, self.initial_double_support_duration, -1, first_stance, None)]
+        out = [Phase(PhaseKind.DOUBLE, 0.0, self.initial_double_support_duration, -1, first_stance,
+                     None)]
         for i, step in enumerate(self.steps):
             t0, t1, t2 = self.liftoff_time(i), self.touchdown_time(i), self.end_of_double_support(i)
-            out.append(Phase("single", t0, t1, i, other_side(step.side), step.side))
+            out.append(Phase(PhaseKind.SINGLE, t0, t1, i, other_side(step.side), step.side))
             next_stance = other_side(self.steps[i + 1].side) if i + 1 < self.num_steps else None
-            out.append(Phase("double", t1, t2, i, next_stance, None))
+            out.append(Phase(PhaseKind.DOUBLE, t1, t2, i, next_stance, None))
         return out
 
     def phase_at(self, t: float) -> Phase:

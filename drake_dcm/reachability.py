@@ -21,7 +21,7 @@ import math
 import numpy as np
 
 from drake_dcm.footsteps import Footstep
-from drake_dcm.geometry import rot2, side_sign, wrap_angle
+from drake_dcm.geometry import Side, rot2, side_sign, wrap_angle
 from drake_dcm.validation import ConfigError, check_range
 
 
@@ -84,7 +84,7 @@ class TwoCircleRegion:
     def yaw_limits(self, side: str) -> tuple[float, float]:
         """Bounds on (step yaw - stance yaw) for a step of foot `side` (rad)."""
         lo, hi = self.yaw_limits_left
-        return (lo, hi) if side == "left" else (-hi, -lo)
+        return (lo, hi) if side == Side.LEFT else (-hi, -lo)
 
     def world_centers(self, stance: Footstep, side: str) -> np.ndarray:
         """Circle centres (2, 2) in the world frame around a stance foot."""

@@ -35,7 +35,7 @@ import math
 import numpy as np
 
 from drake_dcm.footsteps import Footstep
-from drake_dcm.geometry import rot2, side_sign, wrap_angle
+from drake_dcm.geometry import SIDES, rot2, side_sign, wrap_angle
 
 #: m: a CoP closer than this to the support polygon's edge counts as at the edge
 EDGE_TOLERANCE = 0.005
@@ -175,7 +175,7 @@ def support_polygons(t: np.ndarray, contact: np.ndarray, initial_feet: np.ndarra
     cache: dict = {}
     for k, tk in enumerate(t):
         key = []
-        for j, side in enumerate(("left", "right")):
+        for j, side in enumerate(SIDES):
             if contact[k, j] <= 0.5:
                 continue
             down = [i for i, (td, s) in enumerate(zip(touchdown_time, touchdown_side,
@@ -243,7 +243,7 @@ def capture_margins(t: np.ndarray, dcm: np.ndarray, initial_feet: np.ndarray,
     distance (the robot could stop without another step, capture point
     theory); negative: outside by that much, so more steps are needed.
     """
-    feet = {"left": initial_feet[0], "right": initial_feet[1]}
+    feet = dict(zip(SIDES, initial_feet, strict=True))
     margins = []
     for td, side, foot in zip(touchdown_time, touchdown_side, touchdown_feet, strict=True):
         feet[str(side)] = foot

@@ -16,7 +16,7 @@ import numpy as np
 
 from drake_dcm.diagram import DiagramHandles
 from drake_dcm.footsteps import Footstep, FootstepPlan
-from drake_dcm.geometry import SIDES, mean_yaw, rot2
+from drake_dcm.geometry import SIDES, Side, mean_yaw, rot2
 from drake_dcm.mpc.stats import STATS, STATUS_CODES, MpcStats
 from drake_dcm.reference import DcmReference, nominal_reference
 from drake_dcm.run_metrics import (
@@ -483,7 +483,7 @@ def _footprint(box) -> np.ndarray:
 
 
 def _sole_size(robot) -> tuple[float, float]:
-    corners = robot.corners["left"]
+    corners = robot.corners[Side.LEFT]
     return float(np.ptp(corners[:, 0])), float(np.ptp(corners[:, 1]))
 
 

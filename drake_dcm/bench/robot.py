@@ -15,6 +15,7 @@ from pydrake.systems.framework import DiagramBuilder
 from pydrake.systems.primitives import ConstantVectorSource
 
 from drake_dcm.diagram import build_diagram
+from drake_dcm.geometry import Side
 from drake_dcm.robot import PlantConfig, RobotConfig, add_robot_plant, nominal_posture
 from drake_dcm.robot.config import REPO_ROOT
 from drake_dcm.runner import simulate
@@ -76,10 +77,10 @@ def compare_qp_solvers(n: int = 200) -> dict:
     problems = []
     for k in range(n):
         single = k >= n // 2
-        swing = {"right": FootTarget(np.array([0.05, -0.125, 0.05]), np.eye(3),
-                                     np.array([0.0, 0, 0, 0.3, 0, 0.1]))} if single else {}
-        ref = WbcReference(rng.normal(size=3) * 20, {"left": True, "right": not single}, swing,
-                           np.eye(3), np.eye(3), q[robot.joint_q])
+        swing = {Side.RIGHT: FootTarget(np.array([0.05, -0.125, 0.05]), np.eye(3),
+                                        np.array([0.0, 0, 0, 0.3, 0, 0.1]))} if single else {}
+        ref = WbcReference(rng.normal(size=3) * 20, {Side.LEFT: True, Side.RIGHT: not single},
+                           swing, np.eye(3), np.eye(3), q[robot.joint_q])
         x = np.concatenate([q, rng.normal(size=robot.nv) * 0.05])
         kin = control.evaluator.evaluate(control.evaluator.at_state(x))
         terms = qp.terms(kin, make_command(robot, kin, ref, control.config))
@@ -89,7 +90,7 @@ def compare_qp_solvers(n: int = 200) -> dict:
         bounds = np.zeros((qp.nf, qp.n))
         bounds[:, :qp.nf] = np.eye(qp.nf)
         swing_rows = np.zeros((6, qp.n))
-        swing_rows[:, qp.nf:] = kin.feet["right"].J
+        swing_rows[:, qp.nf:] = kin.feet[Side.RIGHT].J
         free = np.full(6, np.inf) if single else np.zeros(0)
         A = np.vstack([data.A_eq, swing_rows[:len(free)], bounds, data.A_in])
         lo = np.concatenate([data.b_eq, -free, data.x_lo, data.l_in])

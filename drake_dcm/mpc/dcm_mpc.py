@@ -24,10 +24,17 @@ from drake_dcm.mpc.feasibility import (
     vrp_constraints,
 )
 from drake_dcm.mpc.program import StepConstraints, build_program, step_constraints
+from drake_dcm.mpc.reference_solvers import ReferenceStatus, solve_with_gurobi, solve_with_scip
 from drake_dcm.mpc.solver import ExactSolver, SolveResult
+from drake_dcm.mpc.stats import MpcStatus
 from drake_dcm.mpc.window import MpcWindow, build_window
 from drake_dcm.omega import OmegaTrajectory
 from drake_dcm.reachability import TwoCircleRegion
+
+#: the MPC status of a reference solver's (SCIP, Gurobi) status; any other is an error
+_BACKEND_STATUS = {ReferenceStatus.OPTIMAL: MpcStatus.OPTIMAL,
+                   ReferenceStatus.INFEASIBLE: MpcStatus.INFEASIBLE,
+                   ReferenceStatus.TIME_LIMIT: MpcStatus.TIME_LIMIT}
 
 
 @dc.dataclass(frozen=True)
@@ -42,7 +49,7 @@ class MpcSolution:
     solve_ms: condensation plus mixed-integer solve; window_ms: building the window.
     """
 
-    status: str
+    status: MpcStatus
     window: MpcWindow
     steps: np.ndarray
     objective: float
@@ -56,10 +63,11 @@ class MpcSolution:
     u: np.ndarray
     vrp: np.ndarray
     vrp_steps: np.ndarray
+    detail: str = ""  # what failed, for status error
 
     @property
     def ok(self) -> bool:
-        return self.status == "optimal"
+        return self.status == MpcStatus.OPTIMAL
 
 
 class DcmMpcSolver:
@@ -148,24 +156,25 @@ class DcmMpcSolver:
         mp = build_program(window, cost, cons, self.weights, vrp=vrp)
         m = window.num_steps
         idx = [mp.prog.FindDecisionVariableIndex(v) for v in mp.steps.reshape(-1)]
-        from drake_dcm.mpc import reference_solvers as rs
-
-        fn = rs.solve_with_scip if self.config.solver == "scip" else rs.solve_with_gurobi
+        fn = solve_with_scip if self.config.solver == "scip" else solve_with_gurobi
         out = fn(mp.prog, rel_gap=self.config.rel_gap, time_limit_s=self.config.time_limit)
-        status, obj, gap = out.status, out.objective, out.gap
-        steps = out.x[idx] if out.status == "optimal" else None
+        status = _BACKEND_STATUS.get(out.status, MpcStatus.ERROR)
+        detail = out.message or ("" if status != MpcStatus.ERROR else str(out.status))
+        obj, gap = out.objective, out.gap
+        steps = out.x[idx] if out.ok else None
         steps = steps.reshape(m, 3) if steps is not None else np.full((m, 3), np.nan)
         u = None
-        if vrp is not None and out.status == "optimal":
+        if vrp is not None and out.ok:
             u = out.x[[mp.prog.FindDecisionVariableIndex(v) for v in mp.u.reshape(-1)]]
             u = u.reshape(-1, 2)
-        return SolveResult(status, steps, obj, gap, 1e3 * (time.perf_counter() - t_start), 0, u)
+        return SolveResult(status, steps, obj, gap, 1e3 * (time.perf_counter() - t_start), 0, u,
+                           detail)
 
     @staticmethod
     def _trajectories(window: MpcWindow, cost: CondensedCost, res: SolveResult,
                       solve_ms: float, window_ms: float) -> MpcSolution:
         ops = cost.blocks.ops
-        ok = res.status == "optimal"
+        ok = res.status == MpcStatus.OPTIMAL
         steps = res.steps if ok else window.current
         u = res.u if ok and res.u is not None else cost.accelerations(steps[:, :2])
         x0 = window.x0.T
@@ -175,4 +184,4 @@ class DcmMpcSolver:
         t = np.concatenate([[window.t0], window.t])
         return MpcSolution(res.status, window, steps, res.objective, res.gap, solve_ms,
                            window_ms, res.nodes, t, dcm, dcm_dot, u, vrp,
-                           window.vrp_from_steps(steps[:, :2]))
+                           window.vrp_from_steps(steps[:, :2]), res.detail)

@@ -38,9 +38,12 @@ from pydrake.solvers import (
 )
 from pydrake.symbolic import Variable
 
+from drake_dcm.validation import Choice
+
 __all__ = [
     "ConicForm",
     "ReferenceResult",
+    "ReferenceStatus",
     "available_reference_solvers",
     "extract_conic_form",
     "solve_with_gurobi",
@@ -49,15 +52,16 @@ __all__ = [
     "to_scip_model",
 ]
 
-#: Statuses a `ReferenceResult` can carry (besides ``"error: <message>"``).
-STATUSES = (
-    "optimal",
-    "infeasible",
-    "unbounded",
-    "time_limit",
-    "license_limit",
-    "unavailable",
-)
+class ReferenceStatus(Choice):
+    """How a reference solve ended (`ReferenceResult.status`)."""
+
+    OPTIMAL = "optimal"  # within the requested gap
+    INFEASIBLE = "infeasible"
+    UNBOUNDED = "unbounded"
+    TIME_LIMIT = "time_limit"
+    LICENSE_LIMIT = "license_limit"  # Gurobi's size-limited licence refused the model
+    UNAVAILABLE = "unavailable"  # package not importable, or no Gurobi licence at all
+    ERROR = "error"  # `ReferenceResult.message` says what failed
 
 # Relative eigenvalue tolerance below which a slightly negative eigenvalue of
 # the cost Hessian is treated as zero (the cost is then taken as convex).
@@ -73,11 +77,7 @@ class ReferenceResult:
 
     Attributes:
         solver: ``"scip"`` or ``"gurobi"``.
-        status: one of ``"optimal"`` (within the requested gap),
-            ``"infeasible"``, ``"unbounded"``, ``"time_limit"``,
-            ``"license_limit"`` (Gurobi's size-limited licence refused the
-            model), ``"unavailable"`` (package not importable, or no Gurobi
-            licence at all) or ``"error: <message>"``.
+        status: a `ReferenceStatus`.
         objective: the program's total cost at `x`, constants included (NaN
             when there is no solution).
         x: values in the order of ``prog.decision_variables()`` (NaN when
@@ -86,20 +86,22 @@ class ReferenceResult:
         build_ms: time to read the program and build the solver model.
         gap: the solver's final relative optimality gap (0 for a continuous
             program solved to optimality; inf when no solution was found).
+        message: what failed, for status ``error`` (else empty).
     """
 
     solver: str
-    status: str
+    status: ReferenceStatus
     objective: float
     x: np.ndarray
     solve_ms: float
     build_ms: float
     gap: float
+    message: str = ""
 
     @property
     def ok(self) -> bool:
-        """True when the solve finished with status ``"optimal"``."""
-        return self.status == "optimal"
+        """True when the solve finished with status ``optimal``."""
+        return self.status == ReferenceStatus.OPTIMAL
 
 
 @dataclass(frozen=True)
@@ -312,13 +314,14 @@ def _row_terms(M: sp.csr_matrix, i: int) -> tuple[np.ndarray, np.ndarray]:
 
 def _result(
     solver: str,
-    status: str,
+    status: ReferenceStatus,
     form: ConicForm | None,
     n: int,
     x: np.ndarray | None = None,
     solve_ms: float = 0.0,
     build_ms: float = 0.0,
     gap: float = np.inf,
+    message: str = "",
 ) -> ReferenceResult:
     if x is None:
         xv = np.full(n, np.nan)
@@ -328,7 +331,7 @@ def _result(
         obj = form.cost(xv) if form is not None else np.nan
     xv.flags.writeable = False
     return ReferenceResult(
-        solver, status, float(obj), xv, float(solve_ms), float(build_ms), float(gap)
+        solver, status, float(obj), xv, float(solve_ms), float(build_ms), float(gap), message
     )
 
 
@@ -465,7 +468,7 @@ def solve_with_scip(
     try:
         import pyscipopt  # noqa: F401
     except ImportError:
-        return _result("scip", "unavailable", None, n)
+        return _result("scip", ReferenceStatus.UNAVAILABLE, None, n)
     t0 = time.perf_counter()
     form = extract_conic_form(prog)
     try:
@@ -489,22 +492,21 @@ def solve_with_scip(
             model.optimize()
             solve_ms += 1e3 * model.getSolvingTime()
     except Exception as err:  # SCIP raises plain Exceptions on internal errors
-        return _result(
-            "scip",
-            f"error: {type(err).__name__}: {err}",
-            form,
-            n,
-            build_ms=1e3 * (time.perf_counter() - t0),
-        )
+        return _result("scip", ReferenceStatus.ERROR, form, n,
+                       build_ms=1e3 * (time.perf_counter() - t0),
+                       message=f"{type(err).__name__}: {err}")
     scip_status = model.getStatus()
     status = {
-        "optimal": "optimal",
-        "gaplimit": "optimal",
-        "infeasible": "infeasible",
-        "unbounded": "unbounded",
-        "timelimit": "time_limit",
-    }.get(scip_status, f"error: SCIP status {scip_status}")
-    if model.getNSols() > 0 and status in ("optimal", "time_limit"):
+        "optimal": ReferenceStatus.OPTIMAL,
+        "gaplimit": ReferenceStatus.OPTIMAL,
+        "infeasible": ReferenceStatus.INFEASIBLE,
+        "unbounded": ReferenceStatus.UNBOUNDED,
+        "timelimit": ReferenceStatus.TIME_LIMIT,
+    }.get(scip_status, ReferenceStatus.ERROR)
+    if status == ReferenceStatus.ERROR:
+        return _result("scip", status, form, n, None, solve_ms, build_ms,
+                       message=f"SCIP status {scip_status}")
+    if model.getNSols() > 0 and status in (ReferenceStatus.OPTIMAL, ReferenceStatus.TIME_LIMIT):
         sol = model.getBestSol()
         xv = np.array([model.getSolVal(sol, v) for v in x])
         gap = float(model.getGap())
@@ -682,13 +684,13 @@ def solve_with_gurobi(
         import gurobipy as gp
         from gurobipy import GRB
     except ImportError:
-        return _result("gurobi", "unavailable", None, n)
+        return _result("gurobi", ReferenceStatus.UNAVAILABLE, None, n)
     t0 = time.perf_counter()
     form = extract_conic_form(prog)
     try:
         env = _gurobi_env()
     except gp.GurobiError:
-        return _result("gurobi", "unavailable", form, n)  # no licence at all
+        return _result("gurobi", ReferenceStatus.UNAVAILABLE, form, n)  # no licence at all
     model = None
     try:
         model, x = to_gurobi_model(
@@ -702,22 +704,25 @@ def solve_with_gurobi(
             model.optimize()
             solve_ms += 1e3 * model.Runtime
         status = {
-            GRB.OPTIMAL: "optimal",
-            GRB.INFEASIBLE: "infeasible",
-            GRB.UNBOUNDED: "unbounded",
-            GRB.TIME_LIMIT: "time_limit",
-        }.get(model.Status, f"error: Gurobi status {_gurobi_status_name(model.Status)}")
-        if model.SolCount > 0 and status in ("optimal", "time_limit"):
-            gap = float(model.MIPGap) if model.IsMIP else (0.0 if status == "optimal" else np.inf)
+            GRB.OPTIMAL: ReferenceStatus.OPTIMAL,
+            GRB.INFEASIBLE: ReferenceStatus.INFEASIBLE,
+            GRB.UNBOUNDED: ReferenceStatus.UNBOUNDED,
+            GRB.TIME_LIMIT: ReferenceStatus.TIME_LIMIT,
+        }.get(model.Status, ReferenceStatus.ERROR)
+        if status == ReferenceStatus.ERROR:
+            return _result("gurobi", status, form, n, None, solve_ms, build_ms,
+                           message=f"Gurobi status {_gurobi_status_name(model.Status)}")
+        if model.SolCount > 0 and status in (ReferenceStatus.OPTIMAL, ReferenceStatus.TIME_LIMIT):
+            gap = (float(model.MIPGap) if model.IsMIP
+                   else (0.0 if status == ReferenceStatus.OPTIMAL else np.inf))
             return _result("gurobi", status, form, n, np.asarray(x.X), solve_ms, build_ms, gap)
         return _result("gurobi", status, form, n, None, solve_ms, build_ms)
     except gp.GurobiError as err:
         build_ms = 1e3 * (time.perf_counter() - t0)
         if err.errno == GRB.Error.SIZE_LIMIT_EXCEEDED:
-            return _result("gurobi", "license_limit", form, n, build_ms=build_ms)
-        return _result(
-            "gurobi", f"error: GurobiError {err.errno}: {err}", form, n, build_ms=build_ms
-        )
+            return _result("gurobi", ReferenceStatus.LICENSE_LIMIT, form, n, build_ms=build_ms)
+        return _result("gurobi", ReferenceStatus.ERROR, form, n, build_ms=build_ms,
+                       message=f"GurobiError {err.errno}: {err}")
     finally:
         if model is not None:
             model.dispose()

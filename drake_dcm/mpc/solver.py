@@ -50,6 +50,7 @@ from scipy.linalg import solve_triangular
 from drake_dcm.mpc.condense import CondensedCost
 from drake_dcm.mpc.feasibility import VrpConstraints
 from drake_dcm.mpc.program import StepConstraints
+from drake_dcm.mpc.stats import MpcStatus
 
 FEAS_TOL = 1e-9  # m: cone tolerance of the unconstrained shortcut and of graph checks
 VRP_TOL = 1e-9  # m: VRP row tolerance (the paper-form optimum's check, and the cuts)
@@ -62,20 +63,21 @@ CUT_CAPACITIES = (16, 32, 48, 64, 96, 128, 192, 256, 384, 512)  # rows per cut p
 class SolveResult:
     """Outcome of one mixed-integer solve in the steps.
 
-    status: "optimal", "infeasible", "time_limit" or "error: ...".
+    status: optimal, infeasible, time_limit, cutoff or error (`detail` says what failed).
     steps: (m, 3) [x, y, yaw]; objective: eq. 20 value (with constants);
     gap: relative optimality gap proven; nodes: relaxations solved.
     u: (N, 2) DCM accelerations when they were decision variables (the VRP
     rows of `feasibility` bind), else None (they follow from the steps).
     """
 
-    status: str
+    status: MpcStatus
     steps: np.ndarray
     objective: float
     gap: float
     solve_ms: float
     nodes: int
     u: np.ndarray | None = None
+    detail: str = ""
 
 
 _SETTLED = (SolutionResult.kSolutionFound, SolutionResult.kInfeasibleConstraints)
@@ -351,19 +353,19 @@ class ExactSolver:
         box = cons.swing_box is not None and m > 0
         L = cons.pwl[0].num_segments if cons.pwl else 0
         if m == 0 and vrp is None:
-            return SolveResult("optimal", np.zeros((0, 3)), cost.c, 0.0, _ms(t_start), 0)
+            return SolveResult(MpcStatus.OPTIMAL, np.zeros((0, 3)), cost.c, 0.0, _ms(t_start), 0)
         cuts = _VrpCuts(cost, vrp, np.asarray(x0).T) if vrp is not None else None
         # 1. the unconstrained minimiser, if feasible, is optimal
         v_paper = np.linalg.solve(cost.H, -cost.g) if m else np.zeros(0)
         rows_ok = cuts is None or not cuts.add(v_paper, np.zeros(2 * cost.R1.shape[0]))
         if rows_ok and cons.violation(v_paper) <= FEAS_TOL:
-            return SolveResult("optimal", v_paper.reshape(m, 3), cost.cost(v_paper), 0.0,
+            return SolveResult(MpcStatus.OPTIMAL, v_paper.reshape(m, 3), cost.cost(v_paper), 0.0,
                                _ms(t_start), 0)
         if rows_ok:
             node = self._node(m, L, box)
             node.load(cost, cons)
             res = _branch_and_bound(node, cons, rel_gap, time_limit, t_start, cutoff=cutoff)
-            if cuts is None or res.status != "optimal" or not cuts.add(
+            if cuts is None or res.status != MpcStatus.OPTIMAL or not cuts.add(
                     res.steps.reshape(-1), np.zeros(2 * cost.R1.shape[0])):
                 return res
         if self._seed.size and vrp.keys is not None:
@@ -375,9 +377,9 @@ class ExactSolver:
             res, x = _branch_and_bound(node, cons, rel_gap, time_limit, t_start, return_x=True,
                                        cutoff=cutoff)
         except _RelaxationError as err:
-            return SolveResult(f"error: node relaxation {err}", np.full((m, 3), np.nan), np.inf,
-                               np.inf, _ms(t_start), 0)
-        if res.status != "optimal":
+            return SolveResult(MpcStatus.ERROR, np.full((m, 3), np.nan), np.inf, np.inf,
+                               _ms(t_start), 0, detail=f"node relaxation {err}")
+        if res.status != MpcStatus.OPTIMAL:
             return res
         self._seed = cuts.binding_keys(x[:3 * m], x[3 * m:])
         return dc.replace(res, u=cuts.accelerations(x[:3 * m], x[3 * m:]))
@@ -409,7 +411,7 @@ def _branch_and_bound_x(node: _NodeProgram, cons: StepConstraints, rel_gap: floa
     ok, bound, v, lam = node.solve(root)
     solved = 1
     if not ok:
-        return SolveResult("infeasible", np.full((m, 3), np.nan), np.inf, np.inf,
+        return SolveResult(MpcStatus.INFEASIBLE, np.full((m, 3), np.nan), np.inf, np.inf,
                            _ms(t_start), solved), v
     best_val, best_v = cutoff, None  # nodes not below the cutoff are pruned
 
@@ -460,14 +462,14 @@ def _branch_and_bound_x(node: _NodeProgram, cons: StepConstraints, rel_gap: floa
                 counter += 1
     if best_v is None:
         if np.isfinite(cutoff) and (not heap or lower >= cutoff):
-            status = "cutoff"
+            status = MpcStatus.CUTOFF
         else:
-            status = "time_limit" if heap else "infeasible"
+            status = MpcStatus.TIME_LIMIT if heap else MpcStatus.INFEASIBLE
         return (SolveResult(status, np.full((m, 3), np.nan), np.inf, np.inf, _ms(t_start),
                             solved), v)
     lower = min(lower, best_val) if heap else best_val
     gap = max(0.0, (best_val - lower) / max(1.0, abs(best_val)))
-    status = "optimal" if gap <= rel_gap else "time_limit"
+    status = MpcStatus.OPTIMAL if gap <= rel_gap else MpcStatus.TIME_LIMIT
     return (SolveResult(status, best_v[:3 * m].reshape(m, 3), best_val, gap, _ms(t_start),
                         solved), best_v)
 

@@ -32,7 +32,7 @@ from collections.abc import Callable
 
 import numpy as np
 
-from drake_dcm.footsteps import FootstepPlan
+from drake_dcm.footsteps import FootstepPlan, PhaseKind
 from drake_dcm.mpc.condense import condense
 from drake_dcm.mpc.config import MpcTimingConfig
 from drake_dcm.mpc.dcm_mpc import DcmMpcSolver, MpcSolution
@@ -153,7 +153,7 @@ def timing_candidates(nominal: FootstepPlan, current: FootstepPlan, t0: float,
     phase = current.phase_at(t0)
     if t0 >= phase.t_end - freeze_time - 1e-9:
         return []
-    if phase.kind == "double":
+    if phase.kind == PhaseKind.DOUBLE:
         i = phase.step_index
         if not config.adapt_double_support or not 0 <= i < current.num_steps - 1:
             return []

@@ -17,8 +17,8 @@ import numpy as np
 
 from drake_dcm.cop_reference import CopReferenceConfig, build_cop_reference, foot_index
 from drake_dcm.dcm_reverse import reverse_dcm_initial_value
-from drake_dcm.footsteps import Footstep, FootstepPlan
-from drake_dcm.geometry import wrap_angle
+from drake_dcm.footsteps import Footstep, FootstepPlan, PhaseKind
+from drake_dcm.geometry import Side, wrap_angle
 from drake_dcm.omega import OmegaTrajectory
 from drake_dcm.validation import ConfigError, check_finite
 
@@ -28,7 +28,7 @@ FINE_DT = 0.01  # s, grid of the reverse-time integration that gives xi_f
 def first_adjustable_step(plan: FootstepPlan, t: float, freeze_time: float) -> int:
     """Index of the first step that may still move at time t (num_steps if none)."""
     phase = plan.phase_at(t)
-    if phase.kind == "single":
+    if phase.kind == PhaseKind.SINGLE:
         frozen = t >= plan.touchdown_time(phase.step_index) - freeze_time - 1e-9
         return phase.step_index + 1 if frozen else phase.step_index
     if t >= plan.duration:
@@ -151,7 +151,7 @@ def build_window(
     else:
         xi_f, xi_dot_f = cop.sample(np.array([t_N]))[0, :2], np.zeros(2)
 
-    stance = plan.stance_foot(decision[0]) if decision else plan.foot_before_step(first, "left")
+    stance = plan.stance_foot(decision[0]) if decision else plan.foot_before_step(first, Side.LEFT)
     nominal_steps = np.array([[nominal.steps[j].x, nominal.steps[j].y, nominal.steps[j].yaw]
                               for j in decision]).reshape(-1, 3)
     # unwrap the yaws along the chain stance -> step 1 -> ... so limits compare true differences
@@ -161,7 +161,7 @@ def build_window(
         previous = row[2]
     all_feet = [plan.initial_left, plan.initial_right, *plan.steps]
     phase = nominal.phase_at(t0)
-    swinging = bool(decision) and phase.kind == "single" and phase.step_index == decision[0]
+    swinging = bool(decision) and phase.kind == PhaseKind.SINGLE and phase.step_index == decision[0]
     M = cop.M(t)
     return MpcWindow(
         t0=float(t0), dt=dt, t=t, b=omega.sample(t).b, x0=x0, xi_f=xi_f, xi_dot_f=xi_dot_f,

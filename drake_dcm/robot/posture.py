@@ -7,6 +7,7 @@ from pydrake.math import RigidTransform, RotationMatrix
 from pydrake.multibody.inverse_kinematics import ComPositionConstraint, InverseKinematics
 from pydrake.solvers import SnoptSolver, SolutionResult, Solve
 
+from drake_dcm.geometry import SIDES, side_sign
 from drake_dcm.robot.plant import RobotModel
 from drake_dcm.validation import ConfigError
 
@@ -36,7 +37,8 @@ def nominal_posture(robot: RobotModel) -> np.ndarray:
     prog = ik.get_mutable_prog()
     q = ik.q()
     half_width = 0.5 * config.nominal_step_width
-    for side, y in (("left", half_width), ("right", -half_width)):
+    for side in SIDES:
+        y = side_sign(side) * half_width
         p = np.array([0.0, y, 0.0])
         ik.AddPositionConstraint(robot.sole_frame(side), np.zeros(3), world, p, p)
         ik.AddOrientationConstraint(robot.sole_frame(side), RotationMatrix(), world,

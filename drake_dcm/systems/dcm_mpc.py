@@ -16,11 +16,11 @@ from pydrake.common.value import Value
 from pydrake.systems.framework import BasicVector, LeafSystem
 
 from drake_dcm.cop_reference import CopReferenceConfig
-from drake_dcm.footsteps import FootstepPlan
+from drake_dcm.footsteps import FootstepPlan, PhaseKind
 from drake_dcm.mpc.config import MpcConfig
 from drake_dcm.mpc.dcm_mpc import DcmMpcSolver, MpcSolution
 from drake_dcm.mpc.feasibility import SoleRectangle
-from drake_dcm.mpc.stats import STATS, STATUS_CODES
+from drake_dcm.mpc.stats import STATS, STATUS_CODES, MpcStatus
 from drake_dcm.mpc.timing import OmegaForTiming, search_timing
 from drake_dcm.omega import OmegaTrajectory
 from drake_dcm.reference import DcmReference, PlanReference
@@ -41,7 +41,7 @@ class MpcState:
 
 
 def status_code(status: str) -> int:
-    return STATUS_CODES.get(status, STATUS_CODES["error"])
+    return STATUS_CODES.get(status, STATUS_CODES[MpcStatus.ERROR])
 
 
 class DcmMpc(LeafSystem):
@@ -79,7 +79,7 @@ class DcmMpc(LeafSystem):
         self._plan = self.DeclareAbstractInputPort("footstep_plan", Value[object](nominal.plan))
         self._omega = self.DeclareAbstractInputPort("omega", Value[object](nominal.omega))
         self._kinematics = self.DeclareAbstractInputPort("kinematics", Value[object](None))
-        stats = np.array([0, 0, 0.0, STATUS_CODES["none"], np.nan, np.nan, 0])
+        stats = np.array([0, 0, 0.0, STATUS_CODES[MpcStatus.NONE], np.nan, np.nan, 0])
         initial = MpcState(nominal.plan, nominal.dcm, stats)
         self._state = self.DeclareAbstractState(Value[object](initial))
         deps = {self.abstract_state_ticket(self._state)}
@@ -138,11 +138,11 @@ class DcmMpc(LeafSystem):
             status = sol.status
             stats[[2, 4, 5, 6]] = solve_ms, sol.objective, sol.gap, sol.nodes
         except Exception as err:  # never let a solver problem stop the simulation
-            status = "error"
+            status = MpcStatus.ERROR
             stats[2] = np.nan
             if stats[1] == 0 or stats[1] % 100 == 0:
                 LOG.warning("MPC update at t = %.3f s failed (%s); keeping the last plan", t, err)
-        if status != "optimal":
+        if status != MpcStatus.OPTIMAL:
             stats[1] += 1
         stats[3] = status_code(status)
         state.get_mutable_abstract_state(self._state).set_value(MpcState(plan, reference, stats))
@@ -153,7 +153,7 @@ class DcmMpc(LeafSystem):
             return None
         phase = plan.phase_at(t)
         kin = self._kinematics.Eval(context)
-        if phase.kind != "single" or kin is None:
+        if phase.kind != PhaseKind.SINGLE or kin is None:
             return None
         foot = kin.feet[phase.swing_side]
         return np.c_[foot.p[:2], foot.V[3:5]]
