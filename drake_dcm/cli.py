@@ -12,6 +12,7 @@ import numpy as np
 from drake_dcm.bench.robot import DEFAULT_SCENARIO, DEFAULT_SIM_SCENARIOS, REPEATS
 from drake_dcm.json_output import json_text, write_json
 from drake_dcm.output_dir import check_output_dir, output_guard
+from drake_dcm.scenario import SHORTHANDS
 from drake_dcm.validation import ConfigError, check_integer, check_range
 from drake_dcm.yaml_input import shorten_quoted
 
@@ -73,6 +74,11 @@ def cmd_plan(args: argparse.Namespace) -> int:
     return 0
 
 
+def shorthands(args: argparse.Namespace) -> list[str]:
+    """The flags given that stand for scenario text (`scenario.SHORTHANDS`), in its order."""
+    return [flag for flag in SHORTHANDS if getattr(args, flag[2:].replace("-", "_"), False)]
+
+
 def cmd_simulate(args: argparse.Namespace) -> int:
     """`drake-dcm simulate FILE.yaml --out DIR [--scenario-text YAML] [--no-mpc]
     [--no-figures] [--video FILE]`."""
@@ -83,11 +89,9 @@ def cmd_simulate(args: argparse.Namespace) -> int:
     video = getattr(args, "video", None)
     if video:
         check_video_path(video, "--video")
-    scenario = load_simulation_scenario(
-        args.file, "simulate", mpc=False if getattr(args, "no_mpc", False) else None,
-        scenario_text=getattr(args, "scenario_text", None))
-    if getattr(args, "no_figures", False):
-        scenario.run.figures = False
+    scenario = load_simulation_scenario(args.file, "simulate",
+                                        scenario_text=getattr(args, "scenario_text", None),
+                                        shorthands=shorthands(args))
     summary = run_scenario(scenario, args.out, progress=not getattr(args, "quiet", False))
     print(json_text(summary))
     if video:
@@ -121,7 +125,7 @@ def cmd_push_sweep(args: argparse.Namespace) -> int:
 
     try:
         report = push_sweep(args.file, args.forces, Path(args.out), args.scheduler, args.workers,
-                            progress=not args.quiet)
+                            progress=not args.quiet, scenario_text=args.scenario_text)
     except KeyboardInterrupt:
         print(f"interrupted: finished runs are kept in {Path(args.out) / 'runs'}",
               file=sys.stderr)
@@ -137,11 +141,11 @@ def cmd_envelope(args: argparse.Namespace) -> int:
 
     opts = EnvelopeOptions(directions=args.directions, phases=args.phases,
                            controllers=args.controllers, resolution=args.resolution,
-                           max_force=args.max_force, duration=args.duration)
+                           max_force=args.max_force)
     out = Path(args.out)
     try:
         report = run_envelope(args.file, out, opts, args.scheduler, args.workers,
-                              progress=not args.quiet)
+                              progress=not args.quiet, scenario_text=args.scenario_text)
     except KeyboardInterrupt:
         print(f"interrupted: wrote the finished cases to {out / 'envelope.json'}; finished runs "
               f"are kept in {out / 'runs'} and a rerun reuses them", file=sys.stderr)
@@ -203,8 +207,8 @@ def cmd_diagram(args: argparse.Namespace) -> int:
     from drake_dcm.scenario import load_simulation_scenario
 
     check_integer("--depth", args.depth, 0, 100)
-    scenario = load_simulation_scenario(args.file, "diagram", mpc=False if args.no_mpc else None,
-                                        scenario_text=args.scenario_text)
+    scenario = load_simulation_scenario(args.file, "diagram", scenario_text=args.scenario_text,
+                                        shorthands=shorthands(args))
     diagram, _ = build_diagram(scenario)
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
@@ -258,7 +262,8 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--no-mpc", action="store_true",
                    help="fixed footsteps: the baseline without the MPC (mpc.enabled: false)")
     add_scenario_text_argument(p)
-    p.add_argument("--no-figures", action="store_true", help="skip the PNG figures")
+    p.add_argument("--no-figures", action="store_true",
+                   help="skip the PNG figures (run.figures: false)")
     p.add_argument("--quiet", action="store_true", help="no progress bar")
     p.add_argument("--video", metavar="FILE", default=None,
                    help="also render the run to FILE (.mp4 or .gif) with the defaults of "
@@ -269,7 +274,8 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("file", help="scenario YAML file")
     p.add_argument("--out", required=True, help="output directory")
     p.add_argument("--depth", type=int, default=1, help="subsystem depth to draw (default 1)")
-    p.add_argument("--no-mpc", action="store_true", help="the fixed-footstep diagram")
+    p.add_argument("--no-mpc", action="store_true",
+                   help="the fixed-footstep diagram (mpc.enabled: false)")
     add_scenario_text_argument(p)
     p.set_defaults(func=cmd_diagram)
 
@@ -278,6 +284,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--forces", type=float, nargs="+", required=True,
                    help="push magnitudes (N), same direction as the scenario's")
     p.add_argument("--out", required=True, help="output directory (sweep.json, runs/)")
+    add_scenario_text_argument(p)
     add_engine_arguments(p)
     p.set_defaults(func=cmd_push_sweep)
 
@@ -306,8 +313,7 @@ def build_parser() -> argparse.ArgumentParser:
                    help="bisection resolution (N, default 25)")
     p.add_argument("--max-force", type=float, default=600.0,
                    help="upper end of the bisection (N, default 600)")
-    p.add_argument("--duration", type=float, default=None,
-                   help="push duration (s, default the scenario's)")
+    add_scenario_text_argument(p)
     add_engine_arguments(p)
     p.set_defaults(func=cmd_envelope)
 

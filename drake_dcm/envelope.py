@@ -1,9 +1,10 @@
 """Push-recovery envelopes: the largest push survived per direction, phase and controller.
 
-`drake-dcm envelope FILE.yaml --out DIR` takes a scenario with a push and, for
-every case (a horizontal direction, a phase of the pushed step and a
-controller), finds by bisection on [0, max_force] the largest force of the
-scenario's push duration that the robot walks through. The cases' bisection
+`drake-dcm envelope FILE.yaml --out DIR [--scenario-text YAML]` takes a scenario with a
+push (the file, with the YAML layered over it) and, for every case (a horizontal
+direction, a phase of the pushed step and a controller), finds by bisection on
+[0, max_force] the largest force of the scenario's push duration that the robot walks
+through. The cases' bisection
 chains run concurrently on the engine (`drake_dcm.engine`); finished runs are
 kept in `DIR/runs/` and reused.
 
@@ -88,14 +89,13 @@ def max_runs(max_force: float, resolution: float) -> int:
 
 @dc.dataclass
 class EnvelopeOptions:
-    """The envelope's cases and bisection; None = the scenario's value."""
+    """The envelope's cases and bisection; phases None = the scenario's phase."""
 
     directions: int = 8
     phases: list[float | str] | None = None
     controllers: list[str] = dc.field(default_factory=lambda: list(CONTROLLERS))
     resolution: float = 25.0
     max_force: float = 600.0
-    duration: float | None = None
 
     def validate(self) -> None:
         if int(self.directions) != self.directions or not 1 <= self.directions <= 360:
@@ -103,8 +103,6 @@ class EnvelopeOptions:
         check_range("--max-force", self.max_force, 0.0, 1e4, lo_open=True, unit="N")
         check_range("--resolution", self.resolution, 0.0, self.max_force, lo_open=True,
                     unit="N")
-        if self.duration is not None:
-            check_range("--duration", self.duration, 0.0, 10.0, lo_open=True, unit="s")
         if not self.controllers:
             raise ConfigError(f"--controllers: give one or more of {list(CONTROLLERS)}")
         for c in self.controllers:
@@ -153,13 +151,12 @@ class Case:
         return [round(math.cos(a), 12) + 0.0, round(math.sin(a), 12) + 0.0]
 
 
-def case_scenario(base, case: Case, force: float, duration: float):
+def case_scenario(base, case: Case, force: float):
     """The scenario of one run of `case`: the push set to `force` N along the case's
-    direction, at its phase, for `duration` s, under its controller."""
+    direction, at its phase, under its controller."""
     s = copy.deepcopy(base)
     d = case.direction
     s.push.force = [force * d[0], force * d[1], 0.0]
-    s.push.duration = duration
     if case.phase == "ds":
         plan = s.plan.build()
         i = int(s.push.step) - 1
@@ -198,17 +195,17 @@ def make_cases(scenario, opts: EnvelopeOptions) -> list[Case]:
              for k in range(opts.directions)]
     plan = scenario.plan.build()
     for case in cases:
-        case.start_s = case_scenario(scenario, case, 0.0, 0.1).push.start(plan)
+        case.start_s = case_scenario(scenario, case, 0.0).push.start(plan)
     return cases
 
 
-def case_chain(base, case: Case, opts: EnvelopeOptions, duration: float) -> Chain:
+def case_chain(base, case: Case, opts: EnvelopeOptions) -> Chain:
     """The bisection of one case as an engine chain: yields runs, records their outcomes."""
     search = bisect_limit(opts.max_force, opts.resolution)
     force = next(search)
     while True:
-        outcome: Outcome = yield Run.of(case_scenario(base, case, force, duration))
-        record = {"force_N": force, "impulse_Ns": force * duration, "key": outcome.key,
+        outcome: Outcome = yield Run.of(case_scenario(base, case, force))
+        record = {"force_N": force, "impulse_Ns": force * base.push.duration, "key": outcome.key,
                   "out": outcome.out, "cached": outcome.cached}
         if outcome.error is not None:
             case.runs.append({**record, "fell": None, "error": outcome.error, "summary": None})
@@ -230,18 +227,18 @@ def case_chain(base, case: Case, opts: EnvelopeOptions, duration: float) -> Chai
 
 def run_envelope(path: str, out_dir: str | Path, opts: EnvelopeOptions,
                  scheduler: str | None = None, workers: int | None = None,
-                 progress: bool = True, job=run_job) -> dict:
+                 progress: bool = True, job=run_job, scenario_text: str | None = None) -> dict:
     """Measure the envelope; write envelope.json, .csv and .png into `out_dir`; return the
-    report. On Ctrl-C the partial report is written (`"interrupted": true`) and
-    KeyboardInterrupt propagates."""
+    report. `scenario_text`: YAML layered over the file (`--scenario-text`). On Ctrl-C the
+    partial report is written (`"interrupted": true`) and KeyboardInterrupt propagates."""
     opts.validate()
-    base = load_simulation_scenario(path, "envelope")
+    base = load_simulation_scenario(path, "envelope", scenario_text=scenario_text)
     check_scenario(base, opts, path)
-    duration = opts.duration if opts.duration is not None else base.push.duration
+    duration = base.push.duration
     cases = make_cases(base, opts)
     for controller in opts.controllers:  # every controller's scenario must load and validate
-        Run.of(case_scenario(base, Case(0.0, cases[0].phase, controller), opts.max_force,
-                             duration)).check()
+        Run.of(case_scenario(base, Case(0.0, cases[0].phase, controller),
+                             opts.max_force)).check()
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     engine = Engine(out / "runs", scheduler, workers, job)
@@ -249,13 +246,14 @@ def run_envelope(path: str, out_dir: str | Path, opts: EnvelopeOptions,
     with engine:
         info = engine.info()
         try:
-            engine.drive([case_chain(base, c, opts, duration) for c in cases], "envelope",
+            engine.drive([case_chain(base, c, opts) for c in cases], "envelope",
                          len(cases) * max_runs(opts.max_force, opts.resolution), progress)
         except KeyboardInterrupt:
             interrupted = True
     report = {
         "scenario": base.name,
         "scenario_file": str(path),
+        "scenario_text": scenario_text,
         "push": {"body": base.push.body, "point": list(base.push.point), "step": base.push.step,
                  "start_time_s": base.push.start_time, "duration_s": duration},
         "directions": opts.directions,

@@ -1,6 +1,7 @@
 """Experiment sweeps over scenarios: push magnitudes with and without the MPC.
 
-`drake-dcm push-sweep FILE.yaml --forces N... --out DIR` reruns a push scenario
+`drake-dcm push-sweep FILE.yaml --forces N... --out DIR [--scenario-text YAML]` reruns a push
+scenario (the file, with the YAML layered over it)
 with the push scaled to each magnitude (same direction, body, timing and
 duration), once with the MPC and once with fixed footsteps, and reports which
 survive. The runs go to the engine (`drake_dcm.engine`: Dask, a local cluster
@@ -42,9 +43,10 @@ def _record(magnitude: float, mpc: bool, outcome: Outcome) -> dict:
 
 def push_sweep(path: str, magnitudes: list[float], out_dir: Path,
                scheduler: str | None = None, workers: int | None = None,
-               progress: bool = True, job=run_job) -> dict:
-    """Run the sweep on the engine, write `out_dir/sweep.json`, and return it."""
-    scenario = load_simulation_scenario(path, "push-sweep")
+               progress: bool = True, job=run_job, scenario_text: str | None = None) -> dict:
+    """Run the sweep on the engine, write `out_dir/sweep.json`, and return it.
+    `scenario_text`: YAML layered over the file (`--scenario-text`)."""
+    scenario = load_simulation_scenario(path, "push-sweep", scenario_text=scenario_text)
     if scenario.push is None or not np.any(scenario.push.force):
         raise ConfigError(f"{path}: push-sweep needs a scenario with a non-zero push")
     if not magnitudes:
@@ -64,6 +66,7 @@ def push_sweep(path: str, magnitudes: list[float], out_dir: Path,
     only_mpc = sorted(set(survived[True]) & set(fell[False]))
     report = {
         "scenario": scenario.name,
+        "scenario_text": scenario_text,
         "direction": list(np.array(scenario.push.force) / np.linalg.norm(scenario.push.force)),
         "duration_s": scenario.push.duration,
         "push": dc.asdict(scenario.push),

@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import dataclasses as dc
 import re
+from collections.abc import Sequence
 from pathlib import Path
 
 from pydrake.systems.analysis import GetIntegrationSchemes, SimulatorConfig
@@ -153,25 +154,28 @@ def validate_simulator(config: SimulatorConfig, name: str = "simulator") -> None
 
 #: the command-line flag whose YAML is layered over a scenario file
 SCENARIO_TEXT_FLAG = "--scenario-text"
+#: command-line flags that stand for scenario text, layered after `--scenario-text`
+SHORTHANDS = {"--no-mpc": "{mpc: {enabled: false}}", "--no-figures": "{run: {figures: false}}"}
 
 
 def load_simulation_scenario(path: str | Path, command: str | None = None,
-                             mpc: bool | None = None,
-                             scenario_text: str | None = None) -> SimulationScenario:
+                             scenario_text: str | None = None,
+                             shorthands: Sequence[str] = ()) -> SimulationScenario:
     """Load and validate a simulation scenario YAML file; with a `command`, also run
     `check_scenario` for it. The command line's overrides: `scenario_text`, a YAML mapping
     layered over the file (`--scenario-text '{run: {duration: 2}}'`, as Drake's
-    `hardware_sim`), then `mpc`, which sets mpc.enabled (`--no-mpc`). The push must start
-    before the run, as the file sets it, ends (a shorter run from the command line may stop
-    before the push). Errors name the file."""
+    `hardware_sim`), then the text of each flag in `shorthands` (`SHORTHANDS`: `--no-mpc`
+    is `{mpc: {enabled: false}}`). The push must start before the run, as the file sets it,
+    ends (a shorter run from the command line may stop before the push). Errors name the
+    file."""
     scenario = load_yaml(SimulationScenario, path)
     file_end = scenario.run_duration(scenario.plan.build())
     where = str(path)
     if scenario_text is not None:
         scenario = overlay_yaml(scenario, scenario_text, SCENARIO_TEXT_FLAG, where)
         where = f"{path} with {SCENARIO_TEXT_FLAG}"
-    if mpc is not None:
-        scenario.mpc.enabled = mpc
+    for flag in shorthands:
+        scenario = overlay_yaml(scenario, SHORTHANDS[flag], flag, where)
     if command is not None:
         try:
             check_scenario(scenario, command, run_end=file_end)

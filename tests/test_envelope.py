@@ -64,7 +64,6 @@ def test_bisection_brackets_the_threshold(max_force, resolution):
     (dict(max_force=-5.0), "--max-force = -5.0 N: must be in \\(0, 10000\\]"),
     (dict(resolution=0.0), "--resolution = 0.0 N: must be in \\(0, 600\\]"),
     (dict(resolution=700.0), "--resolution = 700.0 N: must be in \\(0, 600\\]"),
-    (dict(duration=0.0), "--duration = 0.0 s: must be in \\(0, 10\\]"),
     (dict(controllers=["mpc", "pid"]), "--controllers = 'pid': must be one of"),
     (dict(controllers=["mpc", "mpc"]), "each at most once"),
     (dict(phases=["1.5"]), "--phases = 1.5: must be in \\[0, 1\\]"),
@@ -100,22 +99,22 @@ def test_cli_errors_exit_2(tmp_path, capsys):
 def test_case_scenarios():
     base = load_simulation_scenario(FIG9)
     plan = base.plan.build()
-    s = case_scenario(base, Case(90.0, 0.25, "replan"), 300.0, 0.2)
-    assert s.push.force == [0.0, 300.0, 0.0] and s.push.duration == 0.2
+    s = case_scenario(base, Case(90.0, 0.25, "replan"), 300.0)
+    assert s.push.force == [0.0, 300.0, 0.0] and s.push.duration == base.push.duration
     assert (s.push.step, s.push.phase, s.mpc.enabled, s.mpc.num_steps) == (3, 0.25, True, 0)
     assert not s.run.figures and base.run.figures and base.push.force == [0.0, 200.0, 0.0]
-    s = case_scenario(base, Case(225.0, "ds", "fixed"), 100.0, 0.1)
+    s = case_scenario(base, Case(225.0, "ds", "fixed"), 100.0)
     np.testing.assert_allclose(s.push.force, [-100 / math.sqrt(2), -100 / math.sqrt(2), 0.0])
     assert s.push.step is None and not s.mpc.enabled
     assert plan.touchdown_time(2) < s.push.start_time < plan.end_of_double_support(2)
     assert s.push.start_time == pytest.approx(plan.touchdown_time(2) + 0.45 / 2)
-    s = case_scenario(base, Case(0.0, None, "mpc"), 50.0, 0.1)
+    s = case_scenario(base, Case(0.0, None, "mpc"), 50.0)
     assert s.mpc == base.mpc and s.push.phase == base.push.phase
     # the run's YAML text loads back to the same scenario, and its key is the text's
     run = Run.of(s)
     run.check()
-    assert Run.of(case_scenario(base, Case(0.0, None, "mpc"), 50.0, 0.1)).key == run.key
-    assert Run.of(case_scenario(base, Case(0.0, None, "mpc"), 50.5, 0.1)).key != run.key
+    assert Run.of(case_scenario(base, Case(0.0, None, "mpc"), 50.0)).key == run.key
+    assert Run.of(case_scenario(base, Case(0.0, None, "mpc"), 50.5)).key != run.key
 
 
 # -- the pipeline with a fake closed loop (no simulation) ------------------------------------
@@ -245,7 +244,7 @@ def test_tiny_envelope_on_a_local_cluster_matches_direct_runs(tmp_path):
     run = next(r for r in case["runs"] if r["force_N"] == case["first_fall_N"])
     base = load_simulation_scenario(str(scenario))
     direct = run_scenario(case_scenario(base, Case(case["direction_deg"], case["phase"],
-                                                   "fixed"), run["force_N"], 0.1),
+                                                   "fixed"), run["force_N"]),
                           tmp_path / "direct", progress=False)
     for key in ("fell", "fall_reason", "steps_taken"):
         assert direct[key] == run["summary"][key]
@@ -297,3 +296,66 @@ def test_ctrl_c_keeps_what_finished(tmp_path, inproc_scheduler, monkeypatch):
     assert report["runs_cached"] == 4 and not report["interrupted"]
     assert report["runs_simulated"] == sum(len(c["runs"]) for c in report["cases"]) - 4
     assert [c["limit_N"] for c in report["cases"]] == [150.0, 50.0]
+
+
+# -- --scenario-text ---------------------------------------------------------------------------
+
+
+def run_scenarios(runs_dir) -> list[dict]:
+    """The scenarios of the runs in an engine cache, as their YAML loads."""
+    return [yaml.safe_load(p.read_text()) for p in sorted(runs_dir.glob("*/scenario.yaml"))]
+
+
+def test_scenario_text_layers_over_the_file(tmp_path, inproc_scheduler):
+    """envelope and push-sweep run the file with `--scenario-text` over it: every run has the
+    text's push duration and MPC horizon, the reports record the text and use the duration."""
+    from drake_dcm.experiments import push_sweep
+
+    text = "{push: {duration: 0.2}, mpc: {num_steps: 1}}"
+    opts = EnvelopeOptions(directions=2, controllers=["mpc", "fixed"], resolution=100.0,
+                           max_force=400.0)
+    report = run_envelope(FIG9, tmp_path / "env", opts, scheduler=inproc_scheduler,
+                          progress=False, job=fake_job, scenario_text=text)
+    assert report["scenario_text"] == text and report["push"]["duration_s"] == 0.2
+    for c in report["cases"]:
+        assert c["limit_Ns"] == pytest.approx(0.2 * c["limit_N"])
+        assert all(r["impulse_Ns"] == pytest.approx(0.2 * r["force_N"]) for r in c["runs"])
+    sweep = push_sweep(FIG9, [150.0, 250.0], tmp_path / "sweep", scheduler=inproc_scheduler,
+                       progress=False, job=fake_job, scenario_text=text)
+    assert sweep["scenario_text"] == text and sweep["duration_s"] == 0.2
+    for runs in (tmp_path / "env" / "runs", tmp_path / "sweep" / "runs"):
+        scenarios = run_scenarios(runs)
+        assert scenarios and all(s["push"]["duration"] == 0.2 for s in scenarios)
+        assert all(s["mpc"]["num_steps"] == 1 for s in scenarios)
+        assert all(s["push"]["body"] == "torso" for s in scenarios)  # the file's, kept
+    # without the text: the file's 0.1 s push and m = 2
+    plain = push_sweep(FIG9, [150.0], tmp_path / "plain", scheduler=inproc_scheduler,
+                       progress=False, job=fake_job)
+    assert plain["scenario_text"] is None and plain["duration_s"] == 0.1
+    assert {s["mpc"]["num_steps"] for s in run_scenarios(tmp_path / "plain" / "runs")} == {2}
+
+
+@pytest.mark.parametrize("command", [["envelope"], ["push-sweep", "--forces", "100"]])
+@pytest.mark.parametrize("text, error", [
+    ("{push: {durration: 0.2}}", "--scenario-text: push.durration: unknown key: must be one "
+                                 "of ['force', 'start_time', 'step', 'phase', 'duration',"),
+    ("{push: {duration: 0}}", "fig9_lateral_push.yaml with --scenario-text: push.duration = "
+                              "0.0 s: must be in (0, 10] s"),
+    ("[1, 2]", "--scenario-text = '[1, 2]': must be a YAML mapping"),
+])
+def test_bad_scenario_text_is_a_one_line_error(tmp_path, capsys, command, text, error):
+    out = tmp_path / "out"
+    assert main([command[0], FIG9, *command[1:], "--out", str(out), "--scenario-text",
+                 text]) == 2
+    err = capsys.readouterr().err
+    assert err.startswith(f"drake-dcm {command[0]}: error: ") and err.count("\n") == 1, err
+    assert error in err
+    assert not out.exists()
+
+
+def test_envelope_has_no_duration_flag(tmp_path, capsys):
+    """The push duration comes from the scenario (`--scenario-text '{push: {duration: S}}'`)."""
+    with pytest.raises(SystemExit) as exit_:
+        main(["envelope", FIG9, "--out", str(tmp_path / "o"), "--duration", "0.2"])
+    assert exit_.value.code == 2
+    assert "unrecognized arguments: --duration 0.2" in capsys.readouterr().err
