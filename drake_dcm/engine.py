@@ -35,6 +35,8 @@ import warnings
 from collections.abc import Callable, Generator, Iterable
 from pathlib import Path
 
+from pydrake.common.yaml import yaml_dump_typed
+
 from drake_dcm.blas import limit_blas_threads
 from drake_dcm.json_output import write_json
 from drake_dcm.runner import ProgressBar, run_scenario
@@ -48,8 +50,6 @@ _DASK_LOGGERS = ("distributed", "dask", "tornado", "bokeh")
 
 def scenario_text(scenario) -> str:
     """The scenario as YAML text (`yaml_dump_typed`), the job's input and the cache's key."""
-    from pydrake.common.yaml import yaml_dump_typed
-
     return yaml_dump_typed(scenario)
 
 

@@ -70,8 +70,6 @@ def plot_reference(ref: PlanReference, path: str | Path) -> None:
 
 def plot_mpc_plan(result, path: str | Path) -> None:
     """Figs. 4-6: DCM and VRP with and without step adjustment, with the footstep outlines."""
-    from drake_dcm.footsteps import Footstep
-
     sol = result.adjusted
     plan = result.reference.plan
     adjusted = [Footstep(s.side, x, y, s.z, yaw)

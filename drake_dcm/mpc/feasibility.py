@@ -53,9 +53,12 @@ from __future__ import annotations
 import dataclasses as dc
 
 import numpy as np
+from pydrake.systems.framework import DiagramBuilder
 
 from drake_dcm.mpc.window import MpcWindow
 from drake_dcm.reachability import swing_reach_interval
+from drake_dcm.robot.config import RobotConfig
+from drake_dcm.robot.plant import PlantConfig, add_robot_plant
 from drake_dcm.validation import ConfigError
 
 WEIGHT_TOL = 1e-9  # a foot with a smaller CoP weight at a sample is not in support
@@ -92,11 +95,6 @@ class SoleRectangle:
 
 def default_sole() -> SoleRectangle:
     """The sole of the default robot (`models/humanoid.sdf`), read from its contact points."""
-    from pydrake.systems.framework import DiagramBuilder
-
-    from drake_dcm.robot.config import RobotConfig
-    from drake_dcm.robot.plant import PlantConfig, add_robot_plant
-
     return SoleRectangle.from_corners(
         add_robot_plant(DiagramBuilder(), RobotConfig(), PlantConfig()).robot.corners)
 
