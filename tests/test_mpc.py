@@ -153,3 +153,29 @@ def test_weight_presets_are_table_one():
     assert WEIGHT_PRESETS["simulation"].F == 1e7 and WEIGHT_PRESETS["simulation"].V == 2.5
     for w in WEIGHT_PRESETS.values():
         assert (w.D, w.Q, w.R, w.T) == (1e-4, 2, 5e-4, 3.5)
+
+
+def test_scip_backend_solves_the_same_update(monkeypatch):
+    """`solver: scip`, the run-time backend, gives the exact solver's optimum, and its outcomes
+    as MPC statuses: infeasible limits are infeasible, a missing package an error saying so."""
+    import sys
+
+    from drake_dcm.mpc.stats import MpcStatus
+
+    plan, t0 = STRAIGHT, 4.5
+    x0, omega = pushed_state(plan, t0, 250.0, 1.2), REFS[id(plan)].omega
+    exact = DcmMpcSolver(MpcConfig(num_steps=2)).solve(plan, plan, t0, x0, omega)
+    scip = DcmMpcSolver(MpcConfig(num_steps=2, solver="scip"))
+    sol = scip.solve(plan, plan, t0, x0, omega)
+    assert sol.status is MpcStatus.OPTIMAL and sol.ok and sol.detail == ""
+    assert sol.objective == pytest.approx(exact.objective, rel=1e-6)
+    np.testing.assert_allclose(sol.steps, exact.steps, atol=1e-3)
+    infeasible = DcmMpcSolver(MpcConfig(num_steps=2, yaw_range=0.01, solver="scip",
+                                        reachability=ReachabilityConfig(yaw_min=0.35,
+                                                                        yaw_max=0.4)))
+    assert infeasible.solve(plan, plan, 1.5, pushed_state(plan, 1.5, 0, 0),
+                            omega).status is MpcStatus.INFEASIBLE
+    monkeypatch.setitem(sys.modules, "pyscipopt", None)  # import now raises ImportError
+    failed = scip.solve(plan, plan, t0, x0, omega)
+    assert failed.status is MpcStatus.ERROR and failed.detail == "unavailable" and not failed.ok
+    np.testing.assert_array_equal(failed.steps, failed.window.current)  # the last good steps

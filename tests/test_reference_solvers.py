@@ -1,4 +1,5 @@
-"""Tests for the SCIP / Gurobi reference solvers (`drake_dcm.mpc.reference_solvers`).
+"""Tests for the SCIP / Gurobi solvers (`drake_dcm.mpc.reference_solvers`) and the check of
+which are usable (`drake_dcm.bench.reference_checks`).
 
 Ground truth for the random mixed-integer SOCPs is exhaustive enumeration: every
 binary assignment is fixed and the remaining continuous SOCP solved by Drake's
@@ -22,9 +23,9 @@ from pydrake.solvers import (
     SolverOptions,
 )
 
+from drake_dcm.bench.reference_checks import available_reference_solvers
 from drake_dcm.mpc.reference_solvers import (
     ReferenceResult,
-    available_reference_solvers,
     extract_conic_form,
     solve_with_gurobi,
     solve_with_scip,

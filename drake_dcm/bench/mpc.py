@@ -27,6 +27,7 @@ import numpy as np
 
 from drake_dcm.footsteps import WalkConfig, generate_walk
 from drake_dcm.json_output import write_json
+from drake_dcm.mpc import reference_solvers as rs
 from drake_dcm.mpc.condense import condense
 from drake_dcm.mpc.config import FeasibilityConfig, MpcConfig, MpcTimingConfig
 from drake_dcm.mpc.dcm_mpc import DcmMpcSolver
@@ -137,8 +138,6 @@ def _scip_gap(solver: DcmMpcSolver, sol) -> tuple[float | None, str | None, floa
     above SCIP's objective, relative, negative when SCIP's is the higher one; SCIP's status;
     the violation (m, rad) of the step constraints by SCIP's optimum); Nones when no row
     applies (the paper form's bench checks that program)."""
-    from drake_dcm.mpc import reference_solvers as rs
-
     cost, cons, vrp = solver.programs(sol.window)
     if vrp is None or not vrp.num_rows:
         return None, None, None
@@ -197,8 +196,6 @@ def run_mpc_bench(out_dir: Path, *, horizons=(1, 2, 3, 4, 6), solves: int = 200,
                   forms: tuple[str, ...] = ("paper", "cop", "recovery"),
                   cop_scip_checks: int = 20) -> dict:
     """Run the benchmark, write `out_dir/bench.json`, and return its content."""
-    from drake_dcm.mpc import reference_solvers as rs
-
     plan = generate_walk(WalkConfig(num_steps=14, step_length=0.2, step_duration=1.5,
                                     double_support_duration=0.45))
     ref = plan_reference(plan)

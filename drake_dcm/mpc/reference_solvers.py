@@ -1,6 +1,6 @@
-"""Independent reference solvers (SCIP, Gurobi) for Drake mixed-integer SOCPs.
-
-The MPC's own global solver is certified against these. A Drake
+"""SCIP and Gurobi as solvers of Drake mixed-integer SOCPs: the MPC's `solver: scip` and
+`solver: gurobi` backends, and the independent references its own global solver is checked
+against (`drake_dcm.bench.mpc`, `drake_dcm.bench.reference_checks`, the tests). A Drake
 `MathematicalProgram` is read through its bindings' matrices only (never
 through symbolic expressions) into a solver-neutral `ConicForm`:
 
@@ -44,8 +44,8 @@ __all__ = [
     "ConicForm",
     "ReferenceResult",
     "ReferenceStatus",
-    "available_reference_solvers",
     "extract_conic_form",
+    "gurobi_environment",
     "solve_with_gurobi",
     "solve_with_scip",
     "to_gurobi_model",
@@ -138,24 +138,6 @@ class ConicForm:
         """Total cost ``0.5 xᵀQx + cᵀx + constant`` at `x`."""
         x = np.asarray(x, dtype=float)
         return float(0.5 * x @ (self.Q @ x) + self.c @ x + self.constant)
-
-    def max_violation(self, x: np.ndarray) -> float:
-        """Largest absolute violation of any bound, row, cone or integrality at `x`."""
-        x = np.asarray(x, dtype=float)
-        viol = [0.0]
-        viol.append(float(np.max(np.maximum(self.lb - x, 0.0), initial=0.0)))
-        viol.append(float(np.max(np.maximum(x - self.ub, 0.0), initial=0.0)))
-        if self.A.shape[0]:
-            Ax = self.A @ x
-            viol.append(float(np.max(np.maximum(self.row_lb - Ax, 0.0))))
-            viol.append(float(np.max(np.maximum(Ax - self.row_ub, 0.0))))
-        for Ak, bk in self.cones:
-            z = Ak @ x + bk
-            viol.append(max(float(np.linalg.norm(z[1:]) - z[0]), 0.0))
-        integer = np.array([t != "C" for t in self.vtypes], dtype=bool)
-        if integer.any():
-            viol.append(float(np.max(np.abs(x[integer] - np.round(x[integer])))))
-        return max(viol)
 
 
 # ---------------------------------------------------------------------------
@@ -529,7 +511,7 @@ def _gurobi_status_name(code: int) -> str:
     return names.get(code, str(code))
 
 
-def _gurobi_env() -> Any:
+def gurobi_environment() -> Any:
     """A cached, silent Gurobi environment (raises GurobiError without licence)."""
     global _GUROBI_ENV
     if _GUROBI_ENV is None:
@@ -688,7 +670,7 @@ def solve_with_gurobi(
     t0 = time.perf_counter()
     form = extract_conic_form(prog)
     try:
-        env = _gurobi_env()
+        env = gurobi_environment()
     except gp.GurobiError:
         return _result("gurobi", ReferenceStatus.UNAVAILABLE, form, n)  # no licence at all
     model = None
@@ -726,29 +708,3 @@ def solve_with_gurobi(
     finally:
         if model is not None:
             model.dispose()
-
-
-def available_reference_solvers() -> list[str]:
-    """Names (``"scip"``, ``"gurobi"``) of the reference solvers usable here.
-
-    SCIP counts when `pyscipopt` imports; Gurobi when `gurobipy` imports and a
-    licence (possibly size-limited) can be obtained.
-    """
-    names = []
-    try:
-        import pyscipopt  # noqa: F401
-
-        names.append("scip")
-    except ImportError:
-        pass
-    try:
-        import gurobipy as gp
-
-        try:
-            _gurobi_env()
-            names.append("gurobi")
-        except gp.GurobiError:
-            pass
-    except ImportError:
-        pass
-    return names
