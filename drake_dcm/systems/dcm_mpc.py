@@ -20,7 +20,7 @@ from drake_dcm.footsteps import FootstepPlan, PhaseKind
 from drake_dcm.mpc.config import MpcConfig
 from drake_dcm.mpc.dcm_mpc import DcmMpcSolver, MpcSolution
 from drake_dcm.mpc.feasibility import SoleRectangle
-from drake_dcm.mpc.stats import STATS, STATUS_CODES, MpcStatus
+from drake_dcm.mpc.stats import STATS, STATUS_CODES, MpcStats, MpcStatus
 from drake_dcm.mpc.timing import OmegaForTiming, search_timing
 from drake_dcm.omega import OmegaTrajectory
 from drake_dcm.reference import DcmReference, PlanReference
@@ -79,8 +79,9 @@ class DcmMpc(LeafSystem):
         self._plan = self.DeclareAbstractInputPort("footstep_plan", Value[object](nominal.plan))
         self._omega = self.DeclareAbstractInputPort("omega", Value[object](nominal.omega))
         self._kinematics = self.DeclareAbstractInputPort("kinematics", Value[object](None))
-        stats = np.array([0, 0, 0.0, STATUS_CODES[MpcStatus.NONE], np.nan, np.nan, 0])
-        initial = MpcState(nominal.plan, nominal.dcm, stats)
+        stats = MpcStats(np.zeros(len(STATS)))
+        stats.status, stats.objective, stats.gap = STATUS_CODES[MpcStatus.NONE], np.nan, np.nan
+        initial = MpcState(nominal.plan, nominal.dcm, stats[:])
         self._state = self.DeclareAbstractState(Value[object](initial))
         deps = {self.abstract_state_ticket(self._state)}
         self.DeclareAbstractOutputPort("adjusted_plan", lambda: Value[object](nominal.plan),
@@ -111,8 +112,8 @@ class DcmMpc(LeafSystem):
     def _update(self, context, state) -> None:
         old = self._get(context)
         t = context.get_time()
-        stats = old.stats.copy()
-        stats[0] += 1
+        stats = MpcStats(old.stats.copy())
+        stats.updates += 1
         plan, reference = old.plan, old.reference
         try:
             if self._config.force_failure:
@@ -136,16 +137,17 @@ class DcmMpc(LeafSystem):
             plan = _with_steps(plan, sol)
             reference = self._reference(sol, omega)
             status = sol.status
-            stats[[2, 4, 5, 6]] = solve_ms, sol.objective, sol.gap, sol.nodes
+            stats.solve_ms, stats.objective, stats.gap = solve_ms, sol.objective, sol.gap
+            stats.nodes = sol.nodes
         except Exception as err:  # never let a solver problem stop the simulation
             status = MpcStatus.ERROR
-            stats[2] = np.nan
-            if stats[1] == 0 or stats[1] % 100 == 0:
+            stats.solve_ms = np.nan
+            if stats.failures == 0 or stats.failures % 100 == 0:
                 LOG.warning("MPC update at t = %.3f s failed (%s); keeping the last plan", t, err)
         if status != MpcStatus.OPTIMAL:
-            stats[1] += 1
-        stats[3] = status_code(status)
-        state.get_mutable_abstract_state(self._state).set_value(MpcState(plan, reference, stats))
+            stats.failures += 1
+        stats.status = status_code(status)
+        state.get_mutable_abstract_state(self._state).set_value(MpcState(plan, reference, stats[:]))
 
     def _swing_foot(self, context, plan: FootstepPlan, t: float) -> np.ndarray | None:
         """(2, 2) horizontal position and velocity of the swinging sole, or None."""
