@@ -29,5 +29,5 @@ def test_bench_mpc_quick_writes_json_and_table(tmp_path):
         assert r["median_ms"] >= r["without_windows"]["median_ms"] > 0
         assert r["solved_max"] >= 1
         assert r["max_rel_gap"] is None or r["max_rel_gap"] <= 1e-6
-    assert "max_rel_gap" in proc.stdout and "new form" in proc.stdout
+    assert "max_rel_gap" in proc.stdout and "CoP form" in proc.stdout
     assert "recovery form" in proc.stdout

@@ -1,5 +1,5 @@
 """MPC feasibility features: the VRP on the soles, the swing reach, the paper form unchanged,
-SCIP on the new program, the narrowest step beside the stance foot on the collision geometry."""
+SCIP on the program with the CoP rows, the narrowest step beside the stance foot on the collision geometry."""
 
 
 import numpy as np
@@ -230,7 +230,7 @@ def test_fig9_recovery_narrowest_step_keeps_the_legs_clear():
 
 
 def test_fig9_recovery_survives_its_push_with_the_features_on(tmp_path):
-    """The new scenario in closed loop: 200 N lateral at mid swing of step 3, m = 2."""
+    """fig9_recovery in closed loop: 200 N lateral at mid swing of step 3, m = 2."""
     scenario = load_simulation_scenario("diagrams/fig9_recovery.yaml")
     summary = run_scenario(scenario, tmp_path, progress=False)
     assert not summary["fell"], summary["fall_reason"]

@@ -11,7 +11,7 @@ The paper's form (eq. 20 with unconstrained DCM accelerations), the form
 with the CoP on the soles (`mpc.feasibility.cop_constraints`) and the
 recovery form (the CoP on the soles and the timing candidates: the
 fig9_recovery MPC settings without the swing reach, which needs a swing foot
-state) are solved on the same instances side by side. SCIP solves the new
+state) are solved on the same instances side by side. SCIP solves the CoP
 form's whole program (DCM states as variables) on the first
 `cop_scip_checks` instances of each m; for the recovery form, the program of
 the candidate that the search chose.
@@ -83,7 +83,7 @@ def _timing_entry(m: int, plan, ref, instances) -> dict:
 
 
 def _cop_form(m: int, instances: list, plan, ref, scip_checks: int) -> dict:
-    """The new form on the paper form's instances: times, status, and the gap to SCIP."""
+    """The CoP form on the paper form's instances: times, status, and the gap to SCIP."""
     solver = DcmMpcSolver(MpcConfig(num_steps=m, feasibility=FeasibilityConfig(
         cop_constraints=True)), sole=default_sole())
     solver.solve(plan, plan, 1.0, pushed_dcm_state(ref.dcm, 1.0, np.zeros(2)), ref.omega)
@@ -188,7 +188,7 @@ class _ScipChecks:
         return out
 
 
-SCIP_COP_TIME_LIMIT = 30.0  # s per SCIP check of the new form
+SCIP_COP_TIME_LIMIT = 30.0  # s per SCIP check of the CoP form
 
 
 def run_mpc_bench(out_dir: Path, *, horizons=(1, 2, 3, 4, 6), solves: int = 200,
@@ -280,10 +280,10 @@ def run_mpc_bench(out_dir: Path, *, horizons=(1, 2, 3, 4, 6), solves: int = 200,
 
 
 def format_table(report: dict) -> str:
-    """The per-m tables of a report (paper form, then the new form), as text."""
+    """The per-m tables of a report (paper form, CoP form, recovery form), as text."""
     lines = [_paper_table(report)] if report["per_m"] else []
     if report.get("per_m_cop"):
-        lines += _form_table("new form (CoP on the soles):", report["per_m_cop"],
+        lines += _form_table("CoP form (CoP on the soles):", report["per_m_cop"],
                              ("with_window", "+window"), ("nodes", "nodes"))
         lines.append("scip: checks where SCIP proved optimality; max_rel_gap: how much ours is "
                      "above SCIP's objective at most (SCIP incumbents at its time limit too)")
@@ -302,7 +302,7 @@ def format_table(report: dict) -> str:
 
 def _form_table(title: str, entries: dict, window: tuple[str, str],
                 count: tuple[str, str]) -> list[str]:
-    """Rows of a new form's entries: times, the times `window` = (entry key, column label)
+    """Rows of the CoP or recovery form's entries: times, the times `window` = (entry key, column label)
     with or without the windows, the gap to SCIP, and the median/max of `count` = (entry key
     prefix, column label)."""
     (wkey, wlabel), (ckey, clabel) = window, count
