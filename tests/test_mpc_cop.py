@@ -1,5 +1,6 @@
 """MPC feasibility features: the VRP on the soles, the swing reach, the paper form unchanged,
-SCIP on the program with the CoP rows, the narrowest step beside the stance foot on the collision geometry."""
+SCIP on the program with the CoP rows, the narrowest step beside the stance foot on the
+collision geometry."""
 
 
 import numpy as np

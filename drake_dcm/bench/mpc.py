@@ -302,9 +302,9 @@ def format_table(report: dict) -> str:
 
 def _form_table(title: str, entries: dict, window: tuple[str, str],
                 count: tuple[str, str]) -> list[str]:
-    """Rows of the CoP or recovery form's entries: times, the times `window` = (entry key, column label)
-    with or without the windows, the gap to SCIP, and the median/max of `count` = (entry key
-    prefix, column label)."""
+    """Rows of the CoP or recovery form's entries: times, the times `window` = (entry key,
+    column label) with or without the windows, the gap to SCIP, and the median/max of `count`
+    = (entry key prefix, column label)."""
     (wkey, wlabel), (ckey, clabel) = window, count
     head = (f"{'m':>2} {'solves':>6} {'median':>8} {'p99':>8} {'max':>8} {wlabel + ' med':>11} "
             f"{wlabel + ' p99':>11} {'max_rel_gap':>11} {'scip':>12} {clabel:>9}")
