@@ -23,7 +23,7 @@ from pydrake.systems.framework import Diagram, DiagramBuilder, OutputPort
 from pydrake.systems.primitives import ConstantValueSource, LogVectorOutput, VectorLogSink
 
 from drake_dcm.footsteps import FootstepPlan
-from drake_dcm.geometry import mean_yaw
+from drake_dcm.geometry import mean_yaw, plant_gravity
 from drake_dcm.mpc.feasibility import SoleRectangle
 from drake_dcm.reference import nominal_reference, plan_reference
 from drake_dcm.robot import RobotModel, add_robot_plant
@@ -68,7 +68,8 @@ def fixed_plan_source(builder: DiagramBuilder, scenario: SimulationScenario, pla
     connects to the `estimator`'s outputs.
     """
     source = builder.AddNamedSystem(
-        "fixed_plan", FixedPlanSource(plan, nominal_reference(plan, scenario.reference, duration)))
+        "fixed_plan", FixedPlanSource(plan, nominal_reference(
+            plan, scenario.reference, duration, plant_gravity(estimator.robot.plant))))
     return PlanSourcePorts(source.GetOutputPort("footstep_plan"),
                            source.GetOutputPort("dcm_reference"))
 
@@ -85,11 +86,12 @@ def mpc_plan_source(builder: DiagramBuilder, scenario: SimulationScenario, plan:
         raise ConfigError("mpc.enabled = true: needs a plan with steps (set mpc.enabled: false "
                           "to stand)")
     period = scenario.mpc.update_period
-    nominal = plan_reference(plan, scenario.reference)
+    gravity = plant_gravity(estimator.robot.plant)
+    nominal = plan_reference(plan, scenario.reference, gravity)
     planner = builder.AddNamedSystem("footstep_planner", ConstantValueSource(Value[object](plan)))
     omega = builder.AddNamedSystem("omega_planner", OmegaPlanner(
         plan, scenario.reference.com_height, period=period, omega_dt=scenario.reference.omega_dt,
-        cop_config=scenario.reference.cop))
+        cop_config=scenario.reference.cop, gravity=gravity))
     timing = scenario.mpc.timing.enabled
     sole = (SoleRectangle.from_corners(estimator.robot.corners)
             if scenario.mpc.feasibility.cop_constraints else None)

@@ -81,10 +81,10 @@ class OmegaSample:
         """Rate of the DCM dynamics, xidot = b (xi - r_vrp) (eq. 3)."""
         return self.omega - self.omega_dot / self.omega
 
-    @property
-    def vrp_height(self) -> np.ndarray:
-        """g / (omega² - omegadot): height of the VRP above the eCMP (eq. 4), m."""
-        return GRAVITY / (self.omega**2 - self.omega_dot)
+    def vrp_height(self, gravity: float = GRAVITY) -> np.ndarray:
+        """g / (omega² - omegadot): height of the VRP above the eCMP (eq. 4), m, for gravity
+        g (m/s^2)."""
+        return gravity / (self.omega**2 - self.omega_dot)
 
 
 @dc.dataclass(frozen=True)
@@ -127,8 +127,9 @@ def omega_key(plan) -> tuple:
             tuple(plan.double_support_durations))
 
 
-def plan_omega(height_plan, dt: float = 0.005) -> OmegaTrajectory:
-    """Integrate omegadot = omega² - kappa(t) backwards in time (RK4, steps <= `dt` s).
+def plan_omega(height_plan, dt: float = 0.005, gravity: float = GRAVITY) -> OmegaTrajectory:
+    """Integrate omegadot = omega² - kappa(t) backwards in time (RK4, steps <= `dt` s),
+    kappa = (zddot + g) / (z - z_ecmp) with gravity g (m/s^2).
 
     `height_plan` is any object with `knots` (breakpoints of its
     smoothness, first = start time) and `sample(t) -> HeightSample`, e.g.
@@ -155,12 +156,12 @@ def plan_omega(height_plan, dt: float = 0.005) -> OmegaTrajectory:
         raise ConfigError(
             f"com height above the eCMP at t = {t_all[k]:.3f} s is {dz[k]:.4f} m: must be > 0"
         )
-    kappa = (hs.zddot + GRAVITY) / dz
+    kappa = (hs.zddot + gravity) / dz
     if np.any(kappa <= 0.0):
         k = int(np.argmax(kappa <= 0.0))
         raise ConfigError(
             f"com height plan: zddot = {hs.zddot[k]:.3f} m/s² at t = {t_all[k]:.3f} s: "
-            f"must be > -g = {-GRAVITY} m/s² (the feet cannot pull)"
+            f"must be > -g = {-gravity} m/s² (the feet cannot pull)"
         )
     omega = np.empty(n + 1)
     omega[n] = math.sqrt(kappa[-1])  # rest value at the end of the plan

@@ -148,37 +148,42 @@ class PlanReference:
     dcm: DcmReference
 
 
-def plan_reference(plan: FootstepPlan, config: ReferenceConfig | None = None) -> PlanReference:
-    """Plan omega(t), the VRP and the DCM for `plan` (reverse time from the final rest state)."""
+def plan_reference(plan: FootstepPlan, config: ReferenceConfig | None = None,
+                   gravity: float = GRAVITY) -> PlanReference:
+    """Plan omega(t), the VRP and the DCM for `plan` (reverse time from the final rest state)
+    under gravity g (m/s^2; the plant's, `geometry.plant_gravity`, where there is one)."""
     config = config or ReferenceConfig()
     config.validate()
     cop = build_cop_reference(plan, config.cop)
-    omega = plan_omega(ComHeightPlan(cop, config.com_height), dt=config.omega_dt)
+    omega = plan_omega(ComHeightPlan(cop, config.com_height), dt=config.omega_dt,
+                       gravity=gravity)
     n = max(1, math.ceil(cop.duration / config.dt - 1e-9))
     t = np.arange(n + 1) * config.dt
     w = omega.sample(t)
     vrp = cop.sample(t)
-    vrp[:, 2] += w.vrp_height
+    vrp[:, 2] += w.vrp_height(gravity)
     b = w.b
     dcm = reverse_dcm_trajectory(b, vrp, vrp[-1], config.dt)
     dcm_dot = b[:, None] * (dcm - vrp)  # eq. 3
     return PlanReference(plan, cop, omega, DcmReference(t, dcm, dcm_dot, vrp, omega))
 
 
-def standing_reference(plan: FootstepPlan, com_height: float, duration: float) -> DcmReference:
-    """Constant DCM/VRP above the midpoint of the initial feet (flat ground, constant omega)."""
+def standing_reference(plan: FootstepPlan, com_height: float, duration: float,
+                       gravity: float = GRAVITY) -> DcmReference:
+    """Constant DCM/VRP above the midpoint of the initial feet (flat ground, constant omega =
+    sqrt(g / com_height))."""
     mid = 0.5 * (plan.initial_left.position + plan.initial_right.position)
     dcm = mid + np.array([0.0, 0.0, com_height])
     vrp = np.tile(dcm, (2, 1))
     t = np.array([0.0, duration])
     return DcmReference(t, vrp.copy(), np.zeros((2, 3)), vrp,
-                        OmegaTrajectory.constant(math.sqrt(GRAVITY / com_height), duration))
+                        OmegaTrajectory.constant(math.sqrt(gravity / com_height), duration))
 
 
-def nominal_reference(plan: FootstepPlan, config: ReferenceConfig,
-                      duration: float) -> DcmReference:
+def nominal_reference(plan: FootstepPlan, config: ReferenceConfig, duration: float,
+                      gravity: float = GRAVITY) -> DcmReference:
     """The plan's reverse-time DCM reference, or a standing one for `duration` (s) for a plan
-    without steps."""
+    without steps, under gravity g (m/s^2)."""
     if not plan.steps:
-        return standing_reference(plan, config.com_height, duration)
-    return plan_reference(plan, config).dcm
+        return standing_reference(plan, config.com_height, duration, gravity)
+    return plan_reference(plan, config, gravity).dcm

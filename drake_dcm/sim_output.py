@@ -16,7 +16,7 @@ import numpy as np
 
 from drake_dcm.diagram import DiagramHandles
 from drake_dcm.footsteps import Footstep, FootstepPlan
-from drake_dcm.geometry import SIDES, Side, mean_yaw, rot2
+from drake_dcm.geometry import SIDES, Side, mean_yaw, plant_gravity, rot2
 from drake_dcm.mpc.stats import STATS, STATUS_CODES, MpcStats
 from drake_dcm.reference import DcmReference, nominal_reference
 from drake_dcm.run_metrics import (
@@ -140,7 +140,8 @@ def _final_yaw(log: dict[str, np.ndarray]) -> float | None:
 def nominal_dcm_reference(handles: DiagramHandles) -> DcmReference:
     """The run's nominal, pre-push reference: the nominal plan's reverse-time DCM and its
     omega(t), which the MPC keeps (it moves steps in x, y and yaw, never heights or timing)."""
-    return nominal_reference(handles.plan, handles.scenario.reference, handles.duration)
+    return nominal_reference(handles.plan, handles.scenario.reference, handles.duration,
+                             plant_gravity(handles.plant))
 
 
 @dc.dataclass(frozen=True)

@@ -64,3 +64,33 @@ def test_height_not_above_ground_is_rejected():
 def test_constant_trajectory():
     w = OmegaTrajectory.constant(3.0).sample(np.array([0.0, 5.0]))
     assert np.all(w.omega == 3.0) and np.all(w.b == 3.0)
+
+
+@pytest.mark.parametrize("g", [GRAVITY, 1.62, 24.8])
+def test_gravity_scales_omega_and_keeps_the_vrp_at_com_height(g):
+    """On flat ground omega = sqrt(g / h) and the VRP's height above the eCMP,
+    g / (omega^2 - omegadot), is the CoM height h for any g; the reference, the standing
+    reference and the OmegaPlanner take the same g; on stairs omega(t) still solves
+    omega^2 - omegadot = (zddot + g) / (z - z_ecmp)."""
+    from drake_dcm.reference import ReferenceConfig, plan_reference, standing_reference
+    from drake_dcm.systems.omega_planner import OmegaPlanner
+
+    plan = generate_walk(WalkConfig(num_steps=4))
+    ref = plan_reference(plan, ReferenceConfig(com_height=0.9), gravity=g)
+    w = ref.omega.sample(ref.dcm.t)
+    np.testing.assert_allclose(w.omega, math.sqrt(g / 0.9), rtol=1e-12)
+    np.testing.assert_allclose(w.vrp_height(g), 0.9, rtol=1e-12)
+    np.testing.assert_allclose(ref.dcm.vrp[:, 2] - ref.cop.sample(ref.dcm.t)[:, 2], 0.9,
+                               atol=1e-12)
+    stand = standing_reference(plan, 0.9, 3.0, gravity=g)
+    assert stand.omega.sample(1.0).omega[0] == pytest.approx(math.sqrt(g / 0.9), rel=1e-12)
+    planner = OmegaPlanner(plan, 0.9, gravity=g)
+    assert planner.plan(plan).sample(2.0).omega[0] == pytest.approx(math.sqrt(g / 0.9),
+                                                                     rel=1e-12)
+    if g < 9.0:
+        return  # the stairs' height changes need zddot > -g
+    height = ComHeightPlan(build_cop_reference(stair_plan(UP_AND_DOWN)), 0.925)
+    t = np.linspace(0.0, height.t_end, 5001)  # between the RK4 nodes too
+    w, h = plan_omega(height, dt=0.005, gravity=g).sample(t), height.sample(t)
+    residual = h.zddot + g - (w.omega**2 - w.omega_dot) * (h.z - h.z_ecmp)
+    assert np.max(np.abs(residual)) < 1e-4

@@ -7,6 +7,7 @@ from pydrake.systems.framework import LeafSystem
 
 from drake_dcm.cop_reference import CopReferenceConfig, build_cop_reference
 from drake_dcm.footsteps import FootstepPlan
+from drake_dcm.geometry import GRAVITY
 from drake_dcm.omega import ComHeightPlan, OmegaTrajectory, omega_key, plan_omega
 from drake_dcm.validation import check_positive
 
@@ -20,11 +21,13 @@ class OmegaPlanner(LeafSystem):
     """
 
     def __init__(self, initial_plan: FootstepPlan, com_height: float, *, period: float = 0.05,
-                 omega_dt: float = 0.005, cop_config: CopReferenceConfig | None = None):
+                 omega_dt: float = 0.005, cop_config: CopReferenceConfig | None = None,
+                 gravity: float = GRAVITY):
         super().__init__()
         check_positive("omega_planner.period", period, "s")
         self._com_height = com_height
         self._omega_dt = omega_dt
+        self._gravity = gravity  # m/s^2
         self._cop_config = cop_config or CopReferenceConfig()
         self._plan = self.DeclareAbstractInputPort("footstep_plan", Value[object](initial_plan))
         initial = (omega_key(initial_plan), self.plan(initial_plan))
@@ -36,7 +39,8 @@ class OmegaPlanner(LeafSystem):
 
     def plan(self, plan: FootstepPlan) -> OmegaTrajectory:
         cop = build_cop_reference(plan, self._cop_config)
-        return plan_omega(ComHeightPlan(cop, self._com_height), dt=self._omega_dt)
+        return plan_omega(ComHeightPlan(cop, self._com_height), dt=self._omega_dt,
+                          gravity=self._gravity)
 
     def _update(self, context, state) -> None:
         plan = self._plan.Eval(context)
