@@ -22,13 +22,14 @@ import math
 
 import numpy as np
 
+from drake_dcm.geometry import SIDES, Side, other_side, side_sign
 from drake_dcm.validation import (
+    Choice,
     ConfigError,
     check_choice,
     check_range,
 )
 
-SIDES = ("left", "right")
 MAX_POSITION = 100.0  #: m: how far from the world origin a foot or a walk's start may be
 MAX_HEIGHT = 10.0  #: m: how far above or below the ground (z = 0) a foot may be
 MAX_YAW = 4 * math.pi  #: rad: the largest yaw of a foot (two turns either way)
@@ -37,32 +38,11 @@ MAX_STAND_DURATION = 60.0  #: s: the longest initial double support
 MAX_STEPS = 200  #: the most steps of a plan
 
 
-def other_side(side: str) -> str:
-    """The opposite foot."""
-    return "right" if side == "left" else "left"
-
-
-def side_sign(side: str) -> float:
-    """+1 for the left foot, -1 for the right (lateral direction from the body centre)."""
-    return 1.0 if side == "left" else -1.0
-
-
-def rot2(yaw: float) -> np.ndarray:
-    """2x2 rotation matrix about +z."""
-    c, s = math.cos(yaw), math.sin(yaw)
-    return np.array([[c, -s], [s, c]])
-
-
-def wrap_angle(a: float) -> float:
-    """Wrap an angle to (-pi, pi]."""
-    return math.atan2(math.sin(a), math.cos(a))
-
-
 @dc.dataclass
 class Footstep:
     """A foot placement: which foot, sole centre position (m) and yaw (rad), world frame."""
 
-    side: str = "left"
+    side: str = Side.LEFT
     x: float = 0.0
     y: float = 0.0
     z: float = 0.0
@@ -87,16 +67,22 @@ class Footstep:
         return dc.replace(self, x=float(x), y=float(y), yaw=float(yaw))
 
 
+class PhaseKind(Choice):
+    """The contact phase of an interval of the schedule: both feet down, or one swinging."""
+
+    DOUBLE = "double"
+    SINGLE = "single"
+
+
 @dc.dataclass
 class Phase:
     """One interval of the contact schedule.
 
-    `kind` is "double" or "single". In single support `swing_side` swings to
-    `steps[step_index]`. In double support `step_index` is the step just placed,
-    or -1 for the initial weight shift.
+    In single support `swing_side` swings to `steps[step_index]`. In double support
+    `step_index` is the step just placed, or -1 for the initial weight shift.
     """
 
-    kind: str
+    kind: PhaseKind
     t_start: float
     t_end: float
     step_index: int
@@ -117,8 +103,8 @@ class FootstepPlan:
     touchdown (section V). Steps alternate feet.
     """
 
-    initial_left: Footstep = dc.field(default_factory=lambda: Footstep("left", 0.0, 0.125))
-    initial_right: Footstep = dc.field(default_factory=lambda: Footstep("right", 0.0, -0.125))
+    initial_left: Footstep = dc.field(default_factory=lambda: Footstep(Side.LEFT, 0.0, 0.125))
+    initial_right: Footstep = dc.field(default_factory=lambda: Footstep(Side.RIGHT, 0.0, -0.125))
     steps: list[Footstep] = dc.field(default_factory=list)
     step_durations: list[float] = dc.field(default_factory=list)
     double_support_durations: list[float] = dc.field(default_factory=list)
@@ -127,11 +113,11 @@ class FootstepPlan:
     def validate(self, name: str = "plan") -> None:
         self.initial_left.validate(f"{name}.initial_left")
         self.initial_right.validate(f"{name}.initial_right")
-        if self.initial_left.side != "left":
+        if self.initial_left.side != Side.LEFT:
             raise ConfigError(
                 f"{name}.initial_left.side = {self.initial_left.side!r}: must be 'left'"
             )
-        if self.initial_right.side != "right":
+        if self.initial_right.side != Side.RIGHT:
             raise ConfigError(
                 f"{name}.initial_right.side = {self.initial_right.side!r}: must be 'right'"
             )
@@ -166,7 +152,7 @@ class FootstepPlan:
         return len(self.steps)
 
     def initial_foot(self, side: str) -> Footstep:
-        return self.initial_left if side == "left" else self.initial_right
+        return self.initial_left if side == Side.LEFT else self.initial_right
 
     def foot_before_step(self, i: int, side: str) -> Footstep:
         """Where foot `side` stands just before step i lifts off (i may equal num_steps)."""
@@ -182,7 +168,7 @@ class FootstepPlan:
     def final_feet(self) -> tuple[Footstep, Footstep]:
         """(left, right) after the last step."""
         n = self.num_steps
-        return self.foot_before_step(n, "left"), self.foot_before_step(n, "right")
+        return self.foot_before_step(n, Side.LEFT), self.foot_before_step(n, Side.RIGHT)
 
     def with_steps(self, steps: list[Footstep]) -> FootstepPlan:
         """A copy with the same timing and new step poses."""
@@ -253,12 +239,13 @@ class FootstepPlan:
     def phases(self) -> list[Phase]:
         """The contact schedule as a list of phases covering [0, duration]."""
         first_stance = other_side(self.steps[0].side) if self.steps else None
-        out = [Phase("double", 0.0, self.initial_double_support_duration, -1, first_stance, None)]
+        out = [Phase(PhaseKind.DOUBLE, 0.0, self.initial_double_support_duration, -1, first_stance,
+                     None)]
         for i, step in enumerate(self.steps):
             t0, t1, t2 = self.liftoff_time(i), self.touchdown_time(i), self.end_of_double_support(i)
-            out.append(Phase("single", t0, t1, i, other_side(step.side), step.side))
+            out.append(Phase(PhaseKind.SINGLE, t0, t1, i, other_side(step.side), step.side))
             next_stance = other_side(self.steps[i + 1].side) if i + 1 < self.num_steps else None
-            out.append(Phase("double", t1, t2, i, next_stance, None))
+            out.append(Phase(PhaseKind.DOUBLE, t1, t2, i, next_stance, None))
         return out
 
     def phase_at(self, t: float) -> Phase:
@@ -291,7 +278,7 @@ class WalkConfig:
     step_duration: float = 1.5
     double_support_duration: float = 0.45
     initial_double_support_duration: float = 1.0
-    first_side: str = "left"
+    first_side: str = Side.LEFT
     start_x: float = 0.0
     start_y: float = 0.0
     start_yaw: float = 0.0
@@ -339,8 +326,8 @@ def generate_walk(config: WalkConfig) -> FootstepPlan:
     mid = np.array([config.start_x, config.start_y])
     heading = config.start_yaw
     plan = FootstepPlan(
-        initial_left=foot("left", mid, heading),
-        initial_right=foot("right", mid, heading),
+        initial_left=foot(Side.LEFT, mid, heading),
+        initial_right=foot(Side.RIGHT, mid, heading),
         initial_double_support_duration=config.initial_double_support_duration,
     )
     side = config.first_side

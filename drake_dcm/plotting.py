@@ -11,7 +11,8 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt
 import numpy as np
 
-from drake_dcm.footsteps import Footstep, rot2
+from drake_dcm.footsteps import Footstep
+from drake_dcm.geometry import rot2
 from drake_dcm.reference import PlanReference
 
 FOOT_LENGTH = 0.22  # m, drawing only
@@ -69,8 +70,6 @@ def plot_reference(ref: PlanReference, path: str | Path) -> None:
 
 def plot_mpc_plan(result, path: str | Path) -> None:
     """Figs. 4-6: DCM and VRP with and without step adjustment, with the footstep outlines."""
-    from drake_dcm.footsteps import Footstep
-
     sol = result.adjusted
     plan = result.reference.plan
     adjusted = [Footstep(s.side, x, y, s.z, yaw)

@@ -15,7 +15,8 @@ from pathlib import Path
 import numpy as np
 
 from drake_dcm.diagram import DiagramHandles
-from drake_dcm.footsteps import Footstep, FootstepPlan, rot2
+from drake_dcm.footsteps import Footstep, FootstepPlan
+from drake_dcm.geometry import SIDES, Side, mean_yaw, plant_gravity, rot2
 from drake_dcm.mpc.stats import STATS, STATUS_CODES, MpcStats
 from drake_dcm.reference import DcmReference, nominal_reference
 from drake_dcm.run_metrics import (
@@ -127,19 +128,20 @@ def write_log(handles: DiagramHandles, result: dict, out: Path) -> dict[str, np.
 def _final_yaw(log: dict[str, np.ndarray]) -> float | None:
     """Mean yaw (rad) of the last touchdown of each foot."""
     yaws = []
-    for side in ("left", "right"):
+    for side in SIDES:
         steps = [k for k, i in enumerate(log["touchdown_step"]) if log["planned_sides"][i] == side]
         if steps:
             yaws.append(log["touchdown_feet"][steps[-1], 3])
     if not yaws:
         return None
-    return float(math.atan2(np.mean(np.sin(yaws)), np.mean(np.cos(yaws))))
+    return mean_yaw(yaws)
 
 
 def nominal_dcm_reference(handles: DiagramHandles) -> DcmReference:
     """The run's nominal, pre-push reference: the nominal plan's reverse-time DCM and its
     omega(t), which the MPC keeps (it moves steps in x, y and yaw, never heights or timing)."""
-    return nominal_reference(handles.plan, handles.scenario.reference, handles.duration)
+    return nominal_reference(handles.plan, handles.scenario.reference, handles.duration,
+                             plant_gravity(handles.plant))
 
 
 @dc.dataclass(frozen=True)
@@ -482,7 +484,7 @@ def _footprint(box) -> np.ndarray:
 
 
 def _sole_size(robot) -> tuple[float, float]:
-    corners = robot.corners["left"]
+    corners = robot.corners[Side.LEFT]
     return float(np.ptp(corners[:, 0])), float(np.ptp(corners[:, 1]))
 
 

@@ -1,12 +1,14 @@
 """MPC feasibility features: the VRP on the soles, the swing reach, the paper form unchanged,
-SCIP on the new program, the narrowest step beside the stance foot on the collision geometry."""
+SCIP on the program with the CoP rows, the narrowest step beside the stance foot on the
+collision geometry."""
 
 
 import numpy as np
 import pytest
 from pydrake.systems.framework import DiagramBuilder
 
-from drake_dcm.footsteps import WalkConfig, generate_walk, rot2
+from drake_dcm.footsteps import WalkConfig, generate_walk
+from drake_dcm.geometry import rot2
 from drake_dcm.mpc import reference_solvers as rs
 from drake_dcm.mpc.condense import full_cost_matrices
 from drake_dcm.mpc.config import FeasibilityConfig, MpcConfig
@@ -229,7 +231,7 @@ def test_fig9_recovery_narrowest_step_keeps_the_legs_clear():
 
 
 def test_fig9_recovery_survives_its_push_with_the_features_on(tmp_path):
-    """The new scenario in closed loop: 200 N lateral at mid swing of step 3, m = 2."""
+    """fig9_recovery in closed loop: 200 N lateral at mid swing of step 3, m = 2."""
     scenario = load_simulation_scenario("diagrams/fig9_recovery.yaml")
     summary = run_scenario(scenario, tmp_path, progress=False)
     assert not summary["fell"], summary["fall_reason"]

@@ -1,6 +1,6 @@
-"""Independent reference solvers (SCIP, Gurobi) for Drake mixed-integer SOCPs.
-
-The MPC's own global solver is certified against these. A Drake
+"""SCIP and Gurobi as solvers of Drake mixed-integer SOCPs: the MPC's `solver: scip` and
+`solver: gurobi` backends, and the independent references its own global solver is checked
+against (`drake_dcm.bench.mpc`, `drake_dcm.bench.reference_checks`, the tests). A Drake
 `MathematicalProgram` is read through its bindings' matrices only (never
 through symbolic expressions) into a solver-neutral `ConicForm`:
 
@@ -38,26 +38,30 @@ from pydrake.solvers import (
 )
 from pydrake.symbolic import Variable
 
+from drake_dcm.validation import Choice
+
 __all__ = [
     "ConicForm",
     "ReferenceResult",
-    "available_reference_solvers",
+    "ReferenceStatus",
     "extract_conic_form",
+    "gurobi_environment",
     "solve_with_gurobi",
     "solve_with_scip",
     "to_gurobi_model",
     "to_scip_model",
 ]
 
-#: Statuses a `ReferenceResult` can carry (besides ``"error: <message>"``).
-STATUSES = (
-    "optimal",
-    "infeasible",
-    "unbounded",
-    "time_limit",
-    "license_limit",
-    "unavailable",
-)
+class ReferenceStatus(Choice):
+    """How a reference solve ended (`ReferenceResult.status`)."""
+
+    OPTIMAL = "optimal"  # within the requested gap
+    INFEASIBLE = "infeasible"
+    UNBOUNDED = "unbounded"
+    TIME_LIMIT = "time_limit"
+    LICENSE_LIMIT = "license_limit"  # Gurobi's size-limited licence refused the model
+    UNAVAILABLE = "unavailable"  # package not importable, or no Gurobi licence at all
+    ERROR = "error"  # `ReferenceResult.message` says what failed
 
 # Relative eigenvalue tolerance below which a slightly negative eigenvalue of
 # the cost Hessian is treated as zero (the cost is then taken as convex).
@@ -73,11 +77,7 @@ class ReferenceResult:
 
     Attributes:
         solver: ``"scip"`` or ``"gurobi"``.
-        status: one of ``"optimal"`` (within the requested gap),
-            ``"infeasible"``, ``"unbounded"``, ``"time_limit"``,
-            ``"license_limit"`` (Gurobi's size-limited licence refused the
-            model), ``"unavailable"`` (package not importable, or no Gurobi
-            licence at all) or ``"error: <message>"``.
+        status: a `ReferenceStatus`.
         objective: the program's total cost at `x`, constants included (NaN
             when there is no solution).
         x: values in the order of ``prog.decision_variables()`` (NaN when
@@ -86,20 +86,22 @@ class ReferenceResult:
         build_ms: time to read the program and build the solver model.
         gap: the solver's final relative optimality gap (0 for a continuous
             program solved to optimality; inf when no solution was found).
+        message: what failed, for status ``error`` (else empty).
     """
 
     solver: str
-    status: str
+    status: ReferenceStatus
     objective: float
     x: np.ndarray
     solve_ms: float
     build_ms: float
     gap: float
+    message: str = ""
 
     @property
     def ok(self) -> bool:
-        """True when the solve finished with status ``"optimal"``."""
-        return self.status == "optimal"
+        """True when the solve finished with status ``optimal``."""
+        return self.status == ReferenceStatus.OPTIMAL
 
 
 @dataclass(frozen=True)
@@ -136,24 +138,6 @@ class ConicForm:
         """Total cost ``0.5 xᵀQx + cᵀx + constant`` at `x`."""
         x = np.asarray(x, dtype=float)
         return float(0.5 * x @ (self.Q @ x) + self.c @ x + self.constant)
-
-    def max_violation(self, x: np.ndarray) -> float:
-        """Largest absolute violation of any bound, row, cone or integrality at `x`."""
-        x = np.asarray(x, dtype=float)
-        viol = [0.0]
-        viol.append(float(np.max(np.maximum(self.lb - x, 0.0), initial=0.0)))
-        viol.append(float(np.max(np.maximum(x - self.ub, 0.0), initial=0.0)))
-        if self.A.shape[0]:
-            Ax = self.A @ x
-            viol.append(float(np.max(np.maximum(self.row_lb - Ax, 0.0))))
-            viol.append(float(np.max(np.maximum(Ax - self.row_ub, 0.0))))
-        for Ak, bk in self.cones:
-            z = Ak @ x + bk
-            viol.append(max(float(np.linalg.norm(z[1:]) - z[0]), 0.0))
-        integer = np.array([t != "C" for t in self.vtypes], dtype=bool)
-        if integer.any():
-            viol.append(float(np.max(np.abs(x[integer] - np.round(x[integer])))))
-        return max(viol)
 
 
 # ---------------------------------------------------------------------------
@@ -312,13 +296,14 @@ def _row_terms(M: sp.csr_matrix, i: int) -> tuple[np.ndarray, np.ndarray]:
 
 def _result(
     solver: str,
-    status: str,
+    status: ReferenceStatus,
     form: ConicForm | None,
     n: int,
     x: np.ndarray | None = None,
     solve_ms: float = 0.0,
     build_ms: float = 0.0,
     gap: float = np.inf,
+    message: str = "",
 ) -> ReferenceResult:
     if x is None:
         xv = np.full(n, np.nan)
@@ -328,7 +313,7 @@ def _result(
         obj = form.cost(xv) if form is not None else np.nan
     xv.flags.writeable = False
     return ReferenceResult(
-        solver, status, float(obj), xv, float(solve_ms), float(build_ms), float(gap)
+        solver, status, float(obj), xv, float(solve_ms), float(build_ms), float(gap), message
     )
 
 
@@ -465,7 +450,7 @@ def solve_with_scip(
     try:
         import pyscipopt  # noqa: F401
     except ImportError:
-        return _result("scip", "unavailable", None, n)
+        return _result("scip", ReferenceStatus.UNAVAILABLE, None, n)
     t0 = time.perf_counter()
     form = extract_conic_form(prog)
     try:
@@ -489,22 +474,21 @@ def solve_with_scip(
             model.optimize()
             solve_ms += 1e3 * model.getSolvingTime()
     except Exception as err:  # SCIP raises plain Exceptions on internal errors
-        return _result(
-            "scip",
-            f"error: {type(err).__name__}: {err}",
-            form,
-            n,
-            build_ms=1e3 * (time.perf_counter() - t0),
-        )
+        return _result("scip", ReferenceStatus.ERROR, form, n,
+                       build_ms=1e3 * (time.perf_counter() - t0),
+                       message=f"{type(err).__name__}: {err}")
     scip_status = model.getStatus()
     status = {
-        "optimal": "optimal",
-        "gaplimit": "optimal",
-        "infeasible": "infeasible",
-        "unbounded": "unbounded",
-        "timelimit": "time_limit",
-    }.get(scip_status, f"error: SCIP status {scip_status}")
-    if model.getNSols() > 0 and status in ("optimal", "time_limit"):
+        "optimal": ReferenceStatus.OPTIMAL,
+        "gaplimit": ReferenceStatus.OPTIMAL,
+        "infeasible": ReferenceStatus.INFEASIBLE,
+        "unbounded": ReferenceStatus.UNBOUNDED,
+        "timelimit": ReferenceStatus.TIME_LIMIT,
+    }.get(scip_status, ReferenceStatus.ERROR)
+    if status == ReferenceStatus.ERROR:
+        return _result("scip", status, form, n, None, solve_ms, build_ms,
+                       message=f"SCIP status {scip_status}")
+    if model.getNSols() > 0 and status in (ReferenceStatus.OPTIMAL, ReferenceStatus.TIME_LIMIT):
         sol = model.getBestSol()
         xv = np.array([model.getSolVal(sol, v) for v in x])
         gap = float(model.getGap())
@@ -527,7 +511,7 @@ def _gurobi_status_name(code: int) -> str:
     return names.get(code, str(code))
 
 
-def _gurobi_env() -> Any:
+def gurobi_environment() -> Any:
     """A cached, silent Gurobi environment (raises GurobiError without licence)."""
     global _GUROBI_ENV
     if _GUROBI_ENV is None:
@@ -682,13 +666,13 @@ def solve_with_gurobi(
         import gurobipy as gp
         from gurobipy import GRB
     except ImportError:
-        return _result("gurobi", "unavailable", None, n)
+        return _result("gurobi", ReferenceStatus.UNAVAILABLE, None, n)
     t0 = time.perf_counter()
     form = extract_conic_form(prog)
     try:
-        env = _gurobi_env()
+        env = gurobi_environment()
     except gp.GurobiError:
-        return _result("gurobi", "unavailable", form, n)  # no licence at all
+        return _result("gurobi", ReferenceStatus.UNAVAILABLE, form, n)  # no licence at all
     model = None
     try:
         model, x = to_gurobi_model(
@@ -702,48 +686,25 @@ def solve_with_gurobi(
             model.optimize()
             solve_ms += 1e3 * model.Runtime
         status = {
-            GRB.OPTIMAL: "optimal",
-            GRB.INFEASIBLE: "infeasible",
-            GRB.UNBOUNDED: "unbounded",
-            GRB.TIME_LIMIT: "time_limit",
-        }.get(model.Status, f"error: Gurobi status {_gurobi_status_name(model.Status)}")
-        if model.SolCount > 0 and status in ("optimal", "time_limit"):
-            gap = float(model.MIPGap) if model.IsMIP else (0.0 if status == "optimal" else np.inf)
+            GRB.OPTIMAL: ReferenceStatus.OPTIMAL,
+            GRB.INFEASIBLE: ReferenceStatus.INFEASIBLE,
+            GRB.UNBOUNDED: ReferenceStatus.UNBOUNDED,
+            GRB.TIME_LIMIT: ReferenceStatus.TIME_LIMIT,
+        }.get(model.Status, ReferenceStatus.ERROR)
+        if status == ReferenceStatus.ERROR:
+            return _result("gurobi", status, form, n, None, solve_ms, build_ms,
+                           message=f"Gurobi status {_gurobi_status_name(model.Status)}")
+        if model.SolCount > 0 and status in (ReferenceStatus.OPTIMAL, ReferenceStatus.TIME_LIMIT):
+            gap = (float(model.MIPGap) if model.IsMIP
+                   else (0.0 if status == ReferenceStatus.OPTIMAL else np.inf))
             return _result("gurobi", status, form, n, np.asarray(x.X), solve_ms, build_ms, gap)
         return _result("gurobi", status, form, n, None, solve_ms, build_ms)
     except gp.GurobiError as err:
         build_ms = 1e3 * (time.perf_counter() - t0)
         if err.errno == GRB.Error.SIZE_LIMIT_EXCEEDED:
-            return _result("gurobi", "license_limit", form, n, build_ms=build_ms)
-        return _result(
-            "gurobi", f"error: GurobiError {err.errno}: {err}", form, n, build_ms=build_ms
-        )
+            return _result("gurobi", ReferenceStatus.LICENSE_LIMIT, form, n, build_ms=build_ms)
+        return _result("gurobi", ReferenceStatus.ERROR, form, n, build_ms=build_ms,
+                       message=f"GurobiError {err.errno}: {err}")
     finally:
         if model is not None:
             model.dispose()
-
-
-def available_reference_solvers() -> list[str]:
-    """Names (``"scip"``, ``"gurobi"``) of the reference solvers usable here.
-
-    SCIP counts when `pyscipopt` imports; Gurobi when `gurobipy` imports and a
-    licence (possibly size-limited) can be obtained.
-    """
-    names = []
-    try:
-        import pyscipopt  # noqa: F401
-
-        names.append("scip")
-    except ImportError:
-        pass
-    try:
-        import gurobipy as gp
-
-        try:
-            _gurobi_env()
-            names.append("gurobi")
-        except gp.GurobiError:
-            pass
-    except ImportError:
-        pass
-    return names
