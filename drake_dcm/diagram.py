@@ -180,6 +180,7 @@ def build_diagram(scenario: SimulationScenario,
     builder.Connect(state, fall_detector.GetInputPort("state"))
     builder.Connect(plant.get_contact_results_output_port(),
                     fall_detector.GetInputPort("contact_results"))
+    builder.Connect(wbc.GetOutputPort("kinematics"), fall_detector.GetInputPort("kinematics"))
     log = scenario.run.log_period
     loggers = {name: LogVectorOutput(port, builder, period)
                for name, (port, period) in source.logged.items()}

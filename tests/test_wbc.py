@@ -199,8 +199,9 @@ def test_kinematics_match_drake(rig):
     q[robot.joint_q] += 0.1 * rng.normal(size=robot.nu)
     ctx = wbc.evaluator.at_state(_x(q, rng.normal(size=robot.nv)))
     kin = wbc.evaluator.evaluate(ctx)
-    np.testing.assert_allclose(kin.R_pelvis, plant.EvalBodyPoseInWorld(
-        ctx, robot.pelvis).rotation().matrix(), atol=1e-12)
+    X_pelvis = plant.EvalBodyPoseInWorld(ctx, robot.pelvis)
+    np.testing.assert_allclose(kin.R_pelvis, X_pelvis.rotation().matrix(), atol=1e-12)
+    np.testing.assert_allclose(kin.p_pelvis, X_pelvis.translation(), atol=1e-12)
     for side in ("left", "right"):
         X = robot.sole_frame(side).CalcPoseInWorld(ctx)
         np.testing.assert_allclose(kin.feet[side].R, X.rotation().matrix(), atol=1e-12)

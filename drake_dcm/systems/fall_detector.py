@@ -25,7 +25,10 @@ class FallRecord:
 
 
 class FallDetector(LeafSystem):
-    """Inputs "state" (plant state) and "contact_results" (the plant's).
+    """Inputs "state" (plant state) and "contact_results" (the plant's). The optional input
+    "kinematics" (the WBC's `WbcKinematics` of the same state) gives the pelvis and sole
+    heights; unconnected, they come from "state" (in a scratch plant context held in a
+    cache entry).
 
     Every `period` seconds it checks the fall condition (`drake_dcm.robot.fall`:
     pelvis less than the configured height above the lower sole, or a body
@@ -43,6 +46,7 @@ class FallDetector(LeafSystem):
         self._plant_context = declare_plant_context(self, robot.plant, self._state)
         self._contacts = self.DeclareAbstractInputPort("contact_results",
                                                        Value(ContactResults()))
+        self._kinematics = self.DeclareAbstractInputPort("kinematics", Value[object](None))
         self._record = self.DeclareAbstractState(Value[object](FallRecord()))
         self.DeclarePeriodicUnrestrictedUpdateEvent(period, 0.0, self._check)
 
@@ -52,9 +56,16 @@ class FallDetector(LeafSystem):
     def _check(self, context, state) -> EventStatus:
         if self.record(context).time is not None:
             return EventStatus.DidNothing()
-        plant, plant_context = self._robot.plant, self._plant_context.Eval(context)
-        pelvis_z = plant.EvalBodyPoseInWorld(plant_context, self._robot.pelvis).translation()[2]
-        sole_z = [frame.CalcPoseInWorld(plant_context).translation()[2] for frame in self._soles]
+        if self._kinematics.HasValue(context):
+            kin = self._kinematics.Eval(context)
+            pelvis_z = kin.p_pelvis[2]
+            sole_z = [foot.p[2] for foot in kin.feet.values()]
+        else:
+            plant, plant_context = self._robot.plant, self._plant_context.Eval(context)
+            pelvis_z = plant.EvalBodyPoseInWorld(plant_context,
+                                                 self._robot.pelvis).translation()[2]
+            sole_z = [frame.CalcPoseInWorld(plant_context).translation()[2]
+                      for frame in self._soles]
         height = pelvis_height_above_feet(pelvis_z, sole_z)
         reason = fall_reason(self._robot, height, self._contacts.Eval(context))
         if not reason:

@@ -61,7 +61,9 @@ class WholeBodyController(LeafSystem):
         self._cop = self.DeclareDiscreteState(np.full(3, np.nan))
         self._force = self.DeclareDiscreteState(3)
         self._stats = self.DeclareDiscreteState(len(WbcStats.get_fields()))
-        self._active = self.DeclareDiscreteState(self._control.qp.num_rows)  # 0/1 per QP row
+        # the QP rows active at the last tick: their number, then their indices
+        self._active = self.DeclareDiscreteState(self._control.qp.num_rows + 1)
+        self._no_active = np.zeros(0, dtype=int)
         self.DeclareStateOutputPort("actuation", self._tau)
         self.DeclareStateOutputPort("cop", self._cop)
         self.DeclareStateOutputPort("contact_force", self._force)
@@ -91,20 +93,25 @@ class WholeBodyController(LeafSystem):
         targets = {} if swing is None else {
             swing.target.side: swing_target(swing, context.get_time(), self._period)}
         R = command.R_heading
-        ref = WbcReference(ldot_d=self._ldot.Eval(context), contact=command.contact,
-                           swing=targets, R_pelvis=R, R_torso=R, q_joints=self._q_joints)
-        active = np.flatnonzero(context.get_discrete_state(self._active).get_value())
+        ref = WbcReference(self._ldot.Eval(context), command.contact, targets, R, R,
+                           self._q_joints)
+        # The warm start: the number of rows active at the last tick, then their indices.
+        previous = context.get_discrete_state(self._active).get_value()
+        count = int(previous[0])
+        active = self._no_active if count == 0 else previous[1:count + 1].astype(int)
         solution = self._control.solve(kin, ref, active)
-        stats = WbcStats(context.get_discrete_state(self._stats).CopyToVector())
+        # The discrete state starts as a copy of the context's: write what changed, in place.
+        stats = WbcStats(discrete_state.get_mutable_value(self._stats))
         if solution.success:
             discrete_state.set_value(self._tau, solution.tau)
             discrete_state.set_value(self._cop, planned_cop(solution, kin.corners))
             discrete_state.set_value(self._force, solution.forces.sum(axis=0))
         else:
             stats.failures += 1.0
-        mask = np.zeros(self._control.qp.num_rows)
-        mask[solution.active] = 1.0
-        discrete_state.set_value(self._active, mask)
+        new = len(solution.active)
+        if new or count:
+            rows = discrete_state.get_mutable_value(self._active)
+            rows[0] = new
+            rows[1:new + 1] = solution.active
         stats.iterations = solution.iterations
         stats.tick_s = time.perf_counter() - start + kin.calc_time
-        discrete_state.set_value(self._stats, stats[:])

@@ -1,8 +1,9 @@
 """Everything the whole-body controller needs from the plant, from one context update.
 
 Frames: world (W), x forward, z up. Spatial quantities stack [angular; linear].
-Drake's quaternion floating joint orders the base velocity as
-[w_WP_W (3); v_WP_W (3)], so the pelvis angular velocity is `v[0:3]`.
+Drake's quaternion floating joint orders the base positions as [quaternion (4);
+p_WP (3)] and velocities as [w_WP_W (3); v_WP_W (3)], so the pelvis angular
+velocity is `v[0:3]`.
 """
 
 from __future__ import annotations
@@ -48,6 +49,7 @@ class WbcKinematics:
     r_corners: np.ndarray  # (nc, 3) contact points relative to their sole centre, in W (m)
     corners: np.ndarray  # (nc, 3) contact points in W (m)
     R_pelvis: np.ndarray  # R_WP
+    p_pelvis: np.ndarray  # (3,) pelvis origin in W (m)
     R_torso: np.ndarray  # R_WT
     w_torso: np.ndarray  # (3,) torso angular velocity in W
     J_torso: np.ndarray  # (3, nv) torso angular-velocity Jacobian
@@ -79,7 +81,7 @@ class KinematicsEvaluator:
         if len(counts) != 1:
             raise ValueError("KinematicsEvaluator: every foot needs the same number of corners")
         self._k = counts.pop()
-        self._corners_T = np.array([robot.corners[side].T for side in SIDES])  # (feet, 3, k)
+        self._corners = np.array([robot.corners[side] for side in SIDES])  # (feet, k, 3) in S
         # Uniform gravity is equivalent to accelerating the whole robot upwards at g: with the
         # base accelerating at +g z (world frame) and the joints at rest, inverse dynamics
         # returns C(q, v) v - tau_g(q) in one call.
@@ -109,25 +111,23 @@ class KinematicsEvaluator:
             Jdot_v_feet[6 * j:6 * j + 6] = plant.CalcBiasSpatialAcceleration(
                 ctx, _KV, frame, zero, world, world).get_coeffs()
         V_feet = J_feet @ v
-        r = (X[:, :, :3] @ self._corners_T).transpose(0, 2, 1)  # (feet, k, 3) offsets in W
+        R = X[:, :, :3]
+        r = self._corners @ R.transpose(0, 2, 1)  # (feet, k, 3): corner offsets in W
         corners = r + X[:, None, :, 3]
-        feet = {side: FootKinematics(X[j, :, 3], X[j, :, :3], J_feet[6 * j:6 * j + 6],
+        feet = {side: FootKinematics(X[j, :, 3], R[j], J_feet[6 * j:6 * j + 6],
                                      Jdot_v_feet[6 * j:6 * j + 6], V_feet[6 * j:6 * j + 6])
                 for j, side in enumerate(SIDES)}
-        J_torso = plant.CalcJacobianSpatialVelocity(ctx, _KV, self._torso, zero, world,
-                                                    world)[:3]
+        torso = self._torso
+        J_torso = plant.CalcJacobianAngularVelocity(ctx, _KV, torso, world, world)
         com = plant.CalcCenterOfMassPositionInWorld(ctx)
         momentum = plant.CalcSpatialMomentumInWorldAboutPoint(ctx, com).get_coeffs()
         return WbcKinematics(
-            q=x[:nq], v=v, M=M, h=h, feet=feet, J_feet=J_feet, Jdot_v_feet=Jdot_v_feet,
-            V_feet=V_feet, r_corners=r.reshape(-1, 3), corners=corners.reshape(-1, 3),
-            R_pelvis=quaternion_rotation(*x[:4].tolist()),
-            R_torso=self._torso.CalcPoseInWorld(ctx).GetAsMatrix34()[:, :3],
-            w_torso=J_torso @ v, J_torso=J_torso,
-            Jdot_v_torso=plant.CalcBiasSpatialAcceleration(
-                ctx, _KV, self._torso, zero, world, world).get_coeffs()[:3],
-            com=com, com_vel=momentum[3:] / self.robot.mass, k_com=momentum[:3],
-        )
+            x[:nq], v, M, h, feet, J_feet, Jdot_v_feet, V_feet, r.reshape(-1, 3),
+            corners.reshape(-1, 3), quaternion_rotation(*x[:4].tolist()), x[4:7],
+            torso.CalcPoseInWorld(ctx).GetAsMatrix34()[:, :3], J_torso @ v, J_torso,
+            plant.CalcBiasSpatialAcceleration(ctx, _KV, torso, zero, world,
+                                              world).get_coeffs()[:3],
+            com, momentum[3:] / self.robot.mass, momentum[:3])
 
 
 def quaternion_rotation(w: float, x: float, y: float, z: float) -> np.ndarray:

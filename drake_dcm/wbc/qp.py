@@ -119,6 +119,8 @@ class QpTerms:
     free: slice  # the f~ not fixed by their bounds (the stance feet's)
     S_reg: np.ndarray  # (m + k, m + k): W_inv on the task rows' diagonal, zero elsewhere
     joints: slice  # the joints' rows and columns (`RobotModel.joint_v`)
+    lo_tol: np.ndarray  # x_lo and x_hi widened by the screening tolerance
+    hi_tol: np.ndarray
 
 
 @dc.dataclass(slots=True)
@@ -173,6 +175,8 @@ class _Mode:
     swing: tuple[str, ...]
     W_inv: np.ndarray  # 1 / weight of each task row
     S_reg: np.ndarray
+    lo_tol: np.ndarray  # x_lo and x_hi widened by the screening tolerance
+    hi_tol: np.ndarray
 
 
 @dc.dataclass
@@ -238,6 +242,7 @@ class WbcQp:
         self._d = d
         self._d_inv = 1.0 / d
         self._w_coordinates = d - config.w_vdot  # weights of the targets `WbcCommand.vdot_d`
+        self._neg_w_coordinates = -self._w_coordinates
         # Row weights of the stacked task Jacobians: torso (3), then each swinging foot (6).
         self._task_weights = {1 + k: np.concatenate([np.full(3, config.w_torso),
                                                      np.full(6 * k, config.w_swing_foot)])
@@ -301,34 +306,43 @@ class WbcQp:
 
     def terms(self, kin: WbcKinematics, cmd: WbcCommand) -> QpTerms:
         """The QP's blocks for one tick (see `QpTerms`)."""
-        c = self.config
-        mode = self._mode(tuple([cmd.contact[side] for side in SIDES]))
+        contact = cmd.contact
+        mode = self._modes.get(tuple([contact[side] for side in SIDES]))
+        if mode is None:
+            mode = self._mode(tuple([contact[side] for side in SIDES]))
         # Wrench maps: contact Jacobian and momentum rows from the lever arms.
         arms = np.concatenate([kin.r_corners, kin.corners - kin.com])
         B = self._B.copy()
         B.flat[self._B_dest] = arms.take(self._B_src) * self._B_sign
-        JcT = kin.J_feet.T @ B[:self._nG]
-        A_lk = B[self._nG:]
+        nG = self._nG
+        JcT = kin.J_feet.T @ B[:nG]
+        A_lk = B[nG:]
         P_ff = A_lk.T @ A_lk
         P_ff += self._force_reg
-        q_f = (np.concatenate([cmd.kdot_d, cmd.ldot_d]) * self._b_scale + self._b_offset) @ A_lk
+        b_lk = np.concatenate([cmd.kdot_d, cmd.ldot_d])
+        b_lk *= self._b_scale
+        b_lk += self._b_offset
+        q_f = b_lk @ A_lk
         # Equality rows (floating-base rows of the dynamics, stance feet at -d V), then the
         # task rows (torso, swinging feet): E = [E_v; U], eb = [e; b_U].
-        swing = [kin.feet[side] for side in mode.swing]
-        b = self.robot.base_v
-        E = np.concatenate([kin.M[b], kin.J_feet[mode.stance], kin.J_torso,
-                            *(foot.J for foot in swing)])
-        eb = np.concatenate([kin.h[b], kin.Jdot_v_feet[mode.stance]
-                             + c.stance_foot_damping * kin.V_feet[mode.stance],
-                             kin.Jdot_v_torso - cmd.torso_acc_d,
-                             *(foot.Jdot_v - cmd.foot_acc_d[side]
-                               for foot, side in zip(swing, mode.swing, strict=True))])
+        b, stance = self.robot.base_v, mode.stance
+        stance_acc = kin.V_feet[stance] * self.config.stance_foot_damping
+        stance_acc += kin.Jdot_v_feet[stance]
+        if mode.swing:
+            swing = [kin.feet[side] for side in mode.swing]
+            E = np.concatenate([kin.M[b], kin.J_feet[stance], kin.J_torso,
+                                *(foot.J for foot in swing)])
+            eb = np.concatenate([kin.h[b], stance_acc, kin.Jdot_v_torso - cmd.torso_acc_d,
+                                 *(foot.Jdot_v - cmd.foot_acc_d[side]
+                                   for foot, side in zip(swing, mode.swing, strict=True))])
+        else:
+            E = np.concatenate([kin.M[b], kin.J_feet[stance], kin.J_torso])
+            eb = np.concatenate([kin.h[b], stance_acc, kin.Jdot_v_torso - cmd.torso_acc_d])
         np.negative(eb, out=eb)
-        q_d = self._w_coordinates * cmd.vdot_d
-        np.negative(q_d, out=q_d)
-        m = len(E) - len(mode.W_inv)
-        return QpTerms(P_ff, q_f, E, m, eb, q_d, mode.W_inv, JcT, kin.M, kin.h, mode.x_lo,
-                       mode.x_hi, mode.sense, mode.free, mode.S_reg, self.robot.joint_v)
+        q_d = self._neg_w_coordinates * cmd.vdot_d
+        return QpTerms(P_ff, q_f, E, len(E) - len(mode.W_inv), eb, q_d, mode.W_inv, JcT, kin.M,
+                       kin.h, mode.x_lo, mode.x_hi, mode.sense, mode.free, mode.S_reg,
+                       self.robot.joint_v, mode.lo_tol, mode.hi_tol)
 
     def _mode(self, contact: tuple[bool, ...]) -> _Mode:
         """What a contact mode fixes (`_Mode`); built once per mode.
@@ -359,7 +373,8 @@ class WbcQp:
             m = 6 + (stance.stop - stance.start)
             S_reg = np.zeros((m + len(W_inv), m + len(W_inv)))
             S_reg[m:, m:] = np.diag(W_inv)
-            self._modes[contact] = _Mode(x_lo, x_hi, sense, stance, free, swing, W_inv, S_reg)
+            self._modes[contact] = _Mode(x_lo, x_hi, sense, stance, free, swing, W_inv, S_reg,
+                                         x_lo - self._tol, x_hi + self._tol)
         return self._modes[contact]
 
     def reduce(self, t: QpTerms) -> ReducedQp:
@@ -383,13 +398,13 @@ class WbcQp:
             raise np.linalg.LinAlgError(f"WBC constraints rank deficient (dpotrf {info})")
         rhs = np.zeros((len(E), nf + 1), order="F")
         np.negative(t.JcT[self.robot.base_v], out=rhs[:6, :nf])
-        rhs[:, nf] = ED @ t.q_d
-        rhs[:, nf] += t.eb
-        K, _ = lapack.dtrtrs(L, rhs, lower=1)  # L^-1 [E_f; 0 | w]
-        K_f = K[:, :nf]
-        H = K_f.T @ K_f
-        H += t.P_ff
-        g = t.q_f - K[:, nf] @ K_f
+        w = rhs[:, nf]
+        np.matmul(ED, t.q_d, out=w)
+        w += t.eb
+        K, _ = lapack.dtrtrs(L, rhs, lower=1, overwrite_b=1)  # L^-1 [E_f; 0 | w]
+        KK = K.T @ K  # [K_f' K_f, K_f' K_w; ., .]
+        H = KK[:nf, :nf] + t.P_ff
+        g = t.q_f - KK[nf, :nf]
         SEw, _ = lapack.dtrtrs(L, K, lower=1, trans=1)  # S^-1 [E_f; 0 | w]
         return ReducedQp(H, g, t.x_lo, t.x_hi, t.sense, ED, t.q_d * self._d_inv, SEw, t)
 
@@ -468,7 +483,7 @@ class WbcQp:
             return None
         f = np.zeros(self.nf)
         np.negative(f_free, out=f[free])
-        if (f < red.x_lo - self._tol).any() or (f > red.x_hi + self._tol).any():
+        if (f < red.terms.lo_tol).any() or (f > red.terms.hi_tol).any():
             return None
         return f
 
