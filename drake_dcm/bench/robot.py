@@ -210,7 +210,7 @@ def _median_run(runs: list[dict], yardsticks: list[float]) -> dict:
     ratios = [r / y for r, y in zip(rtf, yardsticks, strict=True)]
     return {"real_time_factor": float(np.median(rtf)),
             "ratio_to_plant_only": float(np.median(ratios)),
-            "real_time_factors": rtf, "ratios": ratios,
+            "real_time_factors": rtf, "ratios": ratios, "yardsticks": yardsticks,
             "sim_time_s": runs[0]["sim_time_s"], "fell": any(run["fell"] for run in runs)}
 
 
@@ -218,24 +218,30 @@ def bench_sim(scenario_path: str = DEFAULT_SCENARIO, repeats: int = REPEATS) -> 
     """Real-time factor of a closed-loop scenario (default walk_fixed) at its control rate,
     and its ratio to the plant-only yardstick (`plant_only_rtf`).
 
-    Each of `repeats` rounds runs the yardstick, then the scenario as
-    configured and, when it has the MPC, without it (the fixed-footstep
-    baseline, as `--no-mpc`); each run's ratio is to the yardstick of its
-    round, measured seconds before it. Reported: the medians (`runs`: with
-    and without the MPC) and every round's numbers.
+    Each of `repeats` rounds runs the scenario as configured and, when it has
+    the MPC, without it (the fixed-footstep baseline, as `--no-mpc`), with a
+    yardstick before the first run, between the runs and after the last: each
+    run's ratio is to the mean of the two yardsticks around it, so that the
+    host's load drifting during a run moves both. Reported: the medians
+    (`runs`: with and without the MPC) and every round's numbers.
     """
     scenario = load_simulation_scenario(scenario_path)
     scenario.run.figures = False
     modes = [scenario.mpc.enabled] + ([False] if scenario.mpc.enabled else [])
-    yardsticks, runs = [], {mode: [] for mode in modes}
+    measured, runs, around = [], {mode: [] for mode in modes}, {mode: [] for mode in modes}
     for _ in range(repeats):
-        yardsticks.append(plant_only_rtf(scenario_path))
+        before = plant_only_rtf(scenario_path)
+        measured.append(before)
         for mode in modes:
             scenario.mpc.enabled = mode
             runs[mode].append(_sim_run(scenario))
-    results = [{"mpc_enabled": mode, **_median_run(runs[mode], yardsticks)} for mode in modes]
+            after = plant_only_rtf(scenario_path)
+            measured.append(after)
+            around[mode].append(0.5 * (before + after))
+            before = after
+    results = [{"mpc_enabled": mode, **_median_run(runs[mode], around[mode])} for mode in modes]
     return {"scenario": scenario.name, "control_period_s": scenario.control.period,
             "repeats": repeats, **results[0], "runs": results,
-            "plant_only_real_time_factor": float(np.median(yardsticks)),
-            "plant_only_real_time_factors": yardsticks,
+            "plant_only_real_time_factor": float(np.median(measured)),
+            "plant_only_real_time_factors": measured,
             "plant_only_duration_s": YARDSTICK_DURATION}

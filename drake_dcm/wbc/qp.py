@@ -144,13 +144,18 @@ class ReducedQp:
     terms: QpTerms
 
     def vdot(self, f: np.ndarray) -> np.ndarray:
-        return (self.SEw[:, -1] - self.SEw[:, :-1] @ f) @ self.ED - self.zd
+        vdot = (self.SEw[:, -1] - self.SEw[:, :-1] @ f) @ self.ED
+        vdot -= self.zd
+        return vdot
 
     def joint_torques(self, f: np.ndarray, vdot: np.ndarray) -> np.ndarray:
         """tau (nv - 6,) N m of the joints, velocity order: M_j vdot + h_j - J_c,j' f."""
         t = self.terms
         j = t.joints
-        return t.M[j] @ vdot + t.h[j] - t.JcT[j] @ f
+        tau = t.M[j] @ vdot
+        tau += t.h[j]
+        tau -= t.JcT[j] @ f
+        return tau
 
     def torque_rows(self, joints: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """(T, t0) with tau_joints = t0 - T f for the joint rows `joints` (velocity order - 6)."""

@@ -80,7 +80,9 @@ def make_command(robot: RobotModel, kin: WbcKinematics, ref: WbcReference,
         if ref.contact[side]:
             continue
         foot = kin.feet[side]
-        acc = target.A + c.swing_kd * (target.V - foot.V)
+        acc = target.V - foot.V
+        acc *= c.swing_kd
+        acc += target.A
         acc[:3] += c.swing_kp * rotation_error(target.R, foot.R)
         acc[3:] += c.swing_kp * (target.p - foot.p)
         foot_acc[side] = acc
