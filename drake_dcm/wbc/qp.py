@@ -311,10 +311,7 @@ class WbcQp:
 
     def terms(self, kin: WbcKinematics, cmd: WbcCommand) -> QpTerms:
         """The QP's blocks for one tick (see `QpTerms`)."""
-        contact = cmd.contact
-        mode = self._modes.get(tuple([contact[side] for side in SIDES]))
-        if mode is None:
-            mode = self._mode(tuple([contact[side] for side in SIDES]))
+        mode = self._mode(tuple([cmd.contact[side] for side in SIDES]))
         # Wrench maps: contact Jacobian and momentum rows from the lever arms.
         arms = np.concatenate([kin.r_corners, kin.corners - kin.com])
         B = self._B.copy()
@@ -333,16 +330,12 @@ class WbcQp:
         b, stance = self.robot.base_v, mode.stance
         stance_acc = kin.V_feet[stance] * self.config.stance_foot_damping
         stance_acc += kin.Jdot_v_feet[stance]
-        if mode.swing:
-            swing = [kin.feet[side] for side in mode.swing]
-            E = np.concatenate([kin.M[b], kin.J_feet[stance], kin.J_torso,
-                                *(foot.J for foot in swing)])
-            eb = np.concatenate([kin.h[b], stance_acc, kin.Jdot_v_torso - cmd.torso_acc_d,
-                                 *(foot.Jdot_v - cmd.foot_acc_d[side]
-                                   for foot, side in zip(swing, mode.swing, strict=True))])
-        else:
-            E = np.concatenate([kin.M[b], kin.J_feet[stance], kin.J_torso])
-            eb = np.concatenate([kin.h[b], stance_acc, kin.Jdot_v_torso - cmd.torso_acc_d])
+        swing = [kin.feet[side] for side in mode.swing]
+        E = np.concatenate([kin.M[b], kin.J_feet[stance], kin.J_torso,
+                            *(foot.J for foot in swing)])
+        eb = np.concatenate([kin.h[b], stance_acc, kin.Jdot_v_torso - cmd.torso_acc_d,
+                             *(foot.Jdot_v - cmd.foot_acc_d[side]
+                               for foot, side in zip(swing, mode.swing, strict=True))])
         np.negative(eb, out=eb)
         q_d = self._neg_w_coordinates * cmd.vdot_d
         return QpTerms(P_ff, q_f, E, len(E) - len(mode.W_inv), eb, q_d, mode.W_inv, JcT, kin.M,
