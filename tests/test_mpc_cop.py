@@ -257,3 +257,26 @@ def test_seeded_rows_and_cutoff_keep_the_optimum():
     assert above.ok and above.objective == pytest.approx(ref_sol.objective, rel=1e-8)
     below = fresh.solve_window(window, cutoff=ref_sol.objective * (1 - 1e-3))
     assert below.status == "cutoff" and not below.ok
+
+
+@pytest.mark.parametrize("t0,force,angle", [
+    (mid_swing(2), 300, 180), (mid_swing(2), 250, 60), (mid_swing(2), 350, 90),
+    (mid_swing(3, 0.3), 350, 270), (PLAN.touchdown_time(2) + 0.2, 300, 135)])
+def test_probe_gives_the_optimum_or_a_bound_below_it(t0, force, angle):
+    """cutoff=-inf (the timing search's probe): the relaxation of the rows either settles the
+    program (the same optimum as the branch and bound) or gives a lower bound of it."""
+    window = DcmMpcSolver(MpcConfig(num_steps=2)).window(PLAN, PLAN, t0, pushed(t0, force, angle),
+                                                         REF.omega)
+
+    def fresh():
+        return DcmMpcSolver(MpcConfig(num_steps=2, feasibility=COP, time_limit=60.0), sole=SOLE)
+
+    probe = fresh().solve_window(window, cutoff=-np.inf)
+    full = fresh().solve_window(window)
+    assert full.ok
+    if probe.ok:
+        assert probe.objective == pytest.approx(full.objective, rel=1e-7)
+        np.testing.assert_allclose(probe.steps, full.steps, atol=1e-5)
+    else:
+        assert probe.status == "cutoff"
+        assert probe.objective <= full.objective * (1 + 1e-9)

@@ -172,3 +172,31 @@ def test_system_with_timing_on_outputs_the_retimed_plan_and_its_reference(fig9_g
     # the omega planner follows the adjusted plan (constant on flat ground)
     w = omega.get_output_port().Eval(omega.GetMyContextFromRoot(ctx))
     np.testing.assert_allclose(w.omega, OMEGA, atol=1e-4)
+
+
+@pytest.mark.parametrize("t_off,force,angle", [(0.5, 250.0, 90.0), (0.4, 320.0, 200.0),
+                                               (0.7, 300.0, 0.0), (1.25, 250.0, 270.0)])
+def test_recovery_search_equals_brute_force(fig9_gait, t_off, force, angle):
+    """The fig9_recovery form (the CoP rows, double-support retiming): the search with the
+    relaxation's probes and bounds finds the brute-force optimum (t_off 1.25: in the double
+    support after step 3)."""
+    from drake_dcm.mpc.config import FeasibilityConfig
+    from drake_dcm.mpc.feasibility import SoleRectangle
+
+    plan, ref, omega_of = fig9_gait
+    t0 = plan.liftoff_time(2) + t_off
+    a = np.radians(angle)
+    x0 = pushed_dcm_state(ref.dcm, t0, force * np.array([np.cos(a), np.sin(a)]))
+    config = MpcConfig(num_steps=2, time_limit=60.0, timing=MpcTimingConfig(
+        enabled=True, adapt_double_support=True), feasibility=FeasibilityConfig(
+        cop_constraints=True))
+    fast = search_timing(DcmMpcSolver(config, sole=SoleRectangle(0.125, 0.07)), plan, plan, t0,
+                         x0, omega_of)
+    brute = search_timing(DcmMpcSolver(config, sole=SoleRectangle(0.125, 0.07)), plan, plan,
+                          t0, x0, omega_of, exhaustive=True)
+    assert brute.candidates > 1 and brute.solved == brute.candidates
+    assert fast.solution.ok and brute.solution.ok
+    assert fast.objective == pytest.approx(brute.objective, rel=1e-7)
+    assert fast.candidate == brute.candidate
+    np.testing.assert_allclose(fast.solution.steps, brute.solution.steps, atol=1e-5)
+    assert fast.solved < brute.solved

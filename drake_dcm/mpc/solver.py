@@ -35,6 +35,16 @@ in the condensed variables and by cutting planes (`_VrpCuts`):
   optimum with all rows, and equal to it once it violates none: each node's
   bound and solution are those of the full node program, so the branch and
   bound stays exact.
+
+Before any node program, the rows' cone-free relaxation (`_CopRelaxation`):
+eq. 20 with the L1 excess of the rows but without the reachability cones, yaw
+limits and swing box, solved in numpy through its dual, a box-constrained QP
+in the rows' multipliers mu in [0, penalty] (row generation over the rows).
+Any mu in the box gives a valid lower bound (weak duality), so its value cuts
+off a timing candidate at once; and when the relaxation's minimiser keeps
+every step constraint, with the duality gap closed, it is the optimum of the
+whole program (a relaxation's optimum that is feasible is optimal), found
+without a node program. Otherwise its rows with mu > 0 or binding seed S.
 """
 
 from __future__ import annotations
@@ -56,6 +66,10 @@ VRP_TOL = 1e-9  # m: VRP row tolerance (the paper-form optimum's check, and the 
 RETRY_TOL = 1e-8  # Clarabel tolerances of a cut program's second try
 BIND_TOL = 1e-6  # m: a row within this of its bound at an optimum seeds the next solve
 CUT_CAPACITIES = (16, 32, 48, 64, 96, 128, 192, 256, 384, 512)  # rows per cut program
+RELAX_ROUNDS = 20  # row-generation rounds of the cone-free relaxation
+RELAX_ITERATIONS = 200  # active-set iterations of a box QP
+PREPARED_CACHE = 64  # windows whose rows and relaxation are kept
+STEP_CUT_ROUNDS = 6  # rounds of step cuts in the relaxation
 
 
 @dc.dataclass(frozen=True)
@@ -233,6 +247,7 @@ class _VrpCuts:
         self.B[:, 1::3] += ny[:, None] * Gz[k]
         self.h = vrp.ub - nx * c0[k, 0] - ny * c0[k, 1]
         self.N, self.m, self.keys = N, m, vrp.keys
+        self.num_rows = len(self.h)
         self.active: list[int] = []
         self._basis = np.zeros((2 * N, 0))
 
@@ -276,6 +291,232 @@ class _VrpCuts:
         return solve_triangular(self.cost.R1, rhs)
 
 
+@dc.dataclass
+class _Relaxation:
+    """Outcome of `_CopRelaxation.solve`: `bound` is a valid lower bound of the program's
+    optimum; (v, e) the relaxation's minimiser for the multipliers `mu` (over all rows),
+    `value` the program's objective at it when v keeps the step constraints (else inf)."""
+
+    bound: float
+    value: float
+    v: np.ndarray
+    e: np.ndarray
+    mu: np.ndarray
+
+
+class _CopRelaxation:
+    """The cone-free relaxation of the program with the VRP rows (module docstring).
+
+    Primal: min over (v, e) of 1/2 v'Hv + g'v + c + 1/2 ||e||^2
+    + penalty * sum_r max(0, C_r e + B_r v - h_r). With multipliers mu in
+    [0, penalty]^R, penalty * max(0, z) >= mu z, so the Lagrangian's minimum
+    (over v and e, unconstrained: v = -H^-1 (g + B'mu), e = -C'mu)
+
+        D(mu) = c - 1/2 (g + B'mu)' H^-1 (g + B'mu) - 1/2 ||C'mu||^2 - mu'h
+
+    is a lower bound of the primal, and so of the program (which adds
+    constraints), for every mu in the box. Strong duality makes the maximum of
+    D the primal's optimum: the box-constrained QP min 1/2 mu'Q mu + l'mu with
+    Q = C C' + B H^-1 B', l = h - B v_free, solved over a growing subset of the
+    rows (the rest at mu = 0, still a point of the box) by an active-set method.
+    """
+
+    def __init__(self, cost: CondensedCost, cuts: _VrpCuts) -> None:
+        self.cost, self.cuts = cost, cuts
+        self.chol = np.linalg.cholesky(cost.H) if len(cost.g) else np.zeros((0, 0))
+        self.v_free = self._hinv(-cost.g)
+        self.Bs, self.hs = np.zeros((0, len(cost.g))), np.zeros(0)  # step cuts Bs v <= hs
+
+    def _hinv(self, x: np.ndarray) -> np.ndarray:
+        if not len(x):
+            return x
+        return solve_triangular(self.chol, solve_triangular(self.chol, x, lower=True),
+                                lower=True, trans="T")
+
+    def minimiser(self, mu: np.ndarray) -> tuple[float, np.ndarray, np.ndarray]:
+        """(D(mu), v, e) for mu = [row multipliers (R,) in the box, step cut multipliers >= 0]."""
+        cuts, R = self.cuts, self.cuts.num_rows
+        nz = np.flatnonzero(mu[:R])
+        Bmu = cuts.B[nz].T @ mu[nz] + self.Bs.T @ mu[R:]
+        v = self.v_free - self._hinv(Bmu)
+        e = -(cuts.C[nz].T @ mu[nz])
+        q = self.cost.g + Bmu  # D = c - 1/2 q'H^-1 q - 1/2 e'e - mu'h with H^-1 q = -v
+        D = (self.cost.c + 0.5 * float(q @ v) - 0.5 * float(e @ e)
+             - float(mu[nz] @ cuts.h[nz]) - float(mu[R:] @ self.hs))
+        return D, v, e
+
+    def primal(self, v: np.ndarray, e: np.ndarray) -> tuple[float, np.ndarray]:
+        """The primal objective at (v, e) over all rows, and the rows' residuals."""
+        cuts = self.cuts
+        res = cuts.C @ e + cuts.B @ v - cuts.h
+        value = (self.cost.cost(v) + 0.5 * float(e @ e)
+                 + cuts.penalty * float(np.sum(np.maximum(res, 0.0))))
+        return value, res
+
+    def solve(self, cons: StepConstraints, mu0: np.ndarray, rel_gap: float,
+              cutoff: float = np.inf) -> _Relaxation:
+        """Maximise D from mu0 (R,), adding the rows that the minimiser violates, and then
+        the step cuts (`_step_cuts`) that it violates; stops early once the bound reaches
+        `cutoff`."""
+        R = self.cuts.num_rows
+        mu = np.concatenate([np.clip(mu0, 0.0, self.cuts.penalty), np.zeros(len(self.hs))])
+        best = None
+        S = np.flatnonzero(mu > 0)
+        solved = False  # whether mu is the box QP's optimum over S
+        step_rounds, D_cut = 0, -np.inf
+        for _ in range(RELAX_ROUNDS):
+            D, v, e = self.minimiser(mu)
+            value, res = self.primal(v, e)
+            feasible = cons.violation(v) <= FEAS_TOL
+            if not feasible:
+                value = np.inf
+            if best is None or D > best[0]:
+                best = (D, v, e, mu[:R].copy(), value)
+            if D >= cutoff or (feasible and value - D <= rel_gap * max(1.0, abs(value))):
+                break
+            new = np.setdiff1d(np.flatnonzero(res > VRP_TOL), S)
+            if not new.size and solved:
+                stalled = step_rounds and D - D_cut <= 1e-9 * max(1.0, abs(D))
+                if feasible or step_rounds >= STEP_CUT_ROUNDS or stalled:
+                    break
+                D_cut = D
+                # valid halfspaces of the step constraints that v violates (row indices R..)
+                a, b = _step_cuts(cons, v)
+                if not len(b):
+                    break
+                step_rounds += 1
+                new = R + len(self.hs) + np.arange(len(b))
+                self.Bs, self.hs = np.vstack([self.Bs, a]), np.concatenate([self.hs, b])
+                mu = np.concatenate([mu, np.zeros(len(b))])
+            S = np.union1d(S, new)
+            mu = self._dual_qp(S, mu)
+            solved = True
+        D, v, e, mu, value = best
+        return _Relaxation(D, value, v, e, mu)
+
+    def _dual_qp(self, S: np.ndarray, mu: np.ndarray) -> np.ndarray:
+        """mu with mu[S] maximising D over the box (rows: [0, penalty]; step cuts: >= 0),
+        the other entries zero."""
+        cuts, R = self.cuts, self.cuts.num_rows
+        rows, steps = S[S < R], S[S >= R] - R
+        C = np.vstack([cuts.C[rows], np.zeros((len(steps), cuts.C.shape[1]))])
+        B = np.vstack([cuts.B[rows], self.Bs[steps]])
+        h = np.concatenate([cuts.h[rows], self.hs[steps]])
+        BL = solve_triangular(self.chol, B.T, lower=True) if len(self.cost.g) else B.T[:0]
+        ub = np.concatenate([np.full(len(rows), cuts.penalty), np.full(len(steps), np.inf)])
+        out = np.zeros_like(mu)
+        out[S] = _box_qp(C @ C.T + BL.T @ BL, h - B @ self.v_free, mu[S], ub)
+        return out
+
+
+
+def _box_qp(Q: np.ndarray, lin: np.ndarray, x0: np.ndarray, ub: np.ndarray) -> np.ndarray:
+    """Minimiser of 1/2 x'Qx + lin'x over 0 <= x <= ub (Q positive semidefinite, ub may be
+    inf), from x0 (a warm start): a primal active-set method on the bounds (Newton steps on
+    the free variables with a ratio test; bounds whose multiplier has the wrong sign are
+    released). Any point it returns is in the box, which is all that the bounds need."""
+    x = np.clip(x0, 0.0, ub)
+    n = len(x)
+    if not n:
+        return x
+    reg = 1e-12 * max(1.0, float(np.max(np.diag(Q))))
+    scale = max(1.0, float(np.max(np.where(np.isfinite(ub), ub, 0.0))))
+    tol = 1e-12 * scale
+    grad = Q @ x + lin
+    lo, hi = x <= 0.0, x >= ub
+    fixed = (lo & (grad >= 0)) | (hi & (grad <= 0))
+    for _ in range(RELAX_ITERATIONS):
+        free = np.flatnonzero(~fixed)
+        if free.size:
+            d = np.zeros(n)
+            try:
+                d[free] = -np.linalg.solve(Q[np.ix_(free, free)] + reg * np.eye(free.size),
+                                           grad[free])
+            except np.linalg.LinAlgError:
+                d[free] = -grad[free]
+            with np.errstate(divide="ignore", invalid="ignore"):
+                ratio = np.where(d < 0, -x / d, np.where(d > 0, (ub - x) / d, np.inf))
+            alpha = min(1.0, float(np.min(ratio)))
+            x = np.clip(x + alpha * d, 0.0, ub)
+            grad = Q @ x + lin
+            if alpha < 1.0:
+                fixed |= ratio <= alpha + 1e-15  # the blocking bounds join the working set
+                continue
+        # the minimiser over the free variables: release the bounds that push inwards
+        release = fixed & (((x <= 0.0) & (grad < -tol)) | ((x >= ub) & (grad > tol)))
+        if not release.any():
+            break
+        worst = np.flatnonzero(release)[np.argmax(np.abs(grad[release]))]
+        fixed[worst] = False
+    return x
+
+
+def _step_cuts(cons: StepConstraints, v: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Rows a v <= b that every point of the mixed-integer program keeps and v violates.
+
+    Step 0's reach circles around the fixed stance centres c: with n the unit
+    vector from c to p_0, n'p_0 <= n'c + r holds on the disc. Step j's circles
+    around p_{j-1} + R(c, s) o with (c, s) on the piecewise-linear graph, a
+    convex combination of breakpoints: n'(p_j - p_{j-1}) <= r + max_k n'R(phi_k) o.
+    The yaw limits, the yaw domain and the swing box are rows already.
+    """
+    n_v = len(v)
+    st = v.reshape(-1, 3)
+    rows, rhs = [], []
+
+    def row(entries: dict[int, float], b: float) -> None:
+        a = np.zeros(n_v)
+        for i, val in entries.items():
+            a[i] += val
+        rows.append(a)
+        rhs.append(b)
+
+    for j in range(cons.num_steps):
+        if j == 0:
+            for c in cons.stance_centers:
+                d = st[0, :2] - c
+                dist = float(np.linalg.norm(d))
+                if dist - cons.radius > FEAS_TOL:
+                    n = d / dist
+                    row({0: n[0], 1: n[1]}, float(n @ c) + cons.radius)
+        else:
+            pwl = cons.pwl[j - 1]
+            s_, c_ = pwl.evaluate(st[j - 1, 2])
+            rot = np.array([[c_, -s_], [s_, c_]])
+            phi = pwl.breakpoints
+            for o in cons.offsets[j]:
+                d = st[j, :2] - st[j - 1, :2] - rot @ o
+                dist = float(np.linalg.norm(d))
+                if dist - cons.radius > FEAS_TOL:
+                    n = d / dist
+                    ro = np.stack([np.cos(phi) * o[0] - np.sin(phi) * o[1],
+                                   np.sin(phi) * o[0] + np.cos(phi) * o[1]], axis=1)
+                    row({3 * j: n[0], 3 * j + 1: n[1], 3 * j - 3: -n[0], 3 * j - 2: -n[1]},
+                        cons.radius + float(np.max(ro @ n)))
+        th, th_prev = 3 * j + 2, 3 * j - 1
+        prev = cons.stance_yaw if j == 0 else st[j - 1, 2]
+        dyaw = st[j, 2] - prev
+        ref = {th: 1.0} if j == 0 else {th: 1.0, th_prev: -1.0}
+        off = cons.stance_yaw if j == 0 else 0.0
+        if dyaw - cons.yaw_hi[j] > FEAS_TOL:
+            row(ref, cons.yaw_hi[j] + off)
+        if cons.yaw_lo[j] - dyaw > FEAS_TOL:
+            row({i: -val for i, val in ref.items()}, -cons.yaw_lo[j] - off)
+        if st[j, 2] - cons.yaw_domain[j, 1] > FEAS_TOL:
+            row({th: 1.0}, cons.yaw_domain[j, 1])
+        if cons.yaw_domain[j, 0] - st[j, 2] > FEAS_TOL:
+            row({th: -1.0}, -cons.yaw_domain[j, 0])
+    if cons.swing_box is not None and cons.num_steps:
+        for a in (0, 1):
+            if st[0, a] - cons.swing_box[1, a] > FEAS_TOL:
+                row({a: 1.0}, cons.swing_box[1, a])
+            if cons.swing_box[0, a] - st[0, a] > FEAS_TOL:
+                row({a: -1.0}, -cons.swing_box[0, a])
+    if not rows:
+        return np.zeros((0, n_v)), np.zeros(0)
+    return np.array(rows), np.array(rhs)
+
+
 class _CutNode:
     """Node relaxations with the VRP rows added as they are violated (same interface as
     `_NodeProgram.solve`; x = [v, e])."""
@@ -313,6 +554,17 @@ class ExactSolver:
     def __init__(self) -> None:
         self._nodes: dict[tuple[int, int, bool, int], _NodeProgram] = {}
         self._seed = np.zeros(0, np.int64)  # keys of the rows that bound at the last optimum
+        self._mu: dict[int, float] = {}  # the last relaxation's multipliers > 0, by row key
+        # per condensed cost (by identity): its rows and relaxation, kept for a later solve
+        # of the same window (a timing candidate probed first, solved later)
+        self._prepared: dict[int, tuple] = {}
+
+    def _warm_mu(self, vrp: VrpConstraints) -> np.ndarray:
+        """The last relaxation's multipliers on the rows of `vrp` with the same keys (a start
+        of the relaxation: any point of the box is valid)."""
+        if vrp.keys is None or not self._mu:
+            return np.zeros(vrp.num_rows)
+        return np.array([self._mu.get(k, 0.0) for k in vrp.keys.tolist()])
 
     def prepare(self, max_steps: int, num_segments: int, box: bool = False,
                 cuts: bool = False) -> None:
@@ -344,7 +596,11 @@ class ExactSolver:
         from the rows that the paper's optimum violates.
 
         With a finite `cutoff`, a program whose optimum is not below it may end
-        early with status "cutoff" (e.g. a timing candidate that cannot win).
+        early with status "cutoff" (e.g. a timing candidate that cannot win); its
+        `objective` is then a lower bound of the optimum. `cutoff=-inf` is a probe:
+        the optimum if the unconstrained minimiser, the paper's program or the
+        relaxation settles it, else status "cutoff" with the relaxation's bound
+        (the rows and relaxation are kept for a later solve of the same `cost`).
         """
         t_start = time.perf_counter()
         m = cons.num_steps
@@ -352,35 +608,85 @@ class ExactSolver:
         L = cons.pwl[0].num_segments if cons.pwl else 0
         if m == 0 and vrp is None:
             return SolveResult("optimal", np.zeros((0, 3)), cost.c, 0.0, _ms(t_start), 0)
-        cuts = _VrpCuts(cost, vrp, np.asarray(x0).T) if vrp is not None else None
-        # 1. the unconstrained minimiser, if feasible, is optimal
-        v_paper = np.linalg.solve(cost.H, -cost.g) if m else np.zeros(0)
-        rows_ok = cuts is None or not cuts.add(v_paper, np.zeros(2 * cost.R1.shape[0]))
-        if rows_ok and cons.violation(v_paper) <= FEAS_TOL:
-            return SolveResult("optimal", v_paper.reshape(m, 3), cost.cost(v_paper), 0.0,
-                               _ms(t_start), 0)
-        if rows_ok:
-            node = self._node(m, L, box)
-            node.load(cost, cons)
-            res = _branch_and_bound(node, cons, rel_gap, time_limit, t_start, cutoff=cutoff)
-            if cuts is None or res.status != "optimal" or not cuts.add(
-                    res.steps.reshape(-1), np.zeros(2 * cost.R1.shape[0])):
-                return res
+        probe = cutoff == -np.inf
+        full_cutoff = np.inf if probe else cutoff
+        cuts = prepared = None
+        if vrp is not None:
+            prepared = self._prepared.get(id(cost))
+            if prepared is not None and prepared[0] is cost:
+                cuts = prepared[1]
+            else:
+                prepared = None
+                cuts = _VrpCuts(cost, vrp, np.asarray(x0).T)
+        paper_bound = -np.inf  # a lower bound from the paper's program (a relaxation)
+        if prepared is None:
+            # 1. the unconstrained minimiser, if feasible, is optimal
+            v_paper = np.linalg.solve(cost.H, -cost.g) if m else np.zeros(0)
+            rows_ok = cuts is None or not cuts.add(v_paper, np.zeros(2 * cost.R1.shape[0]))
+            if rows_ok and cons.violation(v_paper) <= FEAS_TOL:
+                return SolveResult("optimal", v_paper.reshape(m, 3), cost.cost(v_paper), 0.0,
+                                   _ms(t_start), 0)
+            if rows_ok:
+                node = self._node(m, L, box)
+                node.load(cost, cons)
+                res = _branch_and_bound(node, cons, rel_gap, time_limit, t_start,
+                                        cutoff=full_cutoff)
+                if cuts is None or res.status != "optimal" or not cuts.add(
+                        res.steps.reshape(-1), np.zeros(2 * cost.R1.shape[0])):
+                    return res
+                paper_bound = res.objective
+        return self._solve_rows(cost, cons, vrp, cuts, prepared, rel_gap, time_limit, t_start,
+                                cutoff, paper_bound)
+
+    def _solve_rows(self, cost: CondensedCost, cons: StepConstraints, vrp: VrpConstraints,
+                    cuts: _VrpCuts, prepared: tuple | None, rel_gap: float, time_limit: float,
+                    t_start: float, cutoff: float, paper_bound: float) -> SolveResult:
+        """`solve` once the VRP rows bind: the relaxation, the Lagrangian bound, the cuts."""
+        m = cons.num_steps
+        box = cons.swing_box is not None and m > 0
+        L = cons.pwl[0].num_segments if cons.pwl else 0
+        probe = cutoff == -np.inf
+        nan_steps = np.full((m, 3), np.nan)
+        if prepared is None:
+            relax = _CopRelaxation(cost, cuts)
+            rel = relax.solve(cons, self._warm_mu(vrp), rel_gap, np.inf if probe else cutoff)
+            rel.bound = max(rel.bound, paper_bound)
+            if vrp.keys is not None:
+                pos = rel.mu > 0
+                self._mu = dict(zip(vrp.keys[pos].tolist(), rel.mu[pos].tolist(), strict=True))
+            if len(self._prepared) >= PREPARED_CACHE:
+                self._prepared.pop(next(iter(self._prepared)))
+            self._prepared[id(cost)] = (cost, cuts, relax, rel)
+        else:
+            _, _, relax, rel = prepared
+        if rel.bound >= cutoff:  # the optimum is not below the cutoff (or a probe's bound)
+            return SolveResult("cutoff", nan_steps, rel.bound, np.inf, _ms(t_start), 1)
+        _, res_rel = relax.primal(rel.v, rel.e)
+        rows_rel = np.flatnonzero((rel.mu > 0) | (res_rel > -BIND_TOL))
+        gap = (rel.value - rel.bound) / max(1.0, abs(rel.value))
+        if gap <= rel_gap:  # the relaxation's minimiser keeps the step constraints: optimal
+            cuts.include(rows_rel)
+            self._seed = cuts.binding_keys(rel.v, rel.e)
+            return SolveResult("optimal", rel.v.reshape(m, 3), rel.value, max(gap, 0.0),
+                               _ms(t_start), 1, cuts.accelerations(rel.v, rel.e))
+        # the rows that bound at the last optimum (the previous update or timing candidate)
+        # and those of the relaxation start in S: any subset of the rows is a valid start,
+        # these save cut rounds
         if self._seed.size and vrp.keys is not None:
-            # rows that bound at the last optimum (the previous update or timing candidate)
-            # start in S: any subset of the rows is a valid start, these save cut rounds
             cuts.include(np.flatnonzero(np.isin(vrp.keys, self._seed)))
+        cuts.include(rows_rel)
         node = _CutNode(self, m, L if m > 1 else 0, box, cost, cons, cuts)
         try:
             res, x = _branch_and_bound(node, cons, rel_gap, time_limit, t_start, return_x=True,
                                        cutoff=cutoff)
         except _RelaxationError as err:
-            return SolveResult(f"error: node relaxation {err}", np.full((m, 3), np.nan), np.inf,
+            return SolveResult(f"error: node relaxation {err}", nan_steps, np.inf,
                                np.inf, _ms(t_start), 0)
         if res.status != "optimal":
             return res
-        self._seed = cuts.binding_keys(x[:3 * m], x[3 * m:])
-        return dc.replace(res, u=cuts.accelerations(x[:3 * m], x[3 * m:]))
+        v, e = x[:3 * m], x[3 * m:]
+        self._seed = cuts.binding_keys(v, e)
+        return dc.replace(res, u=cuts.accelerations(v, e))
 
 
 def _graph_error(cons: StepConstraints, v: np.ndarray, lam: np.ndarray) -> np.ndarray:
@@ -459,10 +765,12 @@ def _branch_and_bound_x(node: _NodeProgram, cons: StepConstraints, rel_gap: floa
                 heapq.heappush(heap, (max(val_c, parent_bound), counter, ranges_c, v_c, lam_c))
                 counter += 1
     if best_v is None:
-        if np.isfinite(cutoff) and (not heap or lower >= cutoff):
-            status = "cutoff"
-        else:
-            status = "time_limit" if heap else "infeasible"
+        if cutoff < np.inf and (not heap or lower >= cutoff):
+            # no node below the cutoff: the optimum is at least max(cutoff, lower)
+            return (SolveResult("cutoff", np.full((m, 3), np.nan),
+                                max(cutoff, lower) if heap else cutoff, np.inf, _ms(t_start),
+                                solved), v)
+        status = "time_limit" if heap else "infeasible"
         return (SolveResult(status, np.full((m, 3), np.nan), np.inf, np.inf, _ms(t_start),
                             solved), v)
     lower = min(lower, best_val) if heap else best_val

@@ -26,6 +26,7 @@ without `adapt_double_support`) the timing stays as it is.
 from __future__ import annotations
 
 import dataclasses as dc
+import heapq
 import itertools
 import time
 from collections.abc import Callable
@@ -230,39 +231,58 @@ def search_timing(solver: DcmMpcSolver, nominal: FootstepPlan, current: Footstep
     fallback = None
     solved = bounded = 0
 
-    def solve(c: TimingCandidate, plan, window, omega, w_ms, cost=None) -> None:
+    def solve(c: TimingCandidate, plan, window, omega, w_ms, cost=None,
+              cutoff: float | None = None) -> MpcSolution:
         nonlocal best, fallback, solved
         # a candidate whose optimum is not below the incumbent's minus its timing cost loses
-        cutoff = np.inf if exhaustive or best is None else best[0] - c.timing_cost
+        if cutoff is None:
+            cutoff = np.inf if exhaustive or best is None else best[0] - c.timing_cost
         sol = solver.solve_window(window, window_ms=w_ms, cost=cost, cutoff=cutoff,
                                   **solve_kwargs)
-        solved += 1
+        solved += sol.status != "cutoff" or cutoff > -np.inf
         if not sol.ok:
-            if fallback is None and is_in_effect(c):
+            if fallback is None and is_in_effect(c) and sol.status != "cutoff":
                 fallback = (sol, plan, omega)
-            return
+            return sol
         total = sol.objective + c.timing_cost
         if best is None or total < best[0]:
             best = (total, c, sol, plan, omega)
+        return sol
 
-    first = order[0]
-    plan0 = first.apply(current)
-    solve(first, plan0, *window_of(plan0))
-    pending = []
-    for c in order[1:]:
-        if not exhaustive and best is not None and c.timing_cost >= best[0]:
-            continue  # its bound is at least its timing cost
-        plan = c.apply(current)
-        window, omega, w_ms = window_of(plan)
-        bounded += 1
-        cost = condense(window, solver.weights)
-        bound = unconstrained_minimum(cost.H, cost.g, cost.c) + c.timing_cost
-        pending.append((bound, c, plan, window, omega, w_ms, cost))
-    pending.sort(key=lambda p: (p[0], p[1].timing_cost))
-    for bound, c, plan, window, omega, w_ms, cost in pending:
-        if not exhaustive and best is not None and bound >= best[0]:
-            break  # sorted: no later candidate can win either
-        solve(c, plan, window, omega, w_ms, cost)
+    if exhaustive:
+        for c in order:
+            plan = c.apply(current)
+            solve(c, plan, *window_of(plan))
+        bounded = len(order) - 1
+    else:
+        # best first over lower bounds that are refined lazily: a candidate enters with its
+        # timing cost (eq. 20 and the rows' excess are >= 0), then its window gives the
+        # unconstrained minimum, then (with the VRP rows) the solver's probe (cutoff -inf)
+        # gives its optimum or the relaxation's bound; a candidate popped with its tightest
+        # bound is solved with the incumbent as its cutoff. The search ends when the lowest
+        # bound is not below the incumbent: no other candidate can win.
+        probing = solver.config.solver == "exact" and solver.config.feasibility.cop_constraints
+        queue = [(c.timing_cost, k, 0, c, None) for k, c in enumerate(order)]
+        heapq.heapify(queue)
+        while queue:
+            bound, k, stage, c, data = heapq.heappop(queue)
+            if best is not None and bound >= best[0]:
+                break  # the lowest bound: no candidate left can win
+            if stage == 0:  # its window and the unconstrained bound
+                plan = c.apply(current)
+                window, omega, w_ms = window_of(plan)
+                bounded += k > 0
+                cost = condense(window, solver.weights)
+                bound = max(bound, unconstrained_minimum(cost.H, cost.g, cost.c) + c.timing_cost)
+                heapq.heappush(queue, (bound, k, 1 if probing else 2, c,
+                                       (plan, window, omega, w_ms, cost)))
+            elif stage == 1:  # the probe: its optimum, or the relaxation's bound
+                sol = solve(c, *data, cutoff=-np.inf)
+                if sol.status == "cutoff":
+                    heapq.heappush(queue, (max(bound, sol.objective + c.timing_cost), k, 2, c,
+                                           data))
+            else:
+                solve(c, *data)
 
     ms = 1e3 * (time.perf_counter() - t_start)
     if best is None:
