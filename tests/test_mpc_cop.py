@@ -261,7 +261,8 @@ def test_seeded_rows_and_cutoff_keep_the_optimum():
 
 @pytest.mark.parametrize("t0,force,angle", [
     (mid_swing(2), 300, 180), (mid_swing(2), 250, 60), (mid_swing(2), 350, 90),
-    (mid_swing(3, 0.3), 350, 270), (PLAN.touchdown_time(2) + 0.2, 300, 135)])
+    (mid_swing(3, 0.3), 350, 270), (PLAN.touchdown_time(2) + 0.2, 300, 135),
+    (mid_swing(2), 150, 0)])
 def test_probe_gives_the_optimum_or_a_bound_below_it(t0, force, angle):
     """cutoff=-inf (the timing search's probe): the relaxation of the rows either settles the
     program (the same optimum as the branch and bound) or gives a lower bound of it."""

@@ -9,9 +9,9 @@ defaults) runs the candidate search of `mpc.timing` on the same instances.
 
 The paper's form (eq. 20 with unconstrained DCM accelerations), the form
 with the CoP on the soles (`mpc.feasibility.cop_constraints`) and the
-recovery form (the CoP on the soles and the timing candidates: the
-fig9_recovery MPC settings without the swing reach, which needs a swing foot
-state) are solved on the same instances side by side. SCIP solves the new
+recovery form (the CoP on the soles and the timing candidates with
+double-support retiming: fig9_recovery's MPC section without the swing reach,
+which needs a swing foot state) are solved on the same instances side by side. SCIP solves the new
 form's whole program (DCM states as variables) on the first
 `cop_scip_checks` instances of each m; for the recovery form, the program of
 the candidate that the search chose.
@@ -19,6 +19,7 @@ the candidate that the search chose.
 
 from __future__ import annotations
 
+import dataclasses as dc
 import platform
 import time
 from pathlib import Path
@@ -34,8 +35,11 @@ from drake_dcm.mpc.feasibility import default_sole
 from drake_dcm.mpc.program import build_program, step_constraints
 from drake_dcm.mpc.timing import OmegaForTiming, search_timing
 from drake_dcm.reference import DcmReference, plan_reference
+from drake_dcm.robot.config import REPO_ROOT
+from drake_dcm.scenario import load_simulation_scenario
 
 ROBOT_MASS = 77.5  # kg, for converting a push into a DCM jump
+RECOVERY_SCENARIO = "diagrams/fig9_recovery.yaml"  # the recovery form's MPC section
 
 
 def pushed_dcm_state(ref: DcmReference, t0: float, force: np.ndarray, duration: float = 0.1,
@@ -104,12 +108,18 @@ def _cop_form(m: int, instances: list, plan, ref, scip_checks: int) -> dict:
             **checks.entry()}
 
 
+def recovery_config(m: int) -> MpcConfig:
+    """fig9_recovery's MPC section (timing with double-support retiming, the CoP rows, its
+    weights and reach) for m steps, without the swing reach (it needs a swing foot state)."""
+    mpc = load_simulation_scenario(REPO_ROOT / RECOVERY_SCENARIO).mpc
+    return dc.replace(mpc, num_steps=m,
+                      feasibility=dc.replace(mpc.feasibility, swing_reach=False))
+
+
 def _recovery_form(m: int, instances: list, plan, ref, scip_checks: int) -> dict:
     """The CoP on the soles with the timing candidates (search_timing) on the same instances:
     the whole search, without its window building, and SCIP on the chosen candidate."""
-    solver = DcmMpcSolver(MpcConfig(num_steps=m, timing=MpcTimingConfig(enabled=True),
-                                    feasibility=FeasibilityConfig(cop_constraints=True)),
-                          sole=default_sole())
+    solver = DcmMpcSolver(recovery_config(m), sole=default_sole())
     omega_of = OmegaForTiming(lambda _: ref.omega)  # flat ground: omega is one constant
     search_timing(solver, plan, plan, 1.0, pushed_dcm_state(ref.dcm, 1.0, np.zeros(2)),
                   omega_of)
@@ -273,8 +283,9 @@ def run_mpc_bench(out_dir: Path, *, horizons=(1, 2, 3, 4, 6), solves: int = 200,
         "per_m": results,
         "cop_form": "mpc.feasibility.cop_constraints: true (1 cm margin), same instances",
         "per_m_cop": results_cop,
-        "recovery_form": "cop_constraints and timing enabled (fig9_recovery without the swing "
-                         "reach), same instances: the whole search, and without windows",
+        "recovery_form": "fig9_recovery's MPC section (CoP rows, timing with double-support "
+                         "retiming) without the swing reach, same instances: the whole "
+                         "search, and without windows",
         "per_m_recovery": results_rec,
     }
     out_dir.mkdir(parents=True, exist_ok=True)

@@ -36,15 +36,18 @@ in the condensed variables and by cutting planes (`_VrpCuts`):
   bound and solution are those of the full node program, so the branch and
   bound stays exact.
 
-Before any node program, the rows' cone-free relaxation (`_CopRelaxation`):
-eq. 20 with the L1 excess of the rows but without the reachability cones, yaw
-limits and swing box, solved in numpy through its dual, a box-constrained QP
-in the rows' multipliers mu in [0, penalty] (row generation over the rows).
-Any mu in the box gives a valid lower bound (weak duality), so its value cuts
-off a timing candidate at once; and when the relaxation's minimiser keeps
-every step constraint, with the duality gap closed, it is the optimum of the
-whole program (a relaxation's optimum that is feasible is optimal), found
-without a node program. Otherwise its rows with mu > 0 or binding seed S.
+Before any node program, the rows' relaxation (`_CopRelaxation`): eq. 20
+with the L1 excess of the rows, the reachability cones, yaw limits and swing
+box replaced by cuts that every feasible point keeps (`_step_cuts`), solved
+in numpy through its dual, a box-constrained QP in the multipliers (mu in
+[0, penalty] for the rows, >= 0 for the cuts), by row and cut generation.
+Any multipliers in the box give a valid lower bound (weak duality), so its
+value cuts off a timing candidate at once or orders the candidates (the
+search of `timing` probes them with cutoff -inf); when the relaxation's
+minimiser keeps every step constraint, with the duality gap closed, it is
+the optimum of the whole program (a relaxation's optimum that is feasible is
+optimal), found without a node program. Otherwise its rows with mu > 0 or
+binding seed S.
 """
 
 from __future__ import annotations
@@ -66,9 +69,9 @@ VRP_TOL = 1e-9  # m: VRP row tolerance (the paper-form optimum's check, and the 
 RETRY_TOL = 1e-8  # Clarabel tolerances of a cut program's second try
 BIND_TOL = 1e-6  # m: a row within this of its bound at an optimum seeds the next solve
 CUT_CAPACITIES = (16, 32, 48, 64, 96, 128, 192, 256, 384, 512)  # rows per cut program
-RELAX_ROUNDS = 20  # row-generation rounds of the cone-free relaxation
+RELAX_ROUNDS = 20  # row and cut generation rounds of the relaxation
 RELAX_ITERATIONS = 200  # active-set iterations of a box QP
-PREPARED_CACHE = 64  # windows whose rows and relaxation are kept
+PREPARED_CACHE = 32  # windows whose rows and relaxation are kept
 STEP_CUT_ROUNDS = 6  # rounds of step cuts in the relaxation
 
 
@@ -305,7 +308,7 @@ class _Relaxation:
 
 
 class _CopRelaxation:
-    """The cone-free relaxation of the program with the VRP rows (module docstring).
+    """The relaxation of the program with the VRP rows (module docstring).
 
     Primal: min over (v, e) of 1/2 v'Hv + g'v + c + 1/2 ||e||^2
     + penalty * sum_r max(0, C_r e + B_r v - h_r). With multipliers mu in
@@ -315,7 +318,9 @@ class _CopRelaxation:
         D(mu) = c - 1/2 (g + B'mu)' H^-1 (g + B'mu) - 1/2 ||C'mu||^2 - mu'h
 
     is a lower bound of the primal, and so of the program (which adds
-    constraints), for every mu in the box. Strong duality makes the maximum of
+    constraints), for every mu in the box; a cut a'v <= b that the program
+    keeps adds nu (a'v - b) <= 0 with nu >= 0 and the same form (B, h gain
+    the row, C a zero row). Strong duality makes the maximum of
     D the primal's optimum: the box-constrained QP min 1/2 mu'Q mu + l'mu with
     Q = C C' + B H^-1 B', l = h - B v_free, solved over a growing subset of the
     rows (the rest at mu = 0, still a point of the box) by an active-set method.
@@ -641,15 +646,20 @@ class ExactSolver:
     def _solve_rows(self, cost: CondensedCost, cons: StepConstraints, vrp: VrpConstraints,
                     cuts: _VrpCuts, prepared: tuple | None, rel_gap: float, time_limit: float,
                     t_start: float, cutoff: float, paper_bound: float) -> SolveResult:
-        """`solve` once the VRP rows bind: the relaxation, the Lagrangian bound, the cuts."""
+        """`solve` once the VRP rows bind: the relaxation, then branch and bound on the cuts."""
         m = cons.num_steps
         box = cons.swing_box is not None and m > 0
         L = cons.pwl[0].num_segments if cons.pwl else 0
         probe = cutoff == -np.inf
         nan_steps = np.full((m, 3), np.nan)
         if prepared is None:
-            relax = _CopRelaxation(cost, cuts)
-            rel = relax.solve(cons, self._warm_mu(vrp), rel_gap, np.inf if probe else cutoff)
+            try:
+                relax = _CopRelaxation(cost, cuts)
+                rel = relax.solve(cons, self._warm_mu(vrp), rel_gap, np.inf if probe else cutoff)
+            except np.linalg.LinAlgError:  # a singular H (T = 0): no relaxation, the cuts alone
+                relax = None
+                rel = _Relaxation(-np.inf, np.inf, np.zeros(3 * m), np.zeros(cuts.C.shape[1]),
+                                  np.zeros(cuts.num_rows))
             rel.bound = max(rel.bound, paper_bound)
             if vrp.keys is not None:
                 pos = rel.mu > 0
@@ -661,8 +671,9 @@ class ExactSolver:
             _, _, relax, rel = prepared
         if rel.bound >= cutoff:  # the optimum is not below the cutoff (or a probe's bound)
             return SolveResult("cutoff", nan_steps, rel.bound, np.inf, _ms(t_start), 1)
-        _, res_rel = relax.primal(rel.v, rel.e)
-        rows_rel = np.flatnonzero((rel.mu > 0) | (res_rel > -BIND_TOL))
+        rows_rel = np.flatnonzero(rel.mu > 0)
+        if relax is not None:
+            rows_rel = np.flatnonzero((rel.mu > 0) | (relax.primal(rel.v, rel.e)[1] > -BIND_TOL))
         gap = (rel.value - rel.bound) / max(1.0, abs(rel.value))
         if gap <= rel_gap:  # the relaxation's minimiser keeps the step constraints: optimal
             cuts.include(rows_rel)

@@ -15,12 +15,20 @@ objective is the eq. 20 optimum plus the timing cost
 
     weight * sum_j (T_j - T_j^nominal)^2      (s^2, over the adapted durations).
 
-The search is exact over the discrete set (best first with bounds): the
-unconstrained minimum of a candidate's condensed cost is a lower bound of its
-constrained optimum, so a candidate whose bound plus timing cost is not below
-the incumbent cannot win, and one whose timing cost alone is not below it
-needs no window at all. In the frozen end of a phase (and in double support
-without `adapt_double_support`) the timing stays as it is.
+The search is exact over the discrete set: best first over lower bounds of
+each candidate's total that are refined only when needed. Its timing cost
+alone is one (eq. 20 and the rows' excess are sums of squares and of
+positive parts), so a candidate whose timing cost is not below the incumbent
+needs no window at all; with its window, the unconstrained minimum of its
+condensed cost; with the VRP rows, the solver's probe (`ExactSolver.solve`
+with cutoff -inf: the relaxation of the rows, with valid cuts of the step
+constraints) either settles the candidate or gives a bound that is usually
+within a fraction of a percent of its optimum, which orders the candidates
+and prunes the rest. A candidate popped with its tightest bound is solved
+with the incumbent (minus its timing cost) as its cutoff, and the search
+ends when the lowest bound is not below the incumbent. In the frozen end of
+a phase (and in double support without `adapt_double_support`) the timing
+stays as it is.
 """
 
 from __future__ import annotations
@@ -225,7 +233,8 @@ def search_timing(solver: DcmMpcSolver, nominal: FootstepPlan, current: Footstep
     def is_in_effect(c: TimingCandidate) -> bool:
         return c.in_effect(current)
 
-    # the timing in effect first: it gives the incumbent (and wins ties)
+    # the timing in effect first (it goes first among equal bounds; equal totals go to the
+    # candidate solved first)
     order = sorted(candidates, key=lambda c: not is_in_effect(c))
     best: tuple[float, TimingCandidate, MpcSolution, FootstepPlan, OmegaTrajectory] | None = None
     fallback = None
@@ -255,12 +264,8 @@ def search_timing(solver: DcmMpcSolver, nominal: FootstepPlan, current: Footstep
             solve(c, plan, *window_of(plan))
         bounded = len(order) - 1
     else:
-        # best first over lower bounds that are refined lazily: a candidate enters with its
-        # timing cost (eq. 20 and the rows' excess are >= 0), then its window gives the
-        # unconstrained minimum, then (with the VRP rows) the solver's probe (cutoff -inf)
-        # gives its optimum or the relaxation's bound; a candidate popped with its tightest
-        # bound is solved with the incumbent as its cutoff. The search ends when the lowest
-        # bound is not below the incumbent: no other candidate can win.
+        # best first over lazily refined lower bounds (module docstring); a queue entry is
+        # (bound, order, stage): 0 no window yet, 1 to probe, 2 to solve
         probing = solver.config.solver == "exact" and solver.config.feasibility.cop_constraints
         queue = [(c.timing_cost, k, 0, c, None) for k, c in enumerate(order)]
         heapq.heapify(queue)
