@@ -58,6 +58,7 @@ import time
 
 import numpy as np
 from pydrake.solvers import ClarabelSolver, MathematicalProgram, SolutionResult, SolverOptions
+from scipy.linalg import solve as scipy_solve
 from scipy.linalg import solve_triangular
 
 from drake_dcm.mpc.condense import CondensedCost
@@ -434,9 +435,10 @@ def _box_qp(Q: np.ndarray, lin: np.ndarray, x0: np.ndarray, ub: np.ndarray) -> n
         free = np.flatnonzero(~fixed)
         if free.size:
             d = np.zeros(n)
+            Qf = Q[np.ix_(free, free)]
+            Qf.flat[::free.size + 1] += reg
             try:
-                d[free] = -np.linalg.solve(Q[np.ix_(free, free)] + reg * np.eye(free.size),
-                                           grad[free])
+                d[free] = -scipy_solve(Qf, grad[free], assume_a="pos", check_finite=False)
             except np.linalg.LinAlgError:
                 d[free] = -grad[free]
             with np.errstate(divide="ignore", invalid="ignore"):
@@ -447,12 +449,13 @@ def _box_qp(Q: np.ndarray, lin: np.ndarray, x0: np.ndarray, ub: np.ndarray) -> n
             if alpha < 1.0:
                 fixed |= ratio <= alpha + 1e-15  # the blocking bounds join the working set
                 continue
-        # the minimiser over the free variables: release the bounds that push inwards
+        # the minimiser over the free variables: release every bound that pushes inwards (the
+        # Newton step on the larger free set still descends, and the ratio test keeps x in
+        # the box; a cycle would only end at the iteration limit, with a valid x)
         release = fixed & (((x <= 0.0) & (grad < -tol)) | ((x >= ub) & (grad > tol)))
         if not release.any():
             break
-        worst = np.flatnonzero(release)[np.argmax(np.abs(grad[release]))]
-        fixed[worst] = False
+        fixed &= ~release
     return x
 
 
