@@ -307,6 +307,12 @@ class _Relaxation:
     e: np.ndarray
     mu: np.ndarray
 
+    @staticmethod
+    def none(m: int, cuts: _VrpCuts) -> _Relaxation:
+        """No relaxation: no bound, no point."""
+        return _Relaxation(-np.inf, np.inf, np.zeros(3 * m), np.zeros(cuts.C.shape[1]),
+                           np.zeros(cuts.num_rows))
+
 
 class _CopRelaxation:
     """The relaxation of the program with the VRP rows (module docstring).
@@ -655,14 +661,16 @@ class ExactSolver:
         L = cons.pwl[0].num_segments if cons.pwl else 0
         probe = cutoff == -np.inf
         nan_steps = np.full((m, 3), np.nan)
-        if prepared is None:
+        if prepared is None and cutoff == np.inf:
+            # a plain solve (no timing search): the relaxation would rarely settle it, so the
+            # branch and bound on the cuts starts at once
+            relax, rel = None, _Relaxation.none(m, cuts)
+        elif prepared is None:
             try:
                 relax = _CopRelaxation(cost, cuts)
                 rel = relax.solve(cons, self._warm_mu(vrp), rel_gap, np.inf if probe else cutoff)
             except np.linalg.LinAlgError:  # a singular H (T = 0): no relaxation, the cuts alone
-                relax = None
-                rel = _Relaxation(-np.inf, np.inf, np.zeros(3 * m), np.zeros(cuts.C.shape[1]),
-                                  np.zeros(cuts.num_rows))
+                relax, rel = None, _Relaxation.none(m, cuts)
             rel.bound = max(rel.bound, paper_bound)
             if vrp.keys is not None:
                 pos = rel.mu > 0
