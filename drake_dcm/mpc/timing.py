@@ -15,17 +15,26 @@ objective is the eq. 20 optimum plus the timing cost
 
     weight * sum_j (T_j - T_j^nominal)^2      (s^2, over the adapted durations).
 
-The search is exact over the discrete set (best first with bounds): the
-unconstrained minimum of a candidate's condensed cost is a lower bound of its
-constrained optimum, so a candidate whose bound plus timing cost is not below
-the incumbent cannot win, and one whose timing cost alone is not below it
-needs no window at all. In the frozen end of a phase (and in double support
-without `adapt_double_support`) the timing stays as it is.
+The search is exact over the discrete set: best first over lower bounds of
+each candidate's total that are refined only when needed. Its timing cost
+alone is one (eq. 20 and the rows' excess are sums of squares and of
+positive parts), so a candidate whose timing cost is not below the incumbent
+needs no window at all; with its window, the unconstrained minimum of its
+condensed cost; with the VRP rows, the solver's probe (`ExactSolver.solve`
+with cutoff -inf: the relaxation of the rows, with valid cuts of the step
+constraints) either settles the candidate or gives a bound that is usually
+within a fraction of a percent of its optimum, which orders the candidates
+and prunes the rest. A candidate popped with its tightest bound is solved
+with the incumbent (minus its timing cost) as its cutoff, and the search
+ends when the lowest bound is not below the incumbent. In the frozen end of
+a phase (and in double support without `adapt_double_support`) the timing
+stays as it is.
 """
 
 from __future__ import annotations
 
 import dataclasses as dc
+import heapq
 import itertools
 import time
 from collections.abc import Callable
@@ -36,6 +45,7 @@ from drake_dcm.footsteps import FootstepPlan, PhaseKind
 from drake_dcm.mpc.condense import condense
 from drake_dcm.mpc.config import MpcTimingConfig
 from drake_dcm.mpc.dcm_mpc import DcmMpcSolver, MpcSolution
+from drake_dcm.mpc.stats import MpcStatus
 from drake_dcm.omega import OmegaTrajectory, omega_key
 
 OmegaOf = Callable[[FootstepPlan], OmegaTrajectory]
@@ -224,45 +234,61 @@ def search_timing(solver: DcmMpcSolver, nominal: FootstepPlan, current: Footstep
     def is_in_effect(c: TimingCandidate) -> bool:
         return c.in_effect(current)
 
-    # the timing in effect first: it gives the incumbent (and wins ties)
+    # the timing in effect first (it goes first among equal bounds; equal totals go to the
+    # candidate solved first)
     order = sorted(candidates, key=lambda c: not is_in_effect(c))
     best: tuple[float, TimingCandidate, MpcSolution, FootstepPlan, OmegaTrajectory] | None = None
     fallback = None
     solved = bounded = 0
 
-    def solve(c: TimingCandidate, plan, window, omega, w_ms, cost=None) -> None:
+    def solve(c: TimingCandidate, plan, window, omega, w_ms, cost=None,
+              cutoff: float | None = None) -> MpcSolution:
         nonlocal best, fallback, solved
         # a candidate whose optimum is not below the incumbent's minus its timing cost loses
-        cutoff = np.inf if exhaustive or best is None else best[0] - c.timing_cost
+        if cutoff is None:
+            cutoff = np.inf if exhaustive or best is None else best[0] - c.timing_cost
         sol = solver.solve_window(window, window_ms=w_ms, cost=cost, cutoff=cutoff,
                                   **solve_kwargs)
-        solved += 1
+        solved += sol.status != MpcStatus.CUTOFF or cutoff > -np.inf
         if not sol.ok:
-            if fallback is None and is_in_effect(c):
+            if fallback is None and is_in_effect(c) and sol.status != MpcStatus.CUTOFF:
                 fallback = (sol, plan, omega)
-            return
+            return sol
         total = sol.objective + c.timing_cost
         if best is None or total < best[0]:
             best = (total, c, sol, plan, omega)
+        return sol
 
-    first = order[0]
-    plan0 = first.apply(current)
-    solve(first, plan0, *window_of(plan0))
-    pending = []
-    for c in order[1:]:
-        if not exhaustive and best is not None and c.timing_cost >= best[0]:
-            continue  # its bound is at least its timing cost
-        plan = c.apply(current)
-        window, omega, w_ms = window_of(plan)
-        bounded += 1
-        cost = condense(window, solver.weights)
-        bound = unconstrained_minimum(cost.H, cost.g, cost.c) + c.timing_cost
-        pending.append((bound, c, plan, window, omega, w_ms, cost))
-    pending.sort(key=lambda p: (p[0], p[1].timing_cost))
-    for bound, c, plan, window, omega, w_ms, cost in pending:
-        if not exhaustive and best is not None and bound >= best[0]:
-            break  # sorted: no later candidate can win either
-        solve(c, plan, window, omega, w_ms, cost)
+    if exhaustive:
+        for c in order:
+            plan = c.apply(current)
+            solve(c, plan, *window_of(plan))
+        bounded = len(order) - 1
+    else:
+        # best first over lazily refined lower bounds (module docstring); a queue entry is
+        # (bound, order, stage): 0 no window yet, 1 to probe, 2 to solve
+        probing = solver.config.solver == "exact" and solver.config.feasibility.cop_constraints
+        queue = [(c.timing_cost, k, 0, c, None) for k, c in enumerate(order)]
+        heapq.heapify(queue)
+        while queue:
+            bound, k, stage, c, data = heapq.heappop(queue)
+            if best is not None and bound >= best[0]:
+                break  # the lowest bound: no candidate left can win
+            if stage == 0:  # its window and the unconstrained bound
+                plan = c.apply(current)
+                window, omega, w_ms = window_of(plan)
+                bounded += k > 0
+                cost = condense(window, solver.weights)
+                bound = max(bound, unconstrained_minimum(cost.H, cost.g, cost.c) + c.timing_cost)
+                heapq.heappush(queue, (bound, k, 1 if probing else 2, c,
+                                       (plan, window, omega, w_ms, cost)))
+            elif stage == 1:  # the probe: its optimum, or the relaxation's bound
+                sol = solve(c, *data, cutoff=-np.inf)
+                if sol.status == MpcStatus.CUTOFF:
+                    heapq.heappush(queue, (max(bound, sol.objective + c.timing_cost), k, 2, c,
+                                           data))
+            else:
+                solve(c, *data)
 
     ms = 1e3 * (time.perf_counter() - t_start)
     if best is None:
