@@ -73,6 +73,7 @@ class WbcCommand:
     foot_acc_d: dict[str, np.ndarray]  # side -> (6,) for swinging feet
     torso_acc_d: np.ndarray  # (3,)
     vdot_d: np.ndarray  # (nv,)
+    momentum_gain: float = 1.0  # scales both momentum tasks' errors (weights x gain^2)
 
 
 @dc.dataclass(slots=True)
@@ -309,9 +310,13 @@ class WbcQp:
         B.flat[self._B_dest] = arms.take(self._B_src) * self._B_sign
         JcT = kin.J_feet.T @ B[:self._nG]
         A_lk = B[self._nG:]
+        if cmd.momentum_gain != 1.0:
+            A_lk *= cmd.momentum_gain
         P_ff = A_lk.T @ A_lk
         P_ff += self._force_reg
         q_f = (np.concatenate([cmd.kdot_d, cmd.ldot_d]) * self._b_scale + self._b_offset) @ A_lk
+        if cmd.momentum_gain != 1.0:
+            q_f *= cmd.momentum_gain
         # Equality rows (floating-base rows of the dynamics, stance feet at -d V), then the
         # task rows (torso, swinging feet): E = [E_v; U], eb = [e; b_U].
         swing = [kin.feet[side] for side in mode.swing]

@@ -11,7 +11,8 @@ import math
 import numpy as np
 from pydrake.math import RotationMatrix
 
-from drake_dcm.robot.plant import RobotModel
+from drake_dcm.robot.plant import SIDES, RobotModel
+from drake_dcm.wbc.cmp import cmp_momentum_rate
 from drake_dcm.wbc.config import WbcConfig
 from drake_dcm.wbc.kinematics import WbcKinematics
 from drake_dcm.wbc.qp import WbcCommand
@@ -71,6 +72,16 @@ def swing_target(swing: SwingTrajectory, t: float, dt: float) -> FootTarget:
     return FootTarget(table.p[k], table.R[k], table.V[k], table.A[k])
 
 
+GRAVITY = 9.81
+
+
+def stance_corners(kin: WbcKinematics, contact: dict[str, bool]) -> np.ndarray:
+    """(n, 3) world positions (m) of the stance feet's sole corners."""
+    per_foot = len(kin.corners) // len(SIDES)
+    return np.concatenate([kin.corners[j * per_foot:(j + 1) * per_foot]
+                           for j, side in enumerate(SIDES) if contact[side]])
+
+
 def make_command(robot: RobotModel, kin: WbcKinematics, ref: WbcReference,
                  config: WbcConfig) -> WbcCommand:
     """PD laws for every task (note section 10) -> the QP's `WbcCommand`."""
@@ -92,12 +103,21 @@ def make_command(robot: RobotModel, kin: WbcKinematics, ref: WbcReference,
     np.subtract(ref.q_joints, kin.q[robot.joint_q], out=joints)
     joints *= c.posture_kp
     joints -= c.posture_kd * kin.v[robot.joint_v]
+    kdot_d = -c.angular_momentum_damping * kin.k_com
+    gain = 1.0
+    if c.cmp_max_offset > 0.0 and any(ref.contact.values()):
+        kdot_d[:2], bound = cmp_momentum_rate(
+            kin.com, ref.ldot_d, robot.mass, GRAVITY, stance_corners(kin, ref.contact),
+            kin.k_com, c.angular_momentum_damping, c.cmp_max_offset, c.cmp_max_momentum)
+        if bound:
+            gain = c.cmp_momentum_gain
     return WbcCommand(
         ldot_d=ref.ldot_d,
-        kdot_d=-c.angular_momentum_damping * kin.k_com,
+        kdot_d=kdot_d,
         contact=ref.contact,
         foot_acc_d=foot_acc,
         torso_acc_d=c.torso_kp * rotation_error(ref.R_torso, kin.R_torso)
         - c.torso_kd * kin.w_torso,
         vdot_d=vdot_d,
+        momentum_gain=gain,
     )
