@@ -7,6 +7,10 @@
 # spheres then keep 1 cm apart; tests/test_mpc_cop.py checks it on the plant's collision geometry).
 # The step weight T is 20 (Table I: 3.5): the unpushed steps then stay near their nominal width
 # (the paper's weights narrow them by 2 cm, which costs a late lateral push the sole's edge).
+# The whole-body controller's angular momentum strategy is on: where no step can catch the CMP
+# (away from the swinging foot, or in double support) it may leave the soles by up to 5 cm
+# through the angular momentum rate (up to 6 N m s and 0.4 rad of torso tilt), the momentum
+# tasks then weighted 36x (gain 6) over the torso, pelvis and posture tasks.
 # Run: drake-dcm simulate diagrams/fig9_recovery.yaml --out out/fig9_recovery   (edit push: to probe)
 name: fig9_recovery
 robot:
@@ -45,6 +49,8 @@ mpc:
     cop_margin: 0.01
     swing_reach: true
     swing_max_acc: 10.0
+control:
+  wbc: {cmp_max_offset: 0.05, cmp_max_momentum: 6.0, cmp_max_lean: 0.4, cmp_momentum_gain: 6.0}
 push:
   force: [0.0, 200.0, 0.0]  # N, world frame (+x forward, +y left)
   step: 3        # the third step (its left foot swings)

@@ -82,12 +82,15 @@ def test_double_support_fields_are_validated(field, value):
 # -- closed loop on diagrams/fig9_recovery.yaml (0.1 s torso pushes on step 3) ---------------
 
 
-def run_recovery(out, force, phase=0.5, mpc=True):
+def run_recovery(out, force, phase=0.5, mpc=True, duration=0.0, strategy=True):
     scenario = load_simulation_scenario(REPO_ROOT / "diagrams" / "fig9_recovery.yaml")
     scenario.push.force = list(force)
     scenario.push.phase = phase
     scenario.mpc.enabled = mpc
     scenario.run.figures = False
+    scenario.run.duration = duration
+    if not strategy:
+        scenario.control.wbc.cmp_max_offset = 0.0
     return run_scenario(scenario, out, progress=False)
 
 
@@ -96,6 +99,36 @@ def test_fig9_recovery_survives_twice_the_paper_push_at_mid_swing(tmp_path):
     assert not summary["fell"], summary["fall_reason"]
     assert summary["steps_taken"] == 6 and summary["mpc_failures"] == 0
     assert summary["step_adjustments"][2]["outward"] > 0.05
+
+
+def test_stance_side_push_is_caught_by_the_angular_momentum_strategy(tmp_path):
+    """300 N toward the stance foot at mid swing: the DCM leaves the stance sole's outer edge,
+    where no step can reach it. Without the angular momentum strategy the robot falls in the
+    double support after the inward step (at 5.9 s); with it the CMP leaves the sole, the DCM
+    comes back inside it, and the robot is still walking after the next step has lifted."""
+    summary = run_recovery(tmp_path, [0.0, -300.0, 0.0], duration=6.3)
+    assert not summary["fell"], summary["fall_reason"]
+    assert summary["steps_taken"] == 3 and summary["wbc_failures"] == 0
+
+
+@pytest.mark.slow
+def test_stance_side_push_falls_without_the_angular_momentum_strategy(tmp_path):
+    summary = run_recovery(tmp_path, [0.0, -300.0, 0.0], duration=6.3, strategy=False)
+    assert summary["fell"]
+
+
+@pytest.mark.slow
+def test_stance_side_push_at_mid_swing_is_survived(tmp_path):
+    summary = run_recovery(tmp_path, [0.0, -300.0, 0.0])
+    assert not summary["fell"], summary["fall_reason"]
+    assert summary["steps_taken"] == 6 and summary["mpc_failures"] == 0
+
+
+@pytest.mark.slow
+def test_early_stance_side_push_is_survived(tmp_path):
+    summary = run_recovery(tmp_path, [0.0, -250.0, 0.0], phase=0.1)
+    assert not summary["fell"], summary["fall_reason"]
+    assert summary["steps_taken"] == 6
 
 
 @pytest.mark.slow

@@ -7,6 +7,7 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
+from drake_dcm.validation import ConfigError
 from drake_dcm.wbc.cmp import (
     closest_in_polygon,
     cmp_momentum_rate,
@@ -14,6 +15,7 @@ from drake_dcm.wbc.cmp import (
     halfplanes,
     zero_moment_point,
 )
+from drake_dcm.wbc.config import WbcConfig
 
 SOLE = np.array([[0.525, -0.05, 0.0], [0.525, -0.19, 0.0], [0.275, -0.05, 0.0],
                  [0.275, -0.19, 0.0]])  # a 0.25 x 0.14 m sole centred at (0.4, -0.12)
@@ -48,9 +50,15 @@ def test_closest_point_matches_a_dense_search(x, y, yaw):
     assert np.linalg.norm(q - p) <= np.min(np.linalg.norm(samples - p, axis=1)) + 1e-9
 
 
-def rate(com, ldot, k=None, damping=2.0, max_offset=0.05, max_momentum=5.0):
+OUT = np.array([0.0, -1.0])  # away from a left swing foot
+
+
+def rate(com, ldot, k=None, damping=2.0, max_offset=0.05, max_momentum=5.0, lean=None,
+         outward=OUT):
     k = np.zeros(3) if k is None else k
-    return cmp_momentum_rate(com, ldot, M, G, SOLE, k, damping, max_offset, max_momentum)
+    lean = np.zeros(3) if lean is None else lean
+    return cmp_momentum_rate(com, ldot, M, G, SOLE, k, damping, max_offset, max_momentum, lean,
+                             0.2, outward)
 
 
 def test_damping_alone_while_the_cmp_and_the_cop_are_on_the_sole():
@@ -88,6 +96,12 @@ def test_rate_puts_the_cop_on_the_sole_and_keeps_the_cmp():
     moment = np.cross(np.append(p, 0.0) - com, force)
     np.testing.assert_allclose(moment[:2], kdot, atol=1e-9)  # the contact wrench's moment
     assert kdot[0] > 0.0  # positive roll: the upper body leans towards the push
+    # towards the swinging foot (a step catches it): only the damping
+    kdot, bound = rate(com, ldot, np.array([1.0, 0.0, 0.0]), outward=-OUT)
+    assert not bound
+    np.testing.assert_allclose(kdot, [-2.0, 0.0])
+    # in double support (no foot swings): in any direction
+    np.testing.assert_allclose(rate(com, ldot, outward=None)[0], rate(com, ldot)[0])
 
 
 def test_rate_is_capped_by_the_offset_and_the_momentum_bound():
@@ -98,8 +112,22 @@ def test_rate_is_capped_by_the_offset_and_the_momentum_bound():
     np.testing.assert_allclose(capped, [0.01 * force[2], 0.0], atol=1e-9)
     half, _ = rate(com, ldot, np.array([2.5, 0.0, 0.0]), max_offset=0.01)
     np.testing.assert_allclose(half, 0.5 * capped)
-    full, bound = rate(com, ldot, np.array([6.0, 0.0, 0.0]), max_offset=0.01)
+    spent, bound = rate(com, ldot, np.array([6.0, 0.0, 0.0]), max_offset=0.01)
+    assert not bound
+    np.testing.assert_allclose(spent, [-12.0, 0.0])  # the damping: the lean comes back
+    leant, bound = rate(com, ldot, np.array([1.0, 0.0, 0.0]), lean=np.array([0.21, -0.3, 0.0]))
+    assert not bound
+    np.testing.assert_allclose(leant, [-2.0, 0.0])
+    sideways, bound = rate(com, ldot, lean=np.array([0.0, 0.3, 0.0]), max_offset=0.01)
     assert bound
-    np.testing.assert_allclose(full, 0.0)
+    np.testing.assert_allclose(sideways, capped)  # a tilt about another axis does not count
     against, _ = rate(com, ldot, np.array([-3.0, 1.0, 0.0]), max_offset=0.01)
     np.testing.assert_allclose(against, capped)
+
+
+@pytest.mark.parametrize("field,value", [("cmp_max_offset", -0.01), ("cmp_max_offset", 0.3),
+                                         ("cmp_max_momentum", 0.0), ("cmp_max_lean", 1.5),
+                                         ("cmp_momentum_gain", 0.5)])
+def test_strategy_fields_are_validated(field, value):
+    with pytest.raises(ConfigError, match=f"wbc.{field}"):
+        WbcConfig(**{field: value}).validate()

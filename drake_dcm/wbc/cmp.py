@@ -81,7 +81,8 @@ def cop_offset_rate(offset: np.ndarray, fz: float) -> np.ndarray:
 
 def cmp_momentum_rate(com: np.ndarray, ldot_d: np.ndarray, mass: float, gravity: float,
                       support: np.ndarray, k: np.ndarray, damping: float, max_offset: float,
-                      max_momentum: float) -> tuple[np.ndarray, bool]:
+                      max_momentum: float, lean: np.ndarray, max_lean: float,
+                      outward: np.ndarray | None) -> tuple[np.ndarray, bool]:
     """Horizontal angular momentum rate (2,) (N m, x and y about the CoM) for the desired linear
     momentum rate `ldot_d` (N), and whether the support polygon of the `support` points (n, 3)
     (m) bounds it.
@@ -91,9 +92,13 @@ def cmp_momentum_rate(com: np.ndarray, ldot_d: np.ndarray, mass: float, gravity:
     leaves the polygon: then it is the rate of the polygon point closest to that CoP (the
     angular momentum is brought back only as fast as the sole allows). With p0 off the polygon,
     the CoP is the polygon point p closest to p0, moved back towards p0 so that |p - p0| <=
-    `max_offset` (m), and the rate is scaled by 1 - (k . u) / `max_momentum` (clipped to
-    [0, 1]), u its unit direction, so the angular momentum it builds up stays within
-    `max_momentum` (N m s).
+    `max_offset` (m), and the rate is scaled by 1 - (k . u) / `max_momentum` (at most 1), u its
+    unit direction; once k . u reaches `max_momentum` (N m s), or the torso's tilt `lean` (3,)
+    (rad, rotation vector from its reference) along u reaches `max_lean` (rad), the strategy is
+    spent and the rate is the damping again, unbounded by the polygon (the linear momentum
+    gives way). In single support it builds angular momentum only where no step can catch the
+    CMP: when p0 - p points within 60 deg of `outward` (2,), the unit vector away from the
+    swinging foot (`outward` None: in any direction, for double support).
     """
     force = ldot_d + np.array([0.0, 0.0, mass * gravity])
     damped = -damping * k[:2]
@@ -110,8 +115,12 @@ def cmp_momentum_rate(com: np.ndarray, ldot_d: np.ndarray, mass: float, gravity:
         if float(np.hypot(*(on - cop))) <= 1e-9:
             return damped, False
         return cop_offset_rate(on - p0, force[2]), True
+    if outward is not None and float(offset @ outward) > -0.5 * size:  # a step can catch it
+        return damped, False
     offset *= min(1.0, max_offset / size)
     rate = cop_offset_rate(offset, force[2])
-    norm = float(np.hypot(*rate))
-    scale = 1.0 - float(k[:2] @ rate) / (norm * max_momentum)
-    return rate * min(1.0, max(0.0, scale)), True
+    u = rate / float(np.hypot(*rate))
+    scale = 1.0 - float(k[:2] @ u) / max_momentum
+    if scale <= 0.0 or float(lean[:2] @ u) >= max_lean:  # spent: as without the strategy
+        return damped, False
+    return rate * min(1.0, scale), True

@@ -24,10 +24,10 @@ class WbcConfig:
     The angular momentum (CMP) strategy (`drake_dcm.wbc.cmp`, off while `cmp_max_offset` is
     0): when the CMP of the desired linear momentum rate leaves the stance soles, the desired
     angular momentum rate puts the CoP on them (the CMP at most `cmp_max_offset` beyond), until
-    the angular momentum reaches `cmp_max_momentum`; the damping that brings it back afterwards
-    keeps the CoP on the soles. While the soles bound either, both momentum tasks' errors are
-    multiplied by `cmp_momentum_gain` (their weights by its square), so that the torso, pelvis
-    and posture tasks yield to them.
+    the angular momentum reaches `cmp_max_momentum` or the torso's tilt `cmp_max_lean`; the
+    damping that brings it back afterwards keeps the CoP on the soles. While the soles bound
+    either, both momentum tasks' errors are multiplied by `cmp_momentum_gain` (their weights by
+    its square), so that the torso, pelvis and posture tasks yield to them.
     """
 
     mu: float = 0.7
@@ -38,6 +38,7 @@ class WbcConfig:
     angular_momentum_damping: float = 2.0  # 1/s: kdot_d = -k_d k
     cmp_max_offset: float = 0.0  # m: CMP beyond the support via angular momentum (0: off)
     cmp_max_momentum: float = 5.0  # N m s: the angular momentum that strategy may build up
+    cmp_max_lean: float = 0.2  # rad: the torso tilt that strategy may build up
     cmp_momentum_gain: float = 1.0  # momentum tasks' error gain while the soles bound them
     w_swing_foot: float = 10.0
     swing_kp: float = 400.0
@@ -72,6 +73,8 @@ class WbcConfig:
         check_range(f"{name}.cmp_max_offset", self.cmp_max_offset, 0.0, 0.2, unit="m")
         check_range(f"{name}.cmp_max_momentum", self.cmp_max_momentum, 0.0, 100.0, lo_open=True,
                     unit="N m s")
+        check_range(f"{name}.cmp_max_lean", self.cmp_max_lean, 0.0, 1.0, lo_open=True,
+                    unit="rad")
         check_range(f"{name}.cmp_momentum_gain", self.cmp_momentum_gain, 1.0, 100.0)
         check_range(f"{name}.stance_foot_damping", self.stance_foot_damping, 0.0, 1000.0,
                     unit="1/s")

@@ -72,14 +72,23 @@ def swing_target(swing: SwingTrajectory, t: float, dt: float) -> FootTarget:
     return FootTarget(table.p[k], table.R[k], table.V[k], table.A[k])
 
 
-GRAVITY = 9.81
-
-
 def stance_corners(kin: WbcKinematics, contact: dict[str, bool]) -> np.ndarray:
     """(n, 3) world positions (m) of the stance feet's sole corners."""
     per_foot = len(kin.corners) // len(SIDES)
     return np.concatenate([kin.corners[j * per_foot:(j + 1) * per_foot]
                            for j, side in enumerate(SIDES) if contact[side]])
+
+
+def away_from_swing(kin: WbcKinematics, contact: dict[str, bool]) -> np.ndarray | None:
+    """(2,) unit vector along the stance sole's lateral axis, away from the swinging foot (None
+    unless exactly one foot is in contact: no foot swings)."""
+    stance = [side for side in SIDES if contact[side]]
+    if len(stance) != 1:
+        return None
+    foot = kin.feet[stance[0]]
+    swing = kin.feet[next(side for side in SIDES if not contact[side])]
+    lateral = foot.R[:2, 1] / np.hypot(*foot.R[:2, 1])
+    return -lateral if float((swing.p[:2] - foot.p[:2]) @ lateral) > 0.0 else lateral
 
 
 def make_command(robot: RobotModel, kin: WbcKinematics, ref: WbcReference,
@@ -106,9 +115,12 @@ def make_command(robot: RobotModel, kin: WbcKinematics, ref: WbcReference,
     kdot_d = -c.angular_momentum_damping * kin.k_com
     gain = 1.0
     if c.cmp_max_offset > 0.0 and any(ref.contact.values()):
+        gravity = -robot.plant.gravity_field().gravity_vector()[2]
         kdot_d[:2], bound = cmp_momentum_rate(
-            kin.com, ref.ldot_d, robot.mass, GRAVITY, stance_corners(kin, ref.contact),
-            kin.k_com, c.angular_momentum_damping, c.cmp_max_offset, c.cmp_max_momentum)
+            kin.com, ref.ldot_d, robot.mass, gravity, stance_corners(kin, ref.contact), kin.k_com,
+            c.angular_momentum_damping, c.cmp_max_offset, c.cmp_max_momentum,
+            -rotation_error(ref.R_torso, kin.R_torso), c.cmp_max_lean,
+            away_from_swing(kin, ref.contact))
         if bound:
             gain = c.cmp_momentum_gain
     return WbcCommand(
