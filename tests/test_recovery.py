@@ -102,19 +102,21 @@ def test_fig9_recovery_survives_twice_the_paper_push_at_mid_swing(tmp_path):
 
 
 def test_stance_side_push_is_caught_by_the_angular_momentum_strategy(tmp_path):
-    """300 N toward the stance foot at mid swing: the DCM leaves the stance sole's outer edge,
-    where no step can reach it. Without the angular momentum strategy the robot falls in the
-    double support after the inward step (at 5.9 s); with it the CMP leaves the sole, the DCM
-    comes back inside it, and the robot is still walking after the next step has lifted."""
-    summary = run_recovery(tmp_path, [0.0, -300.0, 0.0], duration=6.3)
+    """300 N toward the stance foot at mid swing: without the angular momentum strategy the DCM
+    leaves the stance sole's outer edge, where no step can reach it (6.5 cm out by 5.35 s), and
+    the robot falls in the next swing (5.9 s); with it the CMP leaves the sole instead and the
+    DCM stays on it, through the double support after the inward step (to 5.4 s)."""
+    summary = run_recovery(tmp_path, [0.0, -300.0, 0.0], duration=5.4)
     assert not summary["fell"], summary["fall_reason"]
     assert summary["steps_taken"] == 3 and summary["wbc_failures"] == 0
+    assert summary["dcm_outside_support_after_push_max_m"] < 0.01
 
 
 @pytest.mark.slow
 def test_stance_side_push_falls_without_the_angular_momentum_strategy(tmp_path):
-    summary = run_recovery(tmp_path, [0.0, -300.0, 0.0], duration=6.3, strategy=False)
-    assert summary["fell"]
+    short = run_recovery(tmp_path / "short", [0.0, -300.0, 0.0], duration=5.4, strategy=False)
+    assert short["dcm_outside_support_after_push_max_m"] > 0.03
+    assert run_recovery(tmp_path / "long", [0.0, -300.0, 0.0], duration=6.3, strategy=False)["fell"]
 
 
 @pytest.mark.slow

@@ -1,12 +1,16 @@
-"""The angular momentum (CMP) strategy's geometry: hull, closest polygon point, momentum rate."""
+"""The angular momentum (CMP) strategy: hull, closest polygon point, momentum rate, QP gain."""
 
 from __future__ import annotations
+
+import dataclasses as dc
 
 import numpy as np
 import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
+from pydrake.systems.framework import DiagramBuilder
 
+from drake_dcm.robot import PlantConfig, RobotConfig, add_robot_plant, nominal_posture
 from drake_dcm.validation import ConfigError
 from drake_dcm.wbc.cmp import (
     closest_in_polygon,
@@ -16,6 +20,8 @@ from drake_dcm.wbc.cmp import (
     zero_moment_point,
 )
 from drake_dcm.wbc.config import WbcConfig
+from drake_dcm.wbc.controller import WholeBodyControl
+from drake_dcm.wbc.tasks import FootTarget, WbcReference, make_command
 
 SOLE = np.array([[0.525, -0.05, 0.0], [0.525, -0.19, 0.0], [0.275, -0.05, 0.0],
                  [0.275, -0.19, 0.0]])  # a 0.25 x 0.14 m sole centred at (0.4, -0.12)
@@ -131,3 +137,25 @@ def test_rate_is_capped_by_the_offset_and_the_momentum_bound():
 def test_strategy_fields_are_validated(field, value):
     with pytest.raises(ConfigError, match=f"wbc.{field}"):
         WbcConfig(**{field: value}).validate()
+
+
+def test_momentum_gain_weights_both_momentum_tasks_by_its_square():
+    """The QP's force block with `momentum_gain` g is that of momentum weights x g^2."""
+    builder = DiagramBuilder()
+    robot = add_robot_plant(builder, RobotConfig(), PlantConfig()).robot
+    q = nominal_posture(robot)
+    base = WbcConfig()
+    heavy = dc.replace(base, w_linear_momentum=9.0 * base.w_linear_momentum,
+                       w_angular_momentum=9.0 * base.w_angular_momentum)
+    wbc = WholeBodyControl(robot, base)
+    kin = wbc.evaluator.evaluate(wbc.evaluator.at_state(np.concatenate([q, np.zeros(robot.nv)])))
+    ref = WbcReference(ldot_d=np.array([20.0, -60.0, 5.0]), contact={"left": False, "right": True},
+                       swing={"left": FootTarget(kin.feet["left"].p, kin.feet["left"].R)},
+                       R_pelvis=np.eye(3), R_torso=np.eye(3), q_joints=q[robot.joint_q])
+    cmd = make_command(robot, kin, ref, base)
+    gained = wbc.qp.terms(kin, dc.replace(cmd, momentum_gain=3.0))
+    weighted = WholeBodyControl(robot, heavy).qp.terms(kin, cmd)
+    np.testing.assert_allclose(gained.P_ff, weighted.P_ff, rtol=1e-12, atol=1e-9)
+    np.testing.assert_allclose(gained.q_f, weighted.q_f, rtol=1e-12, atol=1e-9)
+    plain = wbc.qp.terms(kin, cmd)
+    assert not np.allclose(plain.P_ff, gained.P_ff)
