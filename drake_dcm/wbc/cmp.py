@@ -10,8 +10,9 @@ takes the angular momentum rate
 
 i.e. the CMP stays at p0 while the CoP stays on the soles (the hip strategy: the upper body and
 the limbs spin up instead of the linear momentum failing). `cmp_momentum_rate` returns that rate
-for the polygon point p closest to p0, with |p - p0| capped, and scaled down to zero as the
-robot's angular momentum along it reaches a bound.
+for the polygon point p closest to p0, with |p - p0| capped, where no step can catch the CMP, and
+until the angular momentum or the torso's tilt it builds reaches a bound; afterwards the angular
+momentum is damped back only as fast as the CoP can stay on the polygon.
 
 World frame, SI units.
 """
