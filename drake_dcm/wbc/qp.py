@@ -74,6 +74,7 @@ class WbcCommand:
     foot_acc_d: dict[str, np.ndarray]  # side -> (6,) for swinging feet
     torso_acc_d: np.ndarray  # (3,)
     vdot_d: np.ndarray  # (nv,)
+    momentum_gain: float = 1.0  # scales both momentum tasks' errors (weights x gain^2)
 
 
 @dc.dataclass(slots=True)
@@ -320,12 +321,16 @@ class WbcQp:
         nG = self._nG
         JcT = kin.J_feet.T @ B[:nG]
         A_lk = B[nG:]
+        if cmd.momentum_gain != 1.0:
+            A_lk *= cmd.momentum_gain
         P_ff = A_lk.T @ A_lk
         P_ff += self._force_reg
         b_lk = np.concatenate([cmd.kdot_d, cmd.ldot_d])
         b_lk *= self._b_scale
         b_lk += self._b_offset
         q_f = b_lk @ A_lk
+        if cmd.momentum_gain != 1.0:
+            q_f *= cmd.momentum_gain
         # Equality rows (floating-base rows of the dynamics, stance feet at -d V), then the
         # task rows (torso, swinging feet): E = [E_v; U], eb = [e; b_U].
         b, stance = self.robot.base_v, mode.stance
