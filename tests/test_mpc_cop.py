@@ -11,7 +11,7 @@ from drake_dcm.mpc import reference_solvers as rs
 from drake_dcm.mpc.condense import full_cost_matrices
 from drake_dcm.mpc.config import FeasibilityConfig, MpcConfig
 from drake_dcm.mpc.dcm_mpc import DcmMpcSolver
-from drake_dcm.mpc.feasibility import SoleRectangle
+from drake_dcm.mpc.feasibility import SoleRectangle, hull_edges, sole_corners, vrp_constraints
 from drake_dcm.mpc.program import build_program
 from drake_dcm.reachability import ReachabilityConfig, swing_reach_interval
 from drake_dcm.reference import plan_reference
@@ -28,6 +28,7 @@ PLAN = generate_walk(WalkConfig(num_steps=8, step_length=0.2, step_duration=1.5,
 REF = plan_reference(PLAN)
 SOLE = SoleRectangle(0.125, 0.07)  # models/humanoid.sdf's contact points
 COP = FeasibilityConfig(cop_constraints=True)
+HULL = FeasibilityConfig(cop_constraints=True, double_support_hull=True)
 
 
 def pushed(t0, force, angle_deg):
@@ -50,7 +51,8 @@ def test_features_off_give_the_paper_form_bit_for_bit():
     """Disabled features with other settings, a swing foot given: identical arrays."""
     paper = DcmMpcSolver(MpcConfig(num_steps=2))
     off = DcmMpcSolver(MpcConfig(num_steps=2, feasibility=FeasibilityConfig(
-        cop_margin=0.03, swing_max_acc=1.0, sole_size=[0.2, 0.1])), sole=SOLE)
+        cop_margin=0.03, swing_max_acc=1.0, sole_size=[0.2, 0.1], double_support_hull=True)),
+        sole=SOLE)
     for t0, f, a in ((mid_swing(2), 250, 90), (mid_swing(3, 0.2), 300, 200), (3.0, 0, 0),
                      (mid_swing(2, 0.9), 150, 270)):
         x0 = pushed(t0, f, a)
@@ -257,3 +259,92 @@ def test_seeded_rows_and_cutoff_keep_the_optimum():
     assert above.ok and above.objective == pytest.approx(ref_sol.objective, rel=1e-8)
     below = fresh.solve_window(window, cutoff=ref_sol.objective * (1 - 1e-3))
     assert below.status == "cutoff" and not below.ok
+
+
+def test_hull_edges_of_two_soles():
+    """Side by side and parallel: the box around both; turned and apart: every corner inside,
+    every edge through two corners, and the same edges as scipy's hull."""
+    from scipy.spatial import ConvexHull
+
+    a, b = SOLE.inner(0.01)
+    left, right = np.array([0.6, 0.125, 0.0]), np.array([0.4, -0.125, 0.0])
+    pts = np.vstack([sole_corners(left, a, b), sole_corners(right, a, b)])
+    normals, offsets = hull_edges(pts)
+    box = {(1, 0): 0.6 + a, (-1, 0): -(0.4 - a), (0, 1): 0.125 + b, (0, -1): 0.125 + b}
+    axis = {(round(n[0]), round(n[1])): h for n, h in zip(normals, offsets, strict=True)
+            if abs(abs(n[0]) + abs(n[1]) - 1) < 1e-12}
+    assert axis == pytest.approx(box) and len(normals) == 6  # and the two diagonals
+    rng = np.random.default_rng(1)
+    for _ in range(20):
+        feet = np.c_[rng.uniform(-0.3, 0.3, (2, 2)), rng.uniform(-1.0, 1.0, 2)]
+        pts = np.vstack([sole_corners(f, a, b) for f in feet])
+        normals, offsets = hull_edges(pts)
+        assert np.allclose(np.linalg.norm(normals, axis=1), 1.0)
+        res = pts @ normals.T - offsets
+        assert res.max() <= 1e-12 and np.all((res > -1e-12).sum(axis=0) >= 2)
+        eq = ConvexHull(pts).equations  # n @ x + c <= 0
+        assert len(eq) == len(normals)
+        for n, h in zip(normals, offsets, strict=True):
+            assert np.min(np.abs(eq[:, :2] - n).sum(axis=1) + np.abs(-eq[:, 2] - h)) < 1e-9
+
+
+def ds_window(solver, t0, x0):
+    """A window in the double support after step 3 and the samples on its two placed feet."""
+    w = solver.window(PLAN, PLAN, t0, x0, REF.omega)
+    support = w.feet_weights > 1e-9
+    placed = np.flatnonzero((support.sum(axis=1) == 2) & ~support[:, list(w.decision_cols)]
+                            .any(axis=1))
+    return w, placed
+
+
+def test_double_support_hull_rows_widen_only_the_placed_double_support():
+    """The hull rows: every point of the weighted rectangle and of both soles is inside, a
+    point beyond the new stance sole's outer edge is not; other samples keep their rows."""
+    solver = DcmMpcSolver(MpcConfig(num_steps=2, feasibility=HULL), sole=SOLE)
+    t0 = PLAN.touchdown_time(2) + 0.05
+    w, placed = ds_window(solver, t0, pushed(t0, 300, 90))
+    assert placed.size >= 5  # the rest of this double support (0.4 s)
+    rect = vrp_constraints(w, SOLE, HULL.cop_margin, 0.3)
+    hull = vrp_constraints(w, SOLE, HULL.cop_margin, 0.3, double_support_hull=True)
+    v = np.zeros(3 * w.num_steps)
+
+    def worst(rows, k, point):
+        vrp = np.tile(point, (w.num_samples, 1))
+        return rows.residual(v, vrp)[rows.sample == k].max()
+
+    a, b = SOLE.inner(HULL.cop_margin)
+    left, right = w.feet[2 + 2], w.feet[2 + 1]  # steps 3 (left, just placed) and 2 (right)
+    rng = np.random.default_rng(2)
+    for k in placed:
+        for p in np.vstack([sole_corners(left, a, b), sole_corners(right, a, b)]):
+            assert worst(hull, k, p) <= 1e-12
+        centre = w.feet_weights[k] @ w.feet[:, :2]
+        for d in rng.uniform(-1, 1, (10, 2)) * [a, b]:
+            assert worst(rect, k, centre + d) <= 1e-12 and worst(hull, k, centre + d) <= 1e-12
+        assert worst(hull, k, left[:2] + np.array([0.0, b + 1e-3])) > 0.0
+    early = placed[0]  # the rectangle still sits near the trailing foot
+    assert worst(rect, early, left[:2] + np.array([0.0, b])) > 0.05
+    keep_r, keep_h = ~np.isin(rect.sample, placed), ~np.isin(hull.sample, placed)
+    assert keep_r.sum() > 100
+    for field in ("A_y", "A_p", "ub", "keys"):
+        assert np.array_equal(getattr(rect, field)[keep_r], getattr(hull, field)[keep_h])
+    assert not hull.A_p[np.isin(hull.sample, placed)].any()  # no decision step in these rows
+
+
+def test_pushed_double_support_is_caught_in_the_hull():
+    """A DCM pushed toward the new stance foot early in the double support: the rectangle
+    rows make the plan leave them (the excess is paid in the objective), the hull keeps
+    every sample inside, and the VRP is on the new stance sole's side."""
+    t0 = PLAN.touchdown_time(2) + 0.05
+    x0 = pushed(t0, 300, 90)
+    rect = DcmMpcSolver(MpcConfig(num_steps=2, feasibility=COP), sole=SOLE)
+    hull = DcmMpcSolver(MpcConfig(num_steps=2, feasibility=HULL), sole=SOLE)
+    s_rect, s_hull = (s.solve(PLAN, PLAN, t0, x0, REF.omega) for s in (rect, hull))
+    assert s_rect.ok and s_hull.ok
+    _, _, rows_rect = rect.programs(s_rect.window)
+    _, _, rows_hull = hull.programs(s_hull.window)
+    assert np.maximum(rows_rect.residual(s_rect.steps.reshape(-1), s_rect.vrp), 0).sum() > 0.1
+    assert rows_hull.residual(s_hull.steps.reshape(-1), s_hull.vrp).max() <= 1e-6
+    assert s_hull.objective < 0.01 * s_rect.objective
+    _, placed = ds_window(hull, t0, x0)
+    assert np.all(s_hull.vrp[placed[:3], 1] > 0.08)  # the CoP on the left sole right away

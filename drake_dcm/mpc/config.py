@@ -100,6 +100,10 @@ class FeasibilityConfig:
     momentum rate) stays inside the support polygon at every sample, shrunk by
     `cop_margin` (m) on every side, as exact penalties of `cop_penalty` per
     metre of excess per sample and edge (see `mpc.feasibility`).
+    double_support_hull: in a double support on feet that are already placed,
+    the VRP may lie anywhere in the convex hull of both soles (shrunk by
+    `cop_margin`), not only in a sole-sized rectangle about the reference
+    weight transfer (the default, which fixes how the weight shifts).
     swing_reach: the swinging step lands where the swing foot can stop in the
     single support left, from its measured horizontal position and velocity,
     with at most `swing_max_acc` (m/s^2) per axis.
@@ -110,6 +114,7 @@ class FeasibilityConfig:
     cop_constraints: bool = False
     cop_margin: float = 0.01
     cop_penalty: float = 1e3
+    double_support_hull: bool = False
     swing_reach: bool = False
     swing_max_acc: float = 10.0
     sole_size: list[float] = dc.field(default_factory=list)

@@ -30,6 +30,21 @@ vrp_k = sum_f w_kf (f + d_k) with every f + d_k on sole f: the VRP lies on
 the stance sole in single support and in the convex hull of both soles in
 double support. The polygons move with the decision steps, linearly.
 
+**Double support on placed feet: the hull.** That region is a sole-sized
+rectangle about the reference CoP, so it also prescribes how fast the weight
+shifts: right after a touchdown it keeps the CoP near the trailing foot. A push
+toward the new stance foot then has to be caught against rows that the robot
+does not have, the penalty dominates the objective, and with double-support
+retiming the MPC shortens the double support only to leave those rows sooner
+(the earlier the next foot lifts, the sooner the rectangle reaches the new
+stance foot), lifting a foot while the DCM sits at the stance sole's edge.
+With `double_support_hull`, a double-support sample whose feet are all fixed
+(placed, or fixed in the window) instead gets the convex hull of their soles
+(`hull_edges`, margin-shrunk, exact yaw), the real support region. Its rows do
+not depend on the decision steps. Samples with a decision step in support keep
+the rectangle: the hull of a moving sole would be bilinear in the step and the
+CoP's split between the feet.
+
 **Yaw: a conservative, yaw-independent inner region.** A decision step's yaw
 is free within nominal +- yaw_range; its rectangle, in the frame of its
 nominal yaw, is the largest centred one that lies inside the sole for every
@@ -129,9 +144,41 @@ class VrpConstraints:
         return self.A_y @ y + self.A_p @ np.asarray(v_f, dtype=float) - self.ub
 
 
+def sole_corners(foot: np.ndarray, half_length: float, half_width: float) -> np.ndarray:
+    """World corners (4, 2) of the rectangle of half sizes (m) on `foot` [x, y, yaw]."""
+    c, s = np.cos(foot[2]), np.sin(foot[2])
+    local = np.array([[1, 1], [-1, 1], [-1, -1], [1, -1]]) * [half_length, half_width]
+    return foot[:2] + local @ np.array([[c, s], [-s, c]])
+
+
+def hull_edges(points: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Outward unit normals (E, 2) and offsets (E,) of the convex hull of `points` (P, 2):
+    the hull is {v : normals @ v <= offsets}."""
+    p = np.unique(np.round(np.asarray(points, dtype=float), 12), axis=0)
+    p = p[np.lexsort((p[:, 1], p[:, 0]))]
+
+    def chain(pts: np.ndarray) -> list[np.ndarray]:  # Andrew's monotone chain, one half
+        out: list[np.ndarray] = []
+        for q in pts:
+            while len(out) >= 2:
+                (ux, uy), (vx, vy) = out[-1] - out[-2], q - out[-2]
+                if ux * vy - uy * vx > 1e-15:  # a left turn: keep
+                    break
+                out.pop()
+            out.append(q)
+        return out
+
+    ring = np.array(chain(p)[:-1] + chain(p[::-1])[:-1])  # counter-clockwise
+    d = np.roll(ring, -1, axis=0) - ring
+    normals = np.c_[d[:, 1], -d[:, 0]] / np.linalg.norm(d, axis=1)[:, None]
+    return normals, np.einsum("ij,ij->i", normals, ring)
+
+
 def vrp_constraints(window: MpcWindow, sole: SoleRectangle, margin: float,
-                    yaw_range: float, penalty: float = 1e3) -> VrpConstraints:
-    """The polygon rows of the module docstring for one window."""
+                    yaw_range: float, penalty: float = 1e3,
+                    double_support_hull: bool = False) -> VrpConstraints:
+    """The polygon rows of the module docstring for one window; with `double_support_hull`,
+    a double-support sample whose feet are all fixed gets the hull of their soles."""
     N, m = window.num_samples, window.num_steps
     dec = list(window.decision_cols)
     fixed = [f for f in range(len(window.feet)) if f not in dec]
@@ -140,18 +187,36 @@ def vrp_constraints(window: MpcWindow, sole: SoleRectangle, margin: float,
     W_dec = wts[:, dec]  # (N, m)
     # every (sample, edge normal, bound) of the feet in support; equal normals keep the tightest
     ks_all, nx_all, ny_all, h_all = [], [], [], []
+
+    def add(ks: np.ndarray, nx: float, ny: float, h: np.ndarray | float) -> None:
+        ks_all.append(ks)
+        nx_all.append(np.full(len(ks), nx))
+        ny_all.append(np.full(len(ks), ny))
+        h_all.append(np.broadcast_to(h, len(ks)).astype(float))
+
+    support = wts > WEIGHT_TOL
+    hull = np.zeros(N, dtype=bool)
+    if double_support_hull:
+        hull = (support.sum(axis=1) > 1) & ~support[:, dec].any(axis=1)
+        a, b = sole.inner(margin)
+        groups: dict[tuple[int, ...], list[int]] = {}
+        for k in np.flatnonzero(hull):
+            groups.setdefault(tuple(np.flatnonzero(support[k])), []).append(int(k))
+        for feet, ks_list in groups.items():
+            ks = np.array(ks_list)
+            corners = np.vstack([sole_corners(window.feet[f], a, b) for f in feet])
+            for (nx, ny), h in zip(*hull_edges(corners), strict=True):
+                # rows are stored relative to the fixed feet's weighted centre (see ub below)
+                add(ks, nx, ny, h - nx * support_fixed[ks, 0] - ny * support_fixed[ks, 1])
     for f in range(len(window.feet)):
-        ks = np.flatnonzero(wts[:, f] > WEIGHT_TOL)
+        ks = np.flatnonzero(support[:, f] & ~hull)
         if not ks.size:
             continue
         yaw = float(window.feet[f, 2])
         a, b = sole.inner(margin, yaw_range if f in dec else 0.0)
         c, s = np.cos(yaw), np.sin(yaw)
         for (nx, ny), h in (((c, s), a), ((-c, -s), a), ((-s, c), b), ((s, -c), b)):
-            ks_all.append(ks)
-            nx_all.append(np.full(len(ks), nx))
-            ny_all.append(np.full(len(ks), ny))
-            h_all.append(np.full(len(ks), h))
+            add(ks, nx, ny, h)
     if not ks_all:
         return VrpConstraints(np.zeros((0, 2 * N)), np.zeros((0, 3 * m)), np.zeros(0),
                               np.zeros(0, int), penalty)
