@@ -7,8 +7,9 @@ import numpy as np
 import pytest
 
 from drake_dcm.bench.mpc import pushed_dcm_state
-from drake_dcm.mpc.config import MpcConfig, MpcTimingConfig
+from drake_dcm.mpc.config import FeasibilityConfig, MpcConfig, MpcTimingConfig
 from drake_dcm.mpc.dcm_mpc import DcmMpcSolver
+from drake_dcm.mpc.feasibility import SoleRectangle
 from drake_dcm.mpc.timing import search_timing, timing_candidates
 from drake_dcm.robot.config import REPO_ROOT
 from drake_dcm.runner import run_scenario
@@ -79,6 +80,35 @@ def test_double_support_fields_are_validated(field, value):
         MpcConfig(timing=MpcTimingConfig(**{**DS_TIMING, field: value})).validate()
 
 
+def test_double_support_rows_on_the_hull_do_not_reward_a_short_double_support(fig9_gait):
+    """Just after step 3 lands, the DCM pushed 0.16 m toward it. On the rectangle about the
+    reference weight transfer the CoP may not stay under the DCM, and the excess grows with
+    the double support's duration, so the timing search cuts it as short as it may; on the
+    hull of both soles no candidate leaves the support region."""
+    plan, ref, omega_of = fig9_gait
+    t0 = plan.touchdown_time(2) + 0.01
+    x0 = pushed_dcm_state(ref.dcm, t0, np.array([0.0, 400.0]))
+    excess = {}
+    for hull in (False, True):
+        feas = FeasibilityConfig(cop_constraints=True, double_support_hull=hull)
+        s = DcmMpcSolver(MpcConfig(num_steps=2, timing=MpcTimingConfig(**DS_TIMING),
+                                   feasibility=feas), sole=SoleRectangle(0.125, 0.07))
+        cands = sorted(timing_candidates(plan, plan, t0, s.config.timing, 0.05),
+                       key=lambda c: c.double_support)
+        out = []
+        for c in cands:
+            retimed = c.apply(plan)
+            sol = s.solve(retimed, retimed, t0, x0, omega_of(retimed))
+            _, _, rows = s.programs(sol.window)
+            out.append(np.maximum(rows.residual(sol.steps.reshape(-1), sol.vrp), 0.0).sum())
+        excess[hull] = np.array(out)
+        best = search_timing(s, plan, plan, t0, x0, omega_of).candidate.double_support
+        if not hull:
+            assert best == pytest.approx(cands[0].double_support)  # the shortest
+    assert np.all(np.diff(excess[False]) > 0.0) and excess[False][0] > 0.01
+    assert excess[True].max() <= 1e-6
+
+
 # -- closed loop on diagrams/fig9_recovery.yaml (0.1 s torso pushes on step 3) ---------------
 
 
@@ -100,11 +130,14 @@ def test_fig9_recovery_survives_twice_the_paper_push_at_mid_swing(tmp_path):
 
 @pytest.mark.slow
 def test_late_push_that_fixed_steps_survive_is_survived(tmp_path):
-    fixed = run_recovery(tmp_path / "fixed", [0.0, 425.0, 0.0], phase=0.9, mpc=False)
+    """+y 450 N at phase 0.9 of step 3: the fixed steps walk through it, and so does the MPC
+    (with the double support's rows on the hull of both soles; on the rectangle about the
+    reference weight transfer it cut the double support short and fell)."""
+    fixed = run_recovery(tmp_path / "fixed", [0.0, 450.0, 0.0], phase=0.9, mpc=False)
     assert not fixed["fell"], fixed["fall_reason"]
-    summary = run_recovery(tmp_path / "mpc", [0.0, 425.0, 0.0], phase=0.9)
+    summary = run_recovery(tmp_path / "mpc", [0.0, 450.0, 0.0], phase=0.9)
     assert not summary["fell"], summary["fall_reason"]
-    assert summary["steps_taken"] == 6
+    assert summary["steps_taken"] == 6 and summary["mpc_failures"] == 0
 
 
 @pytest.mark.slow
