@@ -7,7 +7,8 @@
 # (10 m/s^2), and steps may come as close as 0.17 m beside the stance foot (the feet's collision
 # spheres then keep 1 cm apart; tests/test_mpc_cop.py checks it on the plant's collision geometry).
 # The step weight T is 20 (Table I: 3.5): the unpushed steps then stay near their nominal width
-# (the paper's weights narrow them by 2 cm, which costs a late lateral push the sole's edge).
+# (the paper's weights narrow them by 2 cm, which costs a late lateral push the sole's edge:
+# with T = 3.5 or 8 a +y 450 N push at phase 0.9 falls, with 20 it does not).
 # Run: drake-dcm simulate diagrams/fig9_recovery.yaml --out out/fig9_recovery   (edit push: to probe)
 name: fig9_recovery
 robot:
