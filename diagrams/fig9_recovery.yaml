@@ -2,8 +2,8 @@
 # 0.1 s midway through the third step) with the push-recovery features on, m = 2: the MPC also
 # chooses when the current swing lands (0.05 s grid down to 0.5 s of single support) and, in a
 # double support, when the next foot lifts (0.1-1.0 s of double support), the planned
-# CoP stays 2 cm inside the soles (in a double support on placed feet, inside the hull of both
-# soles), the swinging step stays within what the swing foot can reach
+# CoP stays 2 cm inside the placed soles (in a double support on placed feet, inside the hull of
+# both; 1 cm inside the future steps' soles), the swinging step stays within what the swing foot can reach
 # (10 m/s^2), and steps may come as close as 0.17 m beside the stance foot (the feet's collision
 # spheres then keep 1 cm apart; tests/test_mpc_cop.py checks it on the plant's collision geometry).
 # The step weight T is 20 (Table I: 3.5): the unpushed steps then stay near their nominal width
@@ -45,6 +45,7 @@ mpc:
   feasibility:
     cop_constraints: true
     cop_margin: 0.02
+    step_cop_margin: 0.01  # the future steps' yaw-robust soles: 2 cm would leave 4 cm of width
     double_support_hull: true
     swing_reach: true
     swing_max_acc: 10.0

@@ -191,6 +191,7 @@ def test_scip_agrees_on_the_new_program(m, force, angle):
     ("swing_max_acc", 0.0, "mpc.feasibility.swing_max_acc"),
     ("cop_penalty", 0.0, "mpc.feasibility.cop_penalty"),
     ("sole_size", [0.2], "mpc.feasibility.sole_size"),
+    ("step_cop_margin", 0.06, "mpc.feasibility.step_cop_margin"),
 ])
 def test_config_errors_name_the_field(field, value, name):
     with pytest.raises(ConfigError, match=name.replace(".", r"\.")):
@@ -348,3 +349,23 @@ def test_pushed_double_support_is_caught_in_the_hull():
     assert s_hull.objective < 0.01 * s_rect.objective
     _, placed = ds_window(hull, t0, x0)
     assert np.all(s_hull.vrp[placed[:3], 1] > 0.08)  # the CoP on the left sole right away
+
+
+def test_step_cop_margin_applies_to_the_decision_steps_only():
+    """Rows of a sample on a decision step move out by the margins' difference (their bound
+    is the yaw-robust half size); rows on fixed feet keep `cop_margin`."""
+    solver = DcmMpcSolver(MpcConfig(num_steps=2, feasibility=COP), sole=SOLE)
+    t0 = mid_swing(2)
+    w = solver.window(PLAN, PLAN, t0, pushed(t0, 0, 0), REF.omega)
+    same = vrp_constraints(w, SOLE, 0.02, 0.3)
+    split = vrp_constraints(w, SOLE, 0.02, 0.3, step_margin=0.01)
+    assert np.array_equal(same.A_y, split.A_y) and np.array_equal(same.A_p, split.A_p)
+    support = w.feet_weights > 1e-9
+    on_step = support[:, list(w.decision_cols)].any(axis=1)[split.sample]
+    only_step = on_step & (support.sum(axis=1) == 1)[split.sample]
+    np.testing.assert_array_equal(split.ub[~on_step], same.ub[~on_step])
+    (a2, b2), (a1, b1) = SOLE.inner(0.02, 0.3), SOLE.inner(0.01, 0.3)
+    gain = split.ub - same.ub
+    assert only_step.sum() > 20 and gain[on_step].min() >= -1e-12  # double support: tightest
+    assert set(np.round(gain[only_step], 12)) == {round(a1 - a2, 12), round(b1 - b2, 12)}
+    assert np.array_equal(vrp_constraints(w, SOLE, 0.02, 0.3, step_margin=0.02).ub, same.ub)

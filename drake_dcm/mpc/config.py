@@ -104,6 +104,8 @@ class FeasibilityConfig:
     the VRP may lie anywhere in the convex hull of both soles (shrunk by
     `cop_margin`), not only in a sole-sized rectangle about the reference
     weight transfer (the default, which fixes how the weight shifts).
+    step_cop_margin: the margin (m) of the decision steps' rows (their soles shrunk
+    to fit every yaw in range are already small); None: `cop_margin`.
     swing_reach: the swinging step lands where the swing foot can stop in the
     single support left, from its measured horizontal position and velocity,
     with at most `swing_max_acc` (m/s^2) per axis.
@@ -115,6 +117,7 @@ class FeasibilityConfig:
     cop_margin: float = 0.01
     cop_penalty: float = 1e3
     double_support_hull: bool = False
+    step_cop_margin: float | None = None
     swing_reach: bool = False
     swing_max_acc: float = 10.0
     sole_size: list[float] = dc.field(default_factory=list)
@@ -126,6 +129,8 @@ class FeasibilityConfig:
     def validate(self, name: str = "mpc.feasibility") -> None:
         check_range(f"{name}.cop_margin", self.cop_margin, 0.0, 0.05, unit="m")
         check_range(f"{name}.cop_penalty", self.cop_penalty, 0.0, 1e8, lo_open=True)
+        if self.step_cop_margin is not None:
+            check_range(f"{name}.step_cop_margin", self.step_cop_margin, 0.0, 0.05, unit="m")
         check_range(f"{name}.swing_max_acc", self.swing_max_acc, 0.0, 100.0, lo_open=True,
                     unit="m/s^2")
         if self.sole_size:

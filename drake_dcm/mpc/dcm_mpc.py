@@ -120,7 +120,8 @@ class DcmMpcSolver:
         vrp = None
         if feas.cop_constraints:
             vrp = vrp_constraints(window, self.sole, feas.cop_margin, c.yaw_range,
-                                  feas.cop_penalty, feas.double_support_hull)
+                                  feas.cop_penalty, feas.double_support_hull,
+                                  feas.step_cop_margin)
         return cost, cons, vrp
 
     def solve_window(self, window: MpcWindow, window_ms: float = 0.0, *,

@@ -176,9 +176,11 @@ def hull_edges(points: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
 
 def vrp_constraints(window: MpcWindow, sole: SoleRectangle, margin: float,
                     yaw_range: float, penalty: float = 1e3,
-                    double_support_hull: bool = False) -> VrpConstraints:
+                    double_support_hull: bool = False,
+                    step_margin: float | None = None) -> VrpConstraints:
     """The polygon rows of the module docstring for one window; with `double_support_hull`,
-    a double-support sample whose feet are all fixed gets the hull of their soles."""
+    a double-support sample whose feet are all fixed gets the hull of their soles.
+    `step_margin` (m): the decision steps' margin (None: `margin`)."""
     N, m = window.num_samples, window.num_steps
     dec = list(window.decision_cols)
     fixed = [f for f in range(len(window.feet)) if f not in dec]
@@ -213,7 +215,10 @@ def vrp_constraints(window: MpcWindow, sole: SoleRectangle, margin: float,
         if not ks.size:
             continue
         yaw = float(window.feet[f, 2])
-        a, b = sole.inner(margin, yaw_range if f in dec else 0.0)
+        if f in dec:
+            a, b = sole.inner(margin if step_margin is None else step_margin, yaw_range)
+        else:
+            a, b = sole.inner(margin)
         c, s = np.cos(yaw), np.sin(yaw)
         for (nx, ny), h in (((c, s), a), ((-c, -s), a), ((-s, c), b), ((s, -c), b)):
             add(ks, nx, ny, h)
