@@ -7,6 +7,8 @@ import os
 import sys
 
 import cloudpickle
+import dask
+import distributed  # noqa: F401  (its config defaults exist before the dask.config.set below)
 import numpy as np
 import pytest
 import yaml
@@ -204,8 +206,6 @@ def die(text: str, out_dir: str) -> dict:
 
 
 def test_worker_processes_single_threaded_blas_and_a_dead_worker(tmp_path):
-    import dask
-
     pytest.importorskip("threadpoolctl")
     cloudpickle.register_pickle_by_value(sys.modules[__name__])
     try:
