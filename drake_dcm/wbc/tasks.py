@@ -11,7 +11,8 @@ import math
 import numpy as np
 from pydrake.math import RotationMatrix
 
-from drake_dcm.robot.plant import SIDES, RobotModel
+from drake_dcm.geometry import SIDES, plant_gravity
+from drake_dcm.robot.plant import RobotModel
 from drake_dcm.wbc.cmp import cmp_momentum_rate
 from drake_dcm.wbc.config import WbcConfig
 from drake_dcm.wbc.kinematics import WbcKinematics
@@ -117,9 +118,9 @@ def make_command(robot: RobotModel, kin: WbcKinematics, ref: WbcReference,
     kdot_d = -c.angular_momentum_damping * kin.k_com
     gain = 1.0
     if c.cmp_max_offset > 0.0 and any(ref.contact.values()):
-        gravity = -robot.plant.gravity_field().gravity_vector()[2]
         kdot_d[:2], bound = cmp_momentum_rate(
-            kin.com, ref.ldot_d, robot.mass, gravity, stance_corners(kin, ref.contact), kin.k_com,
+            kin.com, ref.ldot_d, robot.mass, plant_gravity(robot.plant),
+            stance_corners(kin, ref.contact), kin.k_com,
             c.angular_momentum_damping, c.cmp_max_offset, c.cmp_max_momentum,
             -rotation_error(ref.R_torso, kin.R_torso), c.cmp_max_lean,
             away_from_swing(kin, ref.contact))
