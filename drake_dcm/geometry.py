@@ -1,4 +1,5 @@
-"""Planar geometry of feet and headings, the two feet, the minimum-jerk quintic, and gravity.
+"""Planar geometry of feet and headings, the two feet, convex polygons, the minimum-jerk
+quintic, and gravity.
 
 Frames and units: world frame, x forward, y left, z up; metres, radians,
 seconds. A yaw is a rotation about +z.
@@ -158,6 +159,38 @@ def min_jerk_inverse(y: float) -> float:
         mid = 0.5 * (lo + hi)
         lo, hi = (mid, hi) if mid**3 * (10.0 - 15.0 * mid + 6.0 * mid * mid) < y else (lo, mid)
     return 0.5 * (lo + hi)
+
+
+# -- convex polygons ------------------------------------------------------------------------
+
+
+def convex_hull(points: np.ndarray) -> np.ndarray:
+    """Counter-clockwise convex hull (k, 2) of the x, y of `points` (n, 2+) (Andrew's monotone
+    chain), coordinates rounded to 1e-12 m; collinear points are left out."""
+    p = np.unique(np.round(np.asarray(points, dtype=float)[:, :2], 12), axis=0)  # x, then y
+    if len(p) < 3:
+        return p
+
+    def chain(pts: np.ndarray) -> list[np.ndarray]:  # one half, without its last point
+        out: list[np.ndarray] = []
+        for q in pts:
+            while len(out) >= 2:
+                (ux, uy), (vx, vy) = out[-1] - out[-2], q - out[-2]
+                if ux * vy - uy * vx > 1e-15:  # a left turn: keep
+                    break
+                out.pop()
+            out.append(q)
+        return out[:-1]
+
+    return np.array(chain(p) + chain(p[::-1]))
+
+
+def polygon_halfplanes(vertices: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Outward unit normals (k, 2) and offsets (k,) of the counter-clockwise convex polygon
+    `vertices` (k, 2): the polygon is {x : normals @ x <= offsets}."""
+    d = np.roll(vertices, -1, axis=0) - vertices
+    normals = np.c_[d[:, 1], -d[:, 0]] / np.linalg.norm(d, axis=1)[:, None]
+    return normals, np.einsum("ij,ij->i", normals, vertices)
 
 
 # -- gravity --------------------------------------------------------------------------------

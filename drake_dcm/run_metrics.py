@@ -35,7 +35,7 @@ import math
 import numpy as np
 
 from drake_dcm.footsteps import Footstep
-from drake_dcm.geometry import SIDES, rot2, side_sign, wrap_angle
+from drake_dcm.geometry import SIDES, convex_hull, rot2, side_sign, wrap_angle
 
 #: m: a CoP closer than this to the support polygon's edge counts as at the edge
 EDGE_TOLERANCE = 0.005
@@ -115,26 +115,6 @@ def adjustment_extremes(adjustments: list[StepAdjustment]) -> AdjustmentExtremes
 
 
 # -- support polygon ------------------------------------------------------------------------
-
-
-def convex_hull(points: np.ndarray) -> np.ndarray:
-    """Counter-clockwise convex hull (k, 2) of points (n, 2) (Andrew's monotone chain)."""
-    pts = sorted(set(map(tuple, np.round(np.asarray(points, dtype=float), 12))))
-    if len(pts) < 3:
-        return np.array(pts).reshape(-1, 2)
-
-    def cross(o, a, b) -> float:
-        return (a[0] - o[0]) * (b[1] - o[1]) - (a[1] - o[1]) * (b[0] - o[0])
-
-    def half(seq) -> list:
-        chain: list = []
-        for p in seq:
-            while len(chain) >= 2 and cross(chain[-2], chain[-1], p) <= 0:
-                chain.pop()
-            chain.append(p)
-        return chain[:-1]
-
-    return np.array(half(pts) + half(pts[::-1]))
 
 
 def signed_distance(point: np.ndarray, polygon: np.ndarray) -> float:

@@ -8,12 +8,12 @@ import pytest
 from pydrake.systems.framework import DiagramBuilder
 
 from drake_dcm.footsteps import WalkConfig, generate_walk
-from drake_dcm.geometry import rot2
+from drake_dcm.geometry import convex_hull, polygon_halfplanes, rot2
 from drake_dcm.mpc import reference_solvers as rs
 from drake_dcm.mpc.condense import full_cost_matrices
 from drake_dcm.mpc.config import FeasibilityConfig, MpcConfig
 from drake_dcm.mpc.dcm_mpc import DcmMpcSolver
-from drake_dcm.mpc.feasibility import SoleRectangle, hull_edges, sole_corners, vrp_constraints
+from drake_dcm.mpc.feasibility import SoleRectangle, sole_corners, vrp_constraints
 from drake_dcm.mpc.program import build_program
 from drake_dcm.reachability import ReachabilityConfig, swing_reach_interval
 from drake_dcm.reference import plan_reference
@@ -288,7 +288,7 @@ def test_probe_gives_the_optimum_or_a_bound_below_it(t0, force, angle):
         assert probe.objective <= full.objective * (1 + 1e-9)
 
 
-def test_hull_edges_of_two_soles():
+def test_hull_halfplanes_of_two_soles():
     """Side by side and parallel: the box around both; turned and apart: every corner inside,
     every edge through two corners, and the same edges as scipy's hull."""
     from scipy.spatial import ConvexHull
@@ -296,7 +296,7 @@ def test_hull_edges_of_two_soles():
     a, b = SOLE.inner(0.01)
     left, right = np.array([0.6, 0.125, 0.0]), np.array([0.4, -0.125, 0.0])
     pts = np.vstack([sole_corners(left, a, b), sole_corners(right, a, b)])
-    normals, offsets = hull_edges(pts)
+    normals, offsets = polygon_halfplanes(convex_hull(pts))
     box = {(1, 0): 0.6 + a, (-1, 0): -(0.4 - a), (0, 1): 0.125 + b, (0, -1): 0.125 + b}
     axis = {(round(n[0]), round(n[1])): h for n, h in zip(normals, offsets, strict=True)
             if abs(abs(n[0]) + abs(n[1]) - 1) < 1e-12}
@@ -305,7 +305,7 @@ def test_hull_edges_of_two_soles():
     for _ in range(20):
         feet = np.c_[rng.uniform(-0.3, 0.3, (2, 2)), rng.uniform(-1.0, 1.0, 2)]
         pts = np.vstack([sole_corners(f, a, b) for f in feet])
-        normals, offsets = hull_edges(pts)
+        normals, offsets = polygon_halfplanes(convex_hull(pts))
         assert np.allclose(np.linalg.norm(normals, axis=1), 1.0)
         res = pts @ normals.T - offsets
         assert res.max() <= 1e-12 and np.all((res > -1e-12).sum(axis=0) >= 2)

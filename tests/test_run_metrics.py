@@ -12,12 +12,12 @@ from pydrake.systems.framework import BasicVector, DiagramBuilder, EventStatus, 
 from pydrake.systems.primitives import LogVectorOutput
 
 from drake_dcm.footsteps import Footstep
+from drake_dcm.geometry import convex_hull
 from drake_dcm.robot.config import REPO_ROOT
 from drake_dcm.run_metrics import (
     adjustment_extremes,
     capture_margins,
     close_update_log,
-    convex_hull,
     distance_outside,
     error_stats,
     expected_updates,

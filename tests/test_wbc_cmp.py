@@ -10,15 +10,10 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 from pydrake.systems.framework import DiagramBuilder
 
+from drake_dcm.geometry import convex_hull, polygon_halfplanes
 from drake_dcm.robot import PlantConfig, RobotConfig, add_robot_plant, nominal_posture
 from drake_dcm.validation import ConfigError
-from drake_dcm.wbc.cmp import (
-    closest_in_polygon,
-    cmp_momentum_rate,
-    convex_hull,
-    halfplanes,
-    zero_moment_point,
-)
+from drake_dcm.wbc.cmp import closest_in_polygon, cmp_momentum_rate, zero_moment_point
 from drake_dcm.wbc.config import WbcConfig
 from drake_dcm.wbc.controller import WholeBodyControl
 from drake_dcm.wbc.tasks import FootTarget, WbcReference, make_command
@@ -45,7 +40,7 @@ def test_closest_point_matches_a_dense_search(x, y, yaw):
     c, s = np.cos(yaw), np.sin(yaw)
     rot = np.array([[c, s], [-s, c]])
     two_feet = np.vstack([SOLE, SOLE + np.array([0.2, 0.3, 0.0])])[:, :2] @ rot
-    A, b = halfplanes(convex_hull(two_feet))
+    A, b = polygon_halfplanes(convex_hull(two_feet))
     p = np.array([x, y])
     q = closest_in_polygon(p, A, b)
     assert (A @ q <= b + 1e-9).all()

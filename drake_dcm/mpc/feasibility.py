@@ -40,7 +40,7 @@ retiming the MPC shortens the double support only to leave those rows sooner
 stance foot), lifting a foot while the DCM sits at the stance sole's edge.
 With `double_support_hull`, a double-support sample whose feet are all fixed
 (placed, or fixed in the window) instead gets the convex hull of their soles
-(`hull_edges`, margin-shrunk, exact yaw), the real support region. Its rows do
+(`geometry.convex_hull`, margin-shrunk, exact yaw), the real support region. Its rows do
 not depend on the decision steps. Samples with a decision step in support keep
 the rectangle: the hull of a moving sole would be bilinear in the step and the
 CoP's split between the feet.
@@ -70,6 +70,7 @@ import dataclasses as dc
 import numpy as np
 from pydrake.systems.framework import DiagramBuilder
 
+from drake_dcm.geometry import convex_hull, polygon_halfplanes
 from drake_dcm.mpc.window import MpcWindow
 from drake_dcm.reachability import swing_reach_interval
 from drake_dcm.robot.config import RobotConfig
@@ -149,29 +150,6 @@ def sole_corners(foot: np.ndarray, half_length: float, half_width: float) -> np.
     return foot[:2] + local @ np.array([[c, s], [-s, c]])
 
 
-def hull_edges(points: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """Outward unit normals (E, 2) and offsets (E,) of the convex hull of `points` (P, 2):
-    the hull is {v : normals @ v <= offsets}."""
-    p = np.unique(np.round(np.asarray(points, dtype=float), 12), axis=0)
-    p = p[np.lexsort((p[:, 1], p[:, 0]))]
-
-    def chain(pts: np.ndarray) -> list[np.ndarray]:  # Andrew's monotone chain, one half
-        out: list[np.ndarray] = []
-        for q in pts:
-            while len(out) >= 2:
-                (ux, uy), (vx, vy) = out[-1] - out[-2], q - out[-2]
-                if ux * vy - uy * vx > 1e-15:  # a left turn: keep
-                    break
-                out.pop()
-            out.append(q)
-        return out
-
-    ring = np.array(chain(p)[:-1] + chain(p[::-1])[:-1])  # counter-clockwise
-    d = np.roll(ring, -1, axis=0) - ring
-    normals = np.c_[d[:, 1], -d[:, 0]] / np.linalg.norm(d, axis=1)[:, None]
-    return normals, np.einsum("ij,ij->i", normals, ring)
-
-
 def vrp_constraints(window: MpcWindow, sole: SoleRectangle, margin: float,
                     yaw_range: float, penalty: float = 1e3,
                     double_support_hull: bool = False,
@@ -205,7 +183,7 @@ def vrp_constraints(window: MpcWindow, sole: SoleRectangle, margin: float,
         for feet, ks_list in groups.items():
             ks = np.array(ks_list)
             corners = np.vstack([sole_corners(window.feet[f], a, b) for f in feet])
-            for (nx, ny), h in zip(*hull_edges(corners), strict=True):
+            for (nx, ny), h in zip(*polygon_halfplanes(convex_hull(corners)), strict=True):
                 # rows are stored relative to the fixed feet's weighted centre (see ub below)
                 add(ks, nx, ny, h - nx * support_fixed[ks, 0] - ny * support_fixed[ks, 1])
     for f in range(len(window.feet)):

@@ -21,32 +21,7 @@ from __future__ import annotations
 
 import numpy as np
 
-
-def convex_hull(points: np.ndarray) -> np.ndarray:
-    """Vertices (k, 2) of the convex hull of 2-D `points`, counter-clockwise (monotone chain)."""
-    pts = sorted({(float(x), float(y)) for x, y in np.asarray(points)[:, :2]})
-    if len(pts) < 3:
-        return np.array(pts)
-
-    def half(seq):
-        out: list[tuple[float, float]] = []
-        for p in seq:
-            while len(out) >= 2 and ((out[-1][0] - out[-2][0]) * (p[1] - out[-2][1])
-                                     - (out[-1][1] - out[-2][1]) * (p[0] - out[-2][0])) <= 0.0:
-                out.pop()
-            out.append(p)
-        return out
-
-    lower, upper = half(pts), half(reversed(pts))
-    return np.array(lower[:-1] + upper[:-1])
-
-
-def halfplanes(vertices: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """(A, b) with unit rows: the counter-clockwise polygon `vertices` is A p <= b."""
-    edges = np.roll(vertices, -1, axis=0) - vertices
-    normals = np.column_stack([edges[:, 1], -edges[:, 0]])
-    normals /= np.linalg.norm(normals, axis=1, keepdims=True)
-    return normals, np.einsum("ij,ij->i", normals, vertices)
+from drake_dcm.geometry import convex_hull, polygon_halfplanes
 
 
 def closest_in_polygon(p: np.ndarray, A: np.ndarray, b: np.ndarray) -> np.ndarray:
@@ -106,7 +81,7 @@ def cmp_momentum_rate(com: np.ndarray, ldot_d: np.ndarray, mass: float, gravity:
     if force[2] <= 0.0:
         return damped, False
     p0 = zero_moment_point(com, force, float(np.mean(support[:, 2])))
-    A, b = halfplanes(convex_hull(support))
+    A, b = polygon_halfplanes(convex_hull(support))
     p = closest_in_polygon(p0, A, b)
     offset = p - p0
     size = float(np.hypot(*offset))
