@@ -58,8 +58,8 @@ import time
 
 import numpy as np
 from pydrake.solvers import ClarabelSolver, MathematicalProgram, SolutionResult, SolverOptions
-from scipy.linalg import solve as scipy_solve
 from scipy.linalg import solve_triangular
+from scipy.linalg.lapack import dposv
 
 from drake_dcm.mpc.condense import CondensedCost
 from drake_dcm.mpc.feasibility import VrpConstraints
@@ -248,6 +248,7 @@ class _VrpCuts:
         rows, k = np.arange(vrp.num_rows), vrp.sample
         nx, ny = vrp.A_y[rows, k], vrp.A_y[rows, N + k]
         self.C = np.hstack([nx[:, None] * G[k], ny[:, None] * G[k]])
+        self._G, self._normals, self._sample = G, np.stack([nx, ny], axis=1), k
         self.B = vrp.A_p.copy()
         self.B[:, 0::3] += nx[:, None] * Gz[k]
         self.B[:, 1::3] += ny[:, None] * Gz[k]
@@ -273,6 +274,12 @@ class _VrpCuts:
         U, sv, _ = np.linalg.svd(C_S.T, full_matrices=False)
         self._basis = U[:, sv > 1e-12 * sv[0]] if sv.size and sv[0] > 0 else U[:, :0]
         return True
+
+    def gram(self) -> np.ndarray:
+        """C C' (R, R): row r's e-coefficients are n_r (x) G[k_r], so (C C')_rs = n_r'n_s
+        (G G')_{k_r k_s}."""
+        k = self._sample
+        return (self._normals @ self._normals.T) * (self._G @ self._G.T)[k[:, None], k]
 
     def rows(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """(C_S U, B_S, h_S): the rows of S over t, with e = U t."""
@@ -337,15 +344,16 @@ class _CopRelaxation:
 
     def __init__(self, cost: CondensedCost, cuts: _VrpCuts) -> None:
         self.cost, self.cuts = cost, cuts
-        self.chol = np.linalg.cholesky(cost.H) if len(cost.g) else np.zeros((0, 0))
+        n = len(cost.g)
+        # L^-1 for H = L L' (a singular H raises LinAlgError)
+        self.linv = (solve_triangular(np.linalg.cholesky(cost.H), np.eye(n), lower=True)
+                     if n else np.zeros((0, 0)))
         self.v_free = self._hinv(-cost.g)
-        self.Bs, self.hs = np.zeros((0, len(cost.g))), np.zeros(0)  # step cuts Bs v <= hs
+        self.Bs, self.hs = np.zeros((0, n)), np.zeros(0)  # step cuts Bs v <= hs
+        self._BL = self._Q = self._lin = None  # the dual QP's data over all rows (`_dual_qp`)
 
     def _hinv(self, x: np.ndarray) -> np.ndarray:
-        if not len(x):
-            return x
-        return solve_triangular(self.chol, solve_triangular(self.chol, x, lower=True),
-                                lower=True, trans="T")
+        return self.linv.T @ (self.linv @ x)
 
     def minimiser(self, mu: np.ndarray) -> tuple[float, np.ndarray, np.ndarray]:
         """(D(mu), v, e) for mu = [row multipliers (R,) in the box, step cut multipliers >= 0]."""
@@ -374,6 +382,9 @@ class _CopRelaxation:
         `cutoff`."""
         R = self.cuts.num_rows
         mu = np.concatenate([np.clip(mu0, 0.0, self.cuts.penalty), np.zeros(len(self.hs))])
+        D_zero = self.cost.c + 0.5 * float(self.cost.g @ self.v_free)  # D(0): no rows
+        if mu.any() and self.minimiser(mu)[0] < D_zero:
+            mu[:] = 0.0  # a start worse than mu = 0 would only slow the box QPs down
         best = None
         S = np.flatnonzero(mu > 0)
         solved = False  # whether mu is the box QP's optimum over S
@@ -412,14 +423,18 @@ class _CopRelaxation:
         """mu with mu[S] maximising D over the box (rows: [0, penalty]; step cuts: >= 0),
         the other entries zero."""
         cuts, R = self.cuts, self.cuts.num_rows
+        if self._Q is None:  # Q and l over all rows, once per relaxation
+            self._BL = self.linv @ cuts.B.T
+            self._Q = cuts.gram() + self._BL.T @ self._BL
+            self._lin = cuts.h - cuts.B @ self.v_free
         rows, steps = S[S < R], S[S >= R] - R
-        C = np.vstack([cuts.C[rows], np.zeros((len(steps), cuts.C.shape[1]))])
-        B = np.vstack([cuts.B[rows], self.Bs[steps]])
-        h = np.concatenate([cuts.h[rows], self.hs[steps]])
-        BL = solve_triangular(self.chol, B.T, lower=True) if len(self.cost.g) else B.T[:0]
+        BL_r, BL_s = self._BL[:, rows], self.linv @ self.Bs[steps].T
+        cross = BL_r.T @ BL_s
+        Q = np.block([[self._Q[rows[:, None], rows], cross], [cross.T, BL_s.T @ BL_s]])
+        lin = np.concatenate([self._lin[rows], self.hs[steps] - self.Bs[steps] @ self.v_free])
         ub = np.concatenate([np.full(len(rows), cuts.penalty), np.full(len(steps), np.inf)])
         out = np.zeros_like(mu)
-        out[S] = _box_qp(C @ C.T + BL.T @ BL, h - B @ self.v_free, mu[S], ub)
+        out[S] = _box_qp(Q, lin, mu[S], ub)
         return out
 
 
@@ -437,25 +452,22 @@ def _box_qp(Q: np.ndarray, lin: np.ndarray, x0: np.ndarray, ub: np.ndarray) -> n
     scale = max(1.0, float(np.max(np.where(np.isfinite(ub), ub, 0.0))))
     tol = 1e-12 * scale
     grad = Q @ x + lin
-    lo, hi = x <= 0.0, x >= ub
-    fixed = (lo & (grad >= 0)) | (hi & (grad <= 0))
+    fixed = ((x <= 0.0) & (grad >= 0)) | ((x >= ub) & (grad <= 0))
     for _ in range(RELAX_ITERATIONS):
         free = np.flatnonzero(~fixed)
         if free.size:
-            d = np.zeros(n)
-            Qf = Q[np.ix_(free, free)]
+            Qf = Q[free[:, None], free]
             Qf.flat[::free.size + 1] += reg
-            try:
-                d[free] = -scipy_solve(Qf, grad[free], assume_a="pos", check_finite=False)
-            except np.linalg.LinAlgError:
-                d[free] = -grad[free]
+            _, step, info = dposv(Qf, grad[free], overwrite_a=True)
+            d = -(grad[free] if info else step)  # not positive definite: a gradient step
+            xf, uf = x[free], ub[free]
             with np.errstate(divide="ignore", invalid="ignore"):
-                ratio = np.where(d < 0, -x / d, np.where(d > 0, (ub - x) / d, np.inf))
+                ratio = np.where(d < 0, -xf / d, np.where(d > 0, (uf - xf) / d, np.inf))
             alpha = min(1.0, float(np.min(ratio)))
-            x = np.clip(x + alpha * d, 0.0, ub)
+            x[free] = np.clip(xf + alpha * d, 0.0, uf)
             grad = Q @ x + lin
             if alpha < 1.0:
-                fixed |= ratio <= alpha + 1e-15  # the blocking bounds join the working set
+                fixed[free[ratio <= alpha + 1e-15]] = True  # the blocking bounds join the set
                 continue
         # the minimiser over the free variables: release every bound that pushes inwards (the
         # Newton step on the larger free set still descends, and the ratio test keeps x in
