@@ -135,16 +135,19 @@ class DcmMpcSolver:
     def solve_window(self, window: MpcWindow, window_ms: float = 0.0, *,
                      swing_foot: np.ndarray | None = None,
                      swing_time_left: float | None = None,
-                     cost: CondensedCost | None = None, cutoff: float = np.inf) -> MpcSolution:
-        """The MPC of a built window; `cost`: its condensed cost if already computed.
+                     programs: tuple | None = None, cutoff: float = np.inf,
+                     target: float = np.inf) -> MpcSolution:
+        """The MPC of a built window; `programs`: its `programs` if already built (then the
+        swing arguments are not used).
         `cutoff` (exact solver): the solve may end with status "cutoff" once its optimum
-        is known not to be below it."""
+        is known not to be below it; `target`: a probe's (cutoff -inf) stopping bound
+        (`ExactSolver.solve`)."""
         c = self.config
         t_start = time.perf_counter()
-        cost, cons, vrp = self.programs(window, swing_foot, swing_time_left, cost)
+        cost, cons, vrp = programs or self.programs(window, swing_foot, swing_time_left)
         if c.solver == "exact":
             res = self._exact.solve(cost, cons, rel_gap=c.rel_gap, time_limit=c.time_limit,
-                                    x0=window.x0, vrp=vrp, cutoff=cutoff)
+                                    x0=window.x0, vrp=vrp, cutoff=cutoff, target=target)
         else:
             res = self._solve_with_backend(window, cost, cons, vrp)
         solve_ms = 1e3 * (time.perf_counter() - t_start)

@@ -248,7 +248,7 @@ class _VrpCuts:
         rows, k = np.arange(vrp.num_rows), vrp.sample
         nx, ny = vrp.A_y[rows, k], vrp.A_y[rows, N + k]
         self.C = np.hstack([nx[:, None] * G[k], ny[:, None] * G[k]])
-        self._G, self._normals, self._sample = G, np.stack([nx, ny], axis=1), k
+        self._GG, self._normals, self._sample = G @ G.T, np.stack([nx, ny], axis=1), k
         self.B = vrp.A_p.copy()
         self.B[:, 0::3] += nx[:, None] * Gz[k]
         self.B[:, 1::3] += ny[:, None] * Gz[k]
@@ -275,11 +275,11 @@ class _VrpCuts:
         self._basis = U[:, sv > 1e-12 * sv[0]] if sv.size and sv[0] > 0 else U[:, :0]
         return True
 
-    def gram(self) -> np.ndarray:
-        """C C' (R, R): row r's e-coefficients are n_r (x) G[k_r], so (C C')_rs = n_r'n_s
-        (G G')_{k_r k_s}."""
-        k = self._sample
-        return (self._normals @ self._normals.T) * (self._G @ self._G.T)[k[:, None], k]
+    def gram(self, rows: np.ndarray) -> np.ndarray:
+        """C_rows C_rows': row r's e-coefficients are n_r (x) G[k_r], so (C C')_rs =
+        n_r'n_s (G G')_{k_r k_s}."""
+        n, k = self._normals[rows], self._sample[rows]
+        return (n @ n.T) * self._GG[k[:, None], k]
 
     def rows(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """(C_S U, B_S, h_S): the rows of S over t, with e = U t."""
@@ -340,17 +340,32 @@ class _CopRelaxation:
     D the primal's optimum: the box-constrained QP min 1/2 mu'Q mu + l'mu with
     Q = C C' + B H^-1 B', l = h - B v_free, solved over a growing subset of the
     rows (the rest at mu = 0, still a point of the box) by an active-set method.
+    `solve` runs it up to a target bound and resumes it on a later call.
     """
 
-    def __init__(self, cost: CondensedCost, cuts: _VrpCuts) -> None:
-        self.cost, self.cuts = cost, cuts
+    def __init__(self, cost: CondensedCost, cuts: _VrpCuts, cons: StepConstraints,
+                 mu0: np.ndarray, rel_gap: float) -> None:
+        """The relaxation of one window from the row multipliers mu0 (R,) (`solve` runs it)."""
+        self.cost, self.cuts, self._cons, self._rel_gap = cost, cuts, cons, rel_gap
         n = len(cost.g)
         # L^-1 for H = L L' (a singular H raises LinAlgError)
         self.linv = (solve_triangular(np.linalg.cholesky(cost.H), np.eye(n), lower=True)
                      if n else np.zeros((0, 0)))
         self.v_free = self._hinv(-cost.g)
         self.Bs, self.hs = np.zeros((0, n)), np.zeros(0)  # step cuts Bs v <= hs
-        self._BL = self._Q = self._lin = None  # the dual QP's data over all rows (`_dual_qp`)
+        self._BL = self._lin = None  # L^-1 B' and l over all rows (`_dual_qp`)
+        # the state of `solve`: mu (rows, then step cuts), the subset S of the box QP, ...
+        self._mu = np.clip(mu0, 0.0, cuts.penalty)
+        D_zero = cost.c + 0.5 * float(cost.g @ self.v_free)  # D(0): no rows
+        if self._mu.any() and self.minimiser(self._mu)[0] < D_zero:
+            self._mu[:] = 0.0  # a start worse than mu = 0 would only slow the box QPs down
+        self._S = np.flatnonzero(self._mu > 0)
+        self._solved = False  # whether mu is the box QP's optimum over S
+        self._step_rounds, self._D_cut = 0, -np.inf
+        self._rounds = 0  # points evaluated (at most RELAX_ROUNDS)
+        self._point = None  # `_evaluate` at mu, once done
+        self._best = None  # (D, v, e, row multipliers, value) of the best D so far
+        self._done = False
 
     def _hinv(self, x: np.ndarray) -> np.ndarray:
         return self.linv.T @ (self.linv @ x)
@@ -375,62 +390,70 @@ class _CopRelaxation:
                  + cuts.penalty * float(np.sum(np.maximum(res, 0.0))))
         return value, res
 
-    def solve(self, cons: StepConstraints, mu0: np.ndarray, rel_gap: float,
-              cutoff: float = np.inf) -> _Relaxation:
-        """Maximise D from mu0 (R,), adding the rows that the minimiser violates, and then
-        the step cuts (`_step_cuts`) that it violates; stops early once the bound reaches
-        `cutoff`."""
+    def solve(self, target: float = np.inf) -> _Relaxation:
+        """Maximise D, adding the rows that the minimiser violates, and then the step cuts
+        (`_step_cuts`) that it violates. Stops early once the bound reaches `target`; a
+        later call with a higher target resumes where this one stopped."""
         R = self.cuts.num_rows
-        mu = np.concatenate([np.clip(mu0, 0.0, self.cuts.penalty), np.zeros(len(self.hs))])
-        D_zero = self.cost.c + 0.5 * float(self.cost.g @ self.v_free)  # D(0): no rows
-        if mu.any() and self.minimiser(mu)[0] < D_zero:
-            mu[:] = 0.0  # a start worse than mu = 0 would only slow the box QPs down
-        best = None
-        S = np.flatnonzero(mu > 0)
-        solved = False  # whether mu is the box QP's optimum over S
-        step_rounds, D_cut = 0, -np.inf
-        for _ in range(RELAX_ROUNDS):
-            D, v, e = self.minimiser(mu)
-            value, res = self.primal(v, e)
-            feasible = cons.violation(v) <= FEAS_TOL
-            if not feasible:
-                value = np.inf
-            if best is None or D > best[0]:
-                best = (D, v, e, mu[:R].copy(), value)
-            if D >= cutoff or (feasible and value - D <= rel_gap * max(1.0, abs(value))):
+        while not self._done:
+            if self._point is None:
+                if self._rounds == RELAX_ROUNDS:
+                    self._done = True
+                    break
+                self._rounds += 1
+                self._point = self._evaluate()
+            D, v, value, res, feasible = self._point
+            if D >= target:
                 break
-            new = np.setdiff1d(np.flatnonzero(res > VRP_TOL), S)
-            if not new.size and solved:
-                stalled = step_rounds and D - D_cut <= 1e-9 * max(1.0, abs(D))
-                if feasible or step_rounds >= STEP_CUT_ROUNDS or stalled:
+            if feasible and value - D <= self._rel_gap * max(1.0, abs(value)):
+                self._done = True
+                break
+            new = np.setdiff1d(np.flatnonzero(res > VRP_TOL), self._S)
+            if not new.size and self._solved:
+                stalled = self._step_rounds and D - self._D_cut <= 1e-9 * max(1.0, abs(D))
+                if feasible or self._step_rounds >= STEP_CUT_ROUNDS or stalled:
+                    self._done = True
                     break
-                D_cut = D
+                self._D_cut = D
                 # valid halfspaces of the step constraints that v violates (row indices R..)
-                a, b = _step_cuts(cons, v)
+                a, b = _step_cuts(self._cons, v)
                 if not len(b):
+                    self._done = True
                     break
-                step_rounds += 1
+                self._step_rounds += 1
                 new = R + len(self.hs) + np.arange(len(b))
                 self.Bs, self.hs = np.vstack([self.Bs, a]), np.concatenate([self.hs, b])
-                mu = np.concatenate([mu, np.zeros(len(b))])
-            S = np.union1d(S, new)
-            mu = self._dual_qp(S, mu)
-            solved = True
-        D, v, e, mu, value = best
+                self._mu = np.concatenate([self._mu, np.zeros(len(b))])
+            self._S = np.union1d(self._S, new)
+            self._mu = self._dual_qp(self._S, self._mu)
+            self._solved = True
+            self._point = None
+        D, v, e, mu, value = self._best
         return _Relaxation(D, value, v, e, mu)
+
+    def _evaluate(self) -> tuple[float, np.ndarray, float, np.ndarray, bool]:
+        """(D, v, primal value or inf if v breaks a step constraint, the rows' residuals,
+        whether v keeps the step constraints) at the current mu; keeps the best D."""
+        D, v, e = self.minimiser(self._mu)
+        value, res = self.primal(v, e)
+        feasible = self._cons.violation(v) <= FEAS_TOL
+        if not feasible:
+            value = np.inf
+        if self._best is None or D > self._best[0]:
+            self._best = (D, v, e, self._mu[:self.cuts.num_rows].copy(), value)
+        return D, v, value, res, feasible
 
     def _dual_qp(self, S: np.ndarray, mu: np.ndarray) -> np.ndarray:
         """mu with mu[S] maximising D over the box (rows: [0, penalty]; step cuts: >= 0),
         the other entries zero."""
         cuts, R = self.cuts, self.cuts.num_rows
-        if self._Q is None:  # Q and l over all rows, once per relaxation
+        if self._BL is None:  # once per relaxation
             self._BL = self.linv @ cuts.B.T
-            self._Q = cuts.gram() + self._BL.T @ self._BL
             self._lin = cuts.h - cuts.B @ self.v_free
         rows, steps = S[S < R], S[S >= R] - R
         BL_r, BL_s = self._BL[:, rows], self.linv @ self.Bs[steps].T
         cross = BL_r.T @ BL_s
-        Q = np.block([[self._Q[rows[:, None], rows], cross], [cross.T, BL_s.T @ BL_s]])
+        Q = np.block([[cuts.gram(rows) + BL_r.T @ BL_r, cross], [cross.T, BL_s.T @ BL_s]])
         lin = np.concatenate([self._lin[rows], self.hs[steps] - self.Bs[steps] @ self.v_free])
         ub = np.concatenate([np.full(len(rows), cuts.penalty), np.full(len(steps), np.inf)])
         out = np.zeros_like(mu)
@@ -611,7 +634,8 @@ class ExactSolver:
 
     def solve(self, cost: CondensedCost, cons: StepConstraints, *, rel_gap: float = 1e-8,
               time_limit: float = 1.0, x0: np.ndarray | None = None,
-              vrp: VrpConstraints | None = None, cutoff: float = np.inf) -> SolveResult:
+              vrp: VrpConstraints | None = None, cutoff: float = np.inf,
+              target: float = np.inf) -> SolveResult:
         """Global optimum of the condensed program, or with `vrp` (and the window's DCM
         state x0 (2, 2), rows x, y) of the program with the VRP rows of `feasibility`.
 
@@ -629,6 +653,8 @@ class ExactSolver:
         the optimum if the unconstrained minimiser, the paper's program or the
         relaxation settles it, else status "cutoff" with the relaxation's bound
         (the rows and relaxation are kept for a later solve of the same `cost`).
+        A probe's relaxation stops once its bound reaches `target`; a later probe
+        (with a higher target) or solve of the same `cost` resumes it.
         """
         t_start = time.perf_counter()
         m = cons.num_steps
@@ -664,11 +690,12 @@ class ExactSolver:
                     return res
                 paper_bound = res.objective
         return self._solve_rows(cost, cons, vrp, cuts, prepared, rel_gap, time_limit, t_start,
-                                cutoff, paper_bound)
+                                cutoff, target, paper_bound)
 
     def _solve_rows(self, cost: CondensedCost, cons: StepConstraints, vrp: VrpConstraints,
                     cuts: _VrpCuts, prepared: tuple | None, rel_gap: float, time_limit: float,
-                    t_start: float, cutoff: float, paper_bound: float) -> SolveResult:
+                    t_start: float, cutoff: float, target: float,
+                    paper_bound: float) -> SolveResult:
         """`solve` once the VRP rows bind: the relaxation, then branch and bound on the cuts."""
         m = cons.num_steps
         box = cons.swing_box is not None and m > 0
@@ -679,21 +706,24 @@ class ExactSolver:
             # a plain solve (no timing search): the relaxation would rarely settle it, so the
             # branch and bound on the cuts starts at once
             relax, rel = None, _Relaxation.none(m, cuts)
-        elif prepared is None:
-            try:
-                relax = _CopRelaxation(cost, cuts)
-                rel = relax.solve(cons, self._warm_mu(vrp), rel_gap, np.inf if probe else cutoff)
-            except np.linalg.LinAlgError:  # a singular H (T = 0): no relaxation, the cuts alone
-                relax, rel = None, _Relaxation.none(m, cuts)
+        else:
+            if prepared is None:
+                try:
+                    relax = _CopRelaxation(cost, cuts, cons, self._warm_mu(vrp), rel_gap)
+                except np.linalg.LinAlgError:  # a singular H (T = 0): the cuts alone
+                    relax = None
+                if len(self._prepared) >= PREPARED_CACHE:
+                    self._prepared.pop(next(iter(self._prepared)))
+                self._prepared[id(cost)] = prepared = (cost, cuts, relax, paper_bound)
+            _, _, relax, paper_bound = prepared
+            # a probe runs the relaxation up to its target, a solve up to the cutoff (a
+            # relaxation that a probe stopped early resumes)
+            rel = (_Relaxation.none(m, cuts) if relax is None
+                   else relax.solve(target if probe else cutoff))
             rel.bound = max(rel.bound, paper_bound)
             if vrp.keys is not None:
                 pos = rel.mu > 0
                 self._mu = dict(zip(vrp.keys[pos].tolist(), rel.mu[pos].tolist(), strict=True))
-            if len(self._prepared) >= PREPARED_CACHE:
-                self._prepared.pop(next(iter(self._prepared)))
-            self._prepared[id(cost)] = (cost, cuts, relax, rel)
-        else:
-            _, _, relax, rel = prepared
         if rel.bound >= cutoff:  # the optimum is not below the cutoff (or a probe's bound)
             return SolveResult(MpcStatus.CUTOFF, nan_steps, rel.bound, np.inf, _ms(t_start), 1)
         rows_rel = np.flatnonzero(rel.mu > 0)

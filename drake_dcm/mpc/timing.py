@@ -24,7 +24,9 @@ condensed cost; with the VRP rows, the solver's probe (`ExactSolver.solve`
 with cutoff -inf: the relaxation of the rows, with valid cuts of the step
 constraints) either settles the candidate or gives a bound that is usually
 within a fraction of a percent of its optimum, which orders the candidates
-and prunes the rest. A candidate popped with its tightest bound is solved
+and prunes the rest. A probe runs the relaxation only until the candidate's
+bound is no longer the lowest (or reaches the incumbent); a later probe
+resumes it. A candidate popped with its tightest bound is solved
 with the incumbent (minus its timing cost) as its cutoff, and the search
 ends when the lowest bound is not below the incumbent. In the frozen end of
 a phase (and in double support without `adapt_double_support`) the timing
@@ -42,10 +44,11 @@ from collections.abc import Callable
 import numpy as np
 
 from drake_dcm.footsteps import FootstepPlan, PhaseKind
-from drake_dcm.mpc.condense import condense
+from drake_dcm.mpc.condense import CondensedCost, condense
 from drake_dcm.mpc.config import MpcTimingConfig
 from drake_dcm.mpc.dcm_mpc import DcmMpcSolver, MpcSolution
 from drake_dcm.mpc.stats import MpcStatus
+from drake_dcm.mpc.window import MpcWindow
 from drake_dcm.omega import OmegaTrajectory, omega_key
 
 OmegaOf = Callable[[FootstepPlan], OmegaTrajectory]
@@ -190,6 +193,19 @@ def timing_candidates(nominal: FootstepPlan, current: FootstepPlan, t0: float,
     return out
 
 
+@dc.dataclass
+class _Candidate:
+    """A candidate's retimed plan, window (built in `window_ms`), omega, and its condensed
+    cost and programs (`DcmMpcSolver.programs`) once computed."""
+
+    plan: FootstepPlan
+    window: MpcWindow
+    omega: OmegaTrajectory
+    window_ms: float
+    cost: CondensedCost | None = None
+    programs: tuple | None = None
+
+
 def unconstrained_minimum(H: np.ndarray, g: np.ndarray, c: float) -> float:
     """min over v of 1/2 v'Hv + g'v + c for a positive semidefinite H (the bound)."""
     if not len(g):
@@ -241,28 +257,30 @@ def search_timing(solver: DcmMpcSolver, nominal: FootstepPlan, current: Footstep
     fallback = None
     solved = bounded = 0
 
-    def solve(c: TimingCandidate, plan, window, omega, w_ms, cost=None,
-              cutoff: float | None = None) -> MpcSolution:
+    def solve(c: TimingCandidate, w: _Candidate, cutoff: float | None = None,
+              target: float = np.inf) -> MpcSolution:
         nonlocal best, fallback, solved
         # a candidate whose optimum is not below the incumbent's minus its timing cost loses
         if cutoff is None:
             cutoff = np.inf if exhaustive or best is None else best[0] - c.timing_cost
-        sol = solver.solve_window(window, window_ms=w_ms, cost=cost, cutoff=cutoff,
-                                  **solve_kwargs)
+        if w.programs is None:
+            w.programs = solver.programs(w.window, cost=w.cost, **solve_kwargs)
+        sol = solver.solve_window(w.window, window_ms=w.window_ms, programs=w.programs,
+                                  cutoff=cutoff, target=target)
         solved += sol.status != MpcStatus.CUTOFF or cutoff > -np.inf
         if not sol.ok:
             if fallback is None and is_in_effect(c) and sol.status != MpcStatus.CUTOFF:
-                fallback = (sol, plan, omega)
+                fallback = (sol, w.plan, w.omega)
             return sol
         total = sol.objective + c.timing_cost
         if best is None or total < best[0]:
-            best = (total, c, sol, plan, omega)
+            best = (total, c, sol, w.plan, w.omega)
         return sol
 
     if exhaustive:
         for c in order:
             plan = c.apply(current)
-            solve(c, plan, *window_of(plan))
+            solve(c, _Candidate(plan, *window_of(plan)))
         bounded = len(order) - 1
     else:
         # best first over lazily refined lower bounds (module docstring); a queue entry is
@@ -281,14 +299,19 @@ def search_timing(solver: DcmMpcSolver, nominal: FootstepPlan, current: Footstep
                 cost = condense(window, solver.weights)
                 bound = max(bound, unconstrained_minimum(cost.H, cost.g, cost.c) + c.timing_cost)
                 heapq.heappush(queue, (bound, k, 1 if probing else 2, c,
-                                       (plan, window, omega, w_ms, cost)))
+                                       _Candidate(plan, window, omega, w_ms, cost)))
             elif stage == 1:  # the probe: its optimum, or the relaxation's bound
-                sol = solve(c, *data, cutoff=-np.inf)
+                # only as far as it takes to no longer be the lowest bound
+                target = min(queue[0][0] if queue else np.inf,
+                             np.inf if best is None else best[0]) - c.timing_cost
+                sol = solve(c, data, cutoff=-np.inf, target=target)
                 if sol.status == MpcStatus.CUTOFF:
-                    heapq.heappush(queue, (max(bound, sol.objective + c.timing_cost), k, 2, c,
-                                           data))
+                    # above the target: perhaps stopped there, to be resumed if it is the lowest
+                    # again; below: the relaxation is done
+                    heapq.heappush(queue, (max(bound, sol.objective + c.timing_cost), k,
+                                           1 if sol.objective > target else 2, c, data))
             else:
-                solve(c, *data)
+                solve(c, data)
 
     ms = 1e3 * (time.perf_counter() - t_start)
     if best is None:
