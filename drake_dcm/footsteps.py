@@ -19,6 +19,7 @@ from __future__ import annotations
 
 import dataclasses as dc
 import math
+from collections.abc import Iterator
 
 import numpy as np
 
@@ -36,6 +37,11 @@ MAX_YAW = 4 * math.pi  #: rad: the largest yaw of a foot (two turns either way)
 MAX_STEP_DURATION = 10.0  #: s: the longest step (single plus double support)
 MAX_STAND_DURATION = 60.0  #: s: the longest initial double support
 MAX_STEPS = 200  #: the most steps of a plan
+VALID_PLANS_KEPT = 4096  #: how many valid plans `FootstepPlan.validate` remembers
+
+#: content keys of plans that passed `FootstepPlan.validate` (the MPC builds windows of the
+#: same plans at every update and timing candidate)
+_valid_plans: set[tuple] = set()
 
 
 @dc.dataclass
@@ -111,6 +117,21 @@ class FootstepPlan:
     initial_double_support_duration: float = 1.0
 
     def validate(self, name: str = "plan") -> None:
+        key = self._content_key()
+        if key in _valid_plans:
+            return
+        self._validate(name)
+        if len(_valid_plans) >= VALID_PLANS_KEPT:
+            _valid_plans.clear()
+        _valid_plans.add(key)
+
+    def _content_key(self) -> tuple:
+        """Every field that `validate` checks, as one hashable tuple."""
+        feet = (self.initial_left, self.initial_right, *self.steps)
+        return (tuple((f.side, f.x, f.y, f.z, f.yaw) for f in feet), tuple(self.step_durations),
+                tuple(self.double_support_durations), self.initial_double_support_duration)
+
+    def _validate(self, name: str) -> None:
         self.initial_left.validate(f"{name}.initial_left")
         self.initial_right.validate(f"{name}.initial_right")
         if self.initial_left.side != Side.LEFT:
@@ -238,23 +259,24 @@ class FootstepPlan:
 
     def phases(self) -> list[Phase]:
         """The contact schedule as a list of phases covering [0, duration]."""
+        return list(self._phases())
+
+    def _phases(self) -> Iterator[Phase]:
         first_stance = other_side(self.steps[0].side) if self.steps else None
-        out = [Phase(PhaseKind.DOUBLE, 0.0, self.initial_double_support_duration, -1, first_stance,
-                     None)]
+        yield Phase(PhaseKind.DOUBLE, 0.0, self.initial_double_support_duration, -1, first_stance,
+                    None)
         for i, step in enumerate(self.steps):
             t0, t1, t2 = self.liftoff_time(i), self.touchdown_time(i), self.end_of_double_support(i)
-            out.append(Phase(PhaseKind.SINGLE, t0, t1, i, other_side(step.side), step.side))
+            yield Phase(PhaseKind.SINGLE, t0, t1, i, other_side(step.side), step.side)
             next_stance = other_side(self.steps[i + 1].side) if i + 1 < self.num_steps else None
-            out.append(Phase(PhaseKind.DOUBLE, t1, t2, i, next_stance, None))
-        return out
+            yield Phase(PhaseKind.DOUBLE, t1, t2, i, next_stance, None)
 
     def phase_at(self, t: float) -> Phase:
         """The phase containing time t; before 0 the first, after the end the last."""
-        phases = self.phases()
-        for phase in phases:
+        for phase in self._phases():
             if t < phase.t_end:
                 return phase
-        return phases[-1]
+        return phase
 
 
 # -- generators -------------------------------------------------------------------

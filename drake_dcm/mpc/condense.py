@@ -23,6 +23,7 @@ and u_a = -R1^{-1} (Z p_a + z_a).
 from __future__ import annotations
 
 import dataclasses as dc
+import functools
 
 import numpy as np
 
@@ -41,9 +42,19 @@ class LeastSquaresBlocks:
     ops: ForwardOperators
 
 
+@functools.lru_cache(maxsize=64)
+def _forward_operators(b: bytes, dt: float) -> ForwardOperators:
+    """`forward_dcm_operators` of b (float64 bytes), read-only and kept: the windows of one
+    timing search (and of successive updates) mostly share b (a constant omega)."""
+    ops = forward_dcm_operators(np.frombuffer(b), dt)
+    for field in dc.fields(ops):
+        getattr(ops, field.name).flags.writeable = False
+    return ops
+
+
 def least_squares_blocks(window: MpcWindow, weights: MpcWeights) -> LeastSquaresBlocks:
     """Assemble [J | K | k] of the module docstring from eqs. 8, 9 and 19."""
-    ops = forward_dcm_operators(window.b, window.dt)
+    ops = _forward_operators(np.asarray(window.b, dtype=float).tobytes(), float(window.dt))
     N, m = window.num_samples, window.num_steps
     sF, sR, sQ, sD = (np.sqrt(getattr(weights, w)) for w in ("F", "R", "Q", "D"))
     bN = window.b[-1]

@@ -47,6 +47,8 @@ class MpcSolution:
     u: (N, 2) DCM accelerations; vrp: (N, 2) VRP of the planned DCM (eq. 9) at
     t_1..t_N; vrp_steps: (N, 2) VRP from the adjusted steps (eq. 19).
     solve_ms: condensation plus mixed-integer solve; window_ms: building the window.
+    With status "cutoff" (no solution below the cutoff) the arrays t to
+    vrp_steps are empty.
     """
 
     status: MpcStatus
@@ -177,6 +179,11 @@ class DcmMpcSolver:
     @staticmethod
     def _trajectories(window: MpcWindow, cost: CondensedCost, res: SolveResult,
                       solve_ms: float, window_ms: float) -> MpcSolution:
+        if res.status == MpcStatus.CUTOFF:
+            empty = np.zeros((0, 2))
+            return MpcSolution(res.status, window, window.current, res.objective, res.gap,
+                               solve_ms, window_ms, res.nodes, np.zeros(0), empty, empty, empty,
+                               empty, empty, res.detail)
         ops = cost.blocks.ops
         ok = res.status == MpcStatus.OPTIMAL
         steps = res.steps if ok else window.current

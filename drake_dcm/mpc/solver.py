@@ -605,7 +605,8 @@ class ExactSolver:
     def __init__(self) -> None:
         self._nodes: dict[tuple[int, int, bool, int], _NodeProgram] = {}
         self._seed = np.zeros(0, np.int64)  # keys of the rows that bound at the last optimum
-        self._mu: dict[int, float] = {}  # the last relaxation's multipliers > 0, by row key
+        # the last relaxation's row keys and multipliers (the next relaxation's start)
+        self._mu = (np.zeros(0, np.int64), np.zeros(0))
         # per condensed cost (by identity): its rows and relaxation, kept for a later solve
         # of the same window (a timing candidate probed first, solved later)
         self._prepared: dict[int, tuple] = {}
@@ -613,9 +614,11 @@ class ExactSolver:
     def _warm_mu(self, vrp: VrpConstraints) -> np.ndarray:
         """The last relaxation's multipliers on the rows of `vrp` with the same keys (a start
         of the relaxation: any point of the box is valid)."""
-        if vrp.keys is None or not self._mu:
+        keys, mu = self._mu
+        if vrp.keys is None or not mu.any():
             return np.zeros(vrp.num_rows)
-        return np.array([self._mu.get(k, 0.0) for k in vrp.keys.tolist()])
+        last = dict(zip(keys[mu > 0].tolist(), mu[mu > 0].tolist(), strict=True))
+        return np.array([last.get(k, 0.0) for k in vrp.keys.tolist()])
 
     def prepare(self, max_steps: int, num_segments: int, box: bool = False,
                 cuts: bool = False) -> None:
@@ -722,8 +725,7 @@ class ExactSolver:
                    else relax.solve(target if probe else cutoff))
             rel.bound = max(rel.bound, paper_bound)
             if vrp.keys is not None:
-                pos = rel.mu > 0
-                self._mu = dict(zip(vrp.keys[pos].tolist(), rel.mu[pos].tolist(), strict=True))
+                self._mu = (vrp.keys, rel.mu)
         if rel.bound >= cutoff:  # the optimum is not below the cutoff (or a probe's bound)
             return SolveResult(MpcStatus.CUTOFF, nan_steps, rel.bound, np.inf, _ms(t_start), 1)
         rows_rel = np.flatnonzero(rel.mu > 0)
