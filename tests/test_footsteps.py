@@ -62,3 +62,20 @@ def test_step_heights_set_each_sole_height():
     with pytest.raises(ConfigError, match=r"walk.step_heights has 2 entries: must be empty or "
                                           r"have one per step \(4\)"):
         WalkConfig(num_steps=4, step_heights=[0.1, 0.2]).validate()
+
+
+def test_a_plan_changed_after_it_passed_is_checked_again():
+    plan = generate_walk(WalkConfig(num_steps=3))
+    plan.validate()
+    plan.steps[2].x = 1e3
+    with pytest.raises(ConfigError, match=r"steps\[2\].x"):
+        plan.validate()
+    plan.steps[2].x = 0.4
+    plan.validate()
+
+
+def test_phase_at_is_the_phase_of_the_schedule():
+    plan = generate_walk(WalkConfig(num_steps=4, step_duration=1.2))
+    phases = plan.phases()
+    for t in np.linspace(-0.5, plan.duration + 0.5, 97):
+        assert plan.phase_at(t) == next((p for p in phases if t < p.t_end), phases[-1])

@@ -395,3 +395,58 @@ def test_step_cop_margin_applies_to_the_decision_steps_only():
     assert only_step.sum() > 20 and gain[on_step].min() >= -1e-12  # double support: tightest
     assert set(np.round(gain[only_step], 12)) == {round(a1 - a2, 12), round(b1 - b2, 12)}
     assert np.array_equal(vrp_constraints(w, SOLE, 0.02, 0.3, step_margin=0.02).ub, same.ub)
+
+
+@pytest.mark.parametrize("n,rank", [(12, 12), (30, 10), (40, 40)])
+def test_box_qp_ends_at_its_optimality_conditions(n, rank):
+    """The relaxation's box QP (Q positive semidefinite, some bounds infinite): in the box,
+    zero gradient on free entries, pushing outwards on bound ones."""
+    from drake_dcm.mpc.solver import _box_qp
+
+    rng = np.random.default_rng(n + rank)
+    A = rng.normal(size=(n, rank))
+    Q, lin = A @ A.T, 3.0 * rng.normal(size=n)
+    ub = np.where(rng.random(n) < 0.7, 2.0, np.inf)
+    x = _box_qp(Q, lin, rng.uniform(0.0, 1.0, n), ub)
+    g = Q @ x + lin
+    assert np.all(x >= 0.0) and np.all(x <= ub)
+    lo, hi = x <= 0.0, x >= ub
+    tol = 1e-8 * max(1.0, np.abs(lin).max())
+    assert np.all(g[lo] >= -tol) and np.all(g[hi] <= tol)
+    assert np.all(np.abs(g[~lo & ~hi]) <= tol)
+
+
+def test_a_probe_stopped_at_a_target_resumes_to_the_same_relaxation_and_optimum():
+    """The timing search's probes run the relaxation of the rows up to a target bound: one
+    stopped there and resumed ends exactly where one run ends, and the solve after it has
+    the optimum of a fresh solver; a cutoff result has no trajectories."""
+    from drake_dcm.mpc.solver import _CopRelaxation, _VrpCuts
+
+    t0 = mid_swing(2)
+    config = MpcConfig(num_steps=2, feasibility=COP, time_limit=60.0)
+    solver = DcmMpcSolver(config, sole=SOLE)
+    window = solver.window(PLAN, PLAN, t0, pushed(t0, 300, 180), REF.omega)
+    programs = solver.programs(window)
+    cost, cons, vrp = programs
+
+    def relaxation():
+        return _CopRelaxation(cost, _VrpCuts(cost, vrp, window.x0.T), cons,
+                              np.zeros(vrp.num_rows), config.rel_gap)
+
+    straight = relaxation().solve()
+    unconstrained = cost.c + 0.5 * cost.g @ np.linalg.solve(cost.H, -cost.g)
+    target = 0.5 * (unconstrained + straight.bound)
+    resumed = relaxation()
+    first = resumed.solve(target)
+    assert target <= first.bound < straight.bound
+    last = resumed.solve()
+    assert last.bound == straight.bound
+    assert np.array_equal(last.mu, straight.mu) and np.array_equal(last.v, straight.v)
+
+    probe = solver.solve_window(window, programs=programs, cutoff=-np.inf, target=target)
+    assert probe.status == "cutoff" and target <= probe.objective <= straight.bound
+    assert probe.t.size == 0 and probe.dcm.size == 0
+    sol = solver.solve_window(window, programs=programs)
+    full = DcmMpcSolver(config, sole=SOLE).solve_window(window)
+    assert sol.ok and full.ok and sol.objective == pytest.approx(full.objective, rel=1e-8)
+    np.testing.assert_allclose(sol.steps, full.steps, atol=1e-6)

@@ -488,10 +488,13 @@ def _box_qp(Q: np.ndarray, lin: np.ndarray, x0: np.ndarray, ub: np.ndarray) -> n
                 ratio = np.where(d < 0, -xf / d, np.where(d > 0, (uf - xf) / d, np.inf))
             alpha = min(1.0, float(np.min(ratio)))
             x[free] = np.clip(xf + alpha * d, 0.0, uf)
-            grad = Q @ x + lin
-            if alpha < 1.0:
-                fixed[free[ratio <= alpha + 1e-15]] = True  # the blocking bounds join the set
+            if alpha < 1.0:  # the blocking bounds join the working set, exactly on the bound
+                hit = ratio <= alpha + 1e-15
+                x[free[hit]] = np.where(d[hit] < 0, 0.0, uf[hit])
+                fixed[free[hit]] = True
+                grad = Q @ x + lin
                 continue
+            grad = Q @ x + lin
         # the minimiser over the free variables: release every bound that pushes inwards (the
         # Newton step on the larger free set still descends, and the ratio test keeps x in
         # the box; a cycle would only end at the iteration limit, with a valid x)
@@ -578,9 +581,18 @@ class _CutNode:
         self._solver, self._key, self._cost, self._cons = solver, (m, L, box), cost, cons
         self.cuts = cuts
         self._program: _NodeProgram | None = None
+        # results by node: a node's result keeps every row, so rows added later leave it
+        # as it is (the branch and bound meets its first leaf again as a child)
+        self._results: dict[tuple, tuple[bool, float, np.ndarray, np.ndarray]] = {}
 
     def solve(self, ranges: list[tuple[int, int]]) -> tuple[bool, float, np.ndarray, np.ndarray]:
         """The node relaxation (as `_NodeProgram.solve`) with every violated row added."""
+        key = tuple(ranges)
+        if key not in self._results:
+            self._results[key] = self._solve(ranges)
+        return self._results[key]
+
+    def _solve(self, ranges: list[tuple[int, int]]) -> tuple[bool, float, np.ndarray, np.ndarray]:
         m, cuts = self.m, self.cuts
         while True:
             k = len(cuts.active)
