@@ -247,8 +247,12 @@ class _VrpCuts:
         Gz = -G @ cost.Z  # its rate in p_a (N, m)
         rows, k = np.arange(vrp.num_rows), vrp.sample
         nx, ny = vrp.A_y[rows, k], vrp.A_y[rows, N + k]
-        self.C = np.hstack([nx[:, None] * G[k], ny[:, None] * G[k]])
-        self._GG, self._normals, self._sample = G @ G.T, np.stack([nx, ny], axis=1), k
+        Gk = G[k]
+        self.C = np.empty((len(k), 2 * N))
+        np.multiply(nx[:, None], Gk, out=self.C[:, :N])
+        np.multiply(ny[:, None], Gk, out=self.C[:, N:])
+        self._G, self._normals, self._sample = G, np.stack([nx, ny], axis=1), k
+        self._GG: np.ndarray | None = None  # G G', once `gram` needs it
         self.B = vrp.A_p.copy()
         self.B[:, 0::3] += nx[:, None] * Gz[k]
         self.B[:, 1::3] += ny[:, None] * Gz[k]
@@ -278,6 +282,8 @@ class _VrpCuts:
     def gram(self, rows: np.ndarray) -> np.ndarray:
         """C_rows C_rows': row r's e-coefficients are n_r (x) G[k_r], so (C C')_rs =
         n_r'n_s (G G')_{k_r k_s}."""
+        if self._GG is None:
+            self._GG = self._G @ self._G.T
         n, k = self._normals[rows], self._sample[rows]
         return (n @ n.T) * self._GG[k[:, None], k]
 

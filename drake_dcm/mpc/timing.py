@@ -222,9 +222,10 @@ def search_timing(solver: DcmMpcSolver, nominal: FootstepPlan, current: Footstep
     Arguments as `DcmMpcSolver.solve`; `current` carries the timing in effect,
     `nominal` the planner's. `omega_of(plan)` plans omega(t) for a retimed plan
     (use an `OmegaForTiming`). `exhaustive` solves every candidate (no
-    pruning), the brute-force reference of the tests. `solve_kwargs` go to
-    `DcmMpcSolver.solve_window`. Candidates that fail to solve are skipped; if
-    none is optimal the timing in effect is kept with its (failed) solution.
+    pruning), the brute-force reference of the tests. `solve_kwargs` (the swing
+    arguments of `DcmMpcSolver.solve_window`) go to its `programs`. Candidates
+    that fail to solve are skipped; if none is optimal the timing in effect is
+    kept with its (failed) solution.
     """
     t_start = time.perf_counter()
     config = solver.config.timing
