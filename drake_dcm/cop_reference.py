@@ -26,6 +26,12 @@ from drake_dcm.footsteps import FootstepPlan
 from drake_dcm.geometry import SIDES, min_jerk_basis, other_side, rot2, side_sign
 from drake_dcm.validation import ConfigError, check_range
 
+COP_REFERENCES_KEPT = 512  #: how many references `build_cop_reference` keeps
+
+#: references by plan and config (the MPC builds the references of the same plans, the
+#: timing candidates', at every update)
+_references: dict[tuple, CopReference] = {}
+
 
 @dc.dataclass
 class CopReferenceConfig:
@@ -106,10 +112,24 @@ def foot_index(step_index: int) -> int:
 def build_cop_reference(
     plan: FootstepPlan, config: CopReferenceConfig | None = None
 ) -> CopReference:
-    """CoP segments and the operators F_e, P_s of eq. 19 for a whole plan."""
+    """CoP segments and the operators F_e, P_s of eq. 19 for a whole plan (read-only arrays,
+    kept for the next call with an equal plan and config)."""
     config = config or CopReferenceConfig()
     config.validate()
     plan.validate()
+    key = (plan.content_key(), config.cop_inward_offset, config.cop_forward_offset)
+    cop = _references.get(key)
+    if cop is None:
+        cop = _cop_reference(plan, config)
+        for field in dc.fields(cop):
+            getattr(cop, field.name).flags.writeable = False
+        if len(_references) >= COP_REFERENCES_KEPT:
+            _references.pop(next(iter(_references)))
+        _references[key] = cop
+    return cop
+
+
+def _cop_reference(plan: FootstepPlan, config: CopReferenceConfig) -> CopReference:
     if plan.num_steps == 0:
         raise ConfigError("plan.steps is empty: a reference needs at least one step")
     all_feet = [plan.initial_left, plan.initial_right, *plan.steps]

@@ -117,7 +117,7 @@ class FootstepPlan:
     initial_double_support_duration: float = 1.0
 
     def validate(self, name: str = "plan") -> None:
-        key = self._content_key()
+        key = self.content_key()
         if key in _valid_plans:
             return
         self._validate(name)
@@ -125,8 +125,8 @@ class FootstepPlan:
             _valid_plans.clear()
         _valid_plans.add(key)
 
-    def _content_key(self) -> tuple:
-        """Every field that `validate` checks, as one hashable tuple."""
+    def content_key(self) -> tuple:
+        """Every field of the plan as one hashable tuple (equal plans, equal keys)."""
         feet = (self.initial_left, self.initial_right, *self.steps)
         return (tuple((f.side, f.x, f.y, f.z, f.yaw) for f in feet), tuple(self.step_durations),
                 tuple(self.double_support_durations), self.initial_double_support_duration)
