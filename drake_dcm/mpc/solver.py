@@ -260,20 +260,22 @@ class _VrpCuts:
         self.N, self.m, self.keys = N, m, vrp.keys
         self.num_rows = len(self.h)
         self.active: list[int] = []
+        self._in_active = np.zeros(self.num_rows, dtype=bool)  # S as a mask
         self._basis = np.zeros((2 * N, 0))
 
     def add(self, v: np.ndarray, e: np.ndarray) -> bool:
         """Add the rows that (v, e) violates to S; whether there were any."""
         viol = self.C @ e + self.B @ v - self.h > VRP_TOL
-        viol[self.active] = False
-        return self.include(np.flatnonzero(viol))
+        return self.include(np.flatnonzero(viol & ~self._in_active))
 
     def include(self, rows: np.ndarray) -> bool:
         """Add `rows` (indices) to S; whether any was not in it yet."""
-        new = np.setdiff1d(rows, self.active)
+        rows = np.unique(rows)
+        new = rows[~self._in_active[rows]]
         if not new.size:
             return False
         self.active.extend(int(r) for r in new)
+        self._in_active[new] = True
         C_S = self.C[self.active]
         U, sv, _ = np.linalg.svd(C_S.T, full_matrices=False)
         self._basis = U[:, sv > 1e-12 * sv[0]] if sv.size and sv[0] > 0 else U[:, :0]
@@ -365,7 +367,7 @@ class _CopRelaxation:
         D_zero = cost.c + 0.5 * float(cost.g @ self.v_free)  # D(0): no rows
         if self._mu.any() and self.minimiser(self._mu)[0] < D_zero:
             self._mu[:] = 0.0  # a start worse than mu = 0 would only slow the box QPs down
-        self._S = np.flatnonzero(self._mu > 0)
+        self._in_S = self._mu > 0  # the subset S of the box QP (rows, then step cuts)
         self._solved = False  # whether mu is the box QP's optimum over S
         self._step_rounds, self._D_cut = 0, -np.inf
         self._rounds = 0  # points evaluated (at most RELAX_ROUNDS)
@@ -414,7 +416,7 @@ class _CopRelaxation:
             if feasible and value - D <= self._rel_gap * max(1.0, abs(value)):
                 self._done = True
                 break
-            new = np.setdiff1d(np.flatnonzero(res > VRP_TOL), self._S)
+            new = np.flatnonzero((res > VRP_TOL) & ~self._in_S[:R])
             if not new.size and self._solved:
                 stalled = self._step_rounds and D - self._D_cut <= 1e-9 * max(1.0, abs(D))
                 if feasible or self._step_rounds >= STEP_CUT_ROUNDS or stalled:
@@ -430,8 +432,9 @@ class _CopRelaxation:
                 new = R + len(self.hs) + np.arange(len(b))
                 self.Bs, self.hs = np.vstack([self.Bs, a]), np.concatenate([self.hs, b])
                 self._mu = np.concatenate([self._mu, np.zeros(len(b))])
-            self._S = np.union1d(self._S, new)
-            self._mu = self._dual_qp(self._S, self._mu)
+                self._in_S = np.concatenate([self._in_S, np.zeros(len(b), dtype=bool)])
+            self._in_S[new] = True
+            self._mu = self._dual_qp(np.flatnonzero(self._in_S), self._mu)
             self._solved = True
             self._point = None
         D, v, e, mu, value = self._best
