@@ -163,14 +163,14 @@ def vrp_constraints(window: MpcWindow, sole: SoleRectangle, margin: float,
     wts = window.feet_weights
     support_fixed = wts[:, fixed] @ window.feet[fixed, :2]  # (N, 2)
     W_dec = wts[:, dec]  # (N, m)
-    # every (sample, edge normal, bound) of the feet in support; equal normals keep the tightest
-    ks_all, nx_all, ny_all, h_all = [], [], [], []
+    # every (sample, edge normal, bound) of the feet in support, in blocks of samples with one
+    # normal; equal normals keep the tightest
+    ks_all, n_all, h_all = [], [], []
 
     def add(ks: np.ndarray, nx: float, ny: float, h: np.ndarray | float) -> None:
         ks_all.append(ks)
-        nx_all.append(np.full(len(ks), nx))
-        ny_all.append(np.full(len(ks), ny))
-        h_all.append(np.broadcast_to(h, len(ks)).astype(float))
+        n_all.append((nx, ny))
+        h_all.append(np.broadcast_to(h, len(ks)))
 
     support = wts > WEIGHT_TOL
     hull = np.zeros(N, dtype=bool)
@@ -186,10 +186,9 @@ def vrp_constraints(window: MpcWindow, sole: SoleRectangle, margin: float,
             for (nx, ny), h in zip(*polygon_halfplanes(convex_hull(corners)), strict=True):
                 # rows are stored relative to the fixed feet's weighted centre (see ub below)
                 add(ks, nx, ny, h - nx * support_fixed[ks, 0] - ny * support_fixed[ks, 1])
-    for f in range(len(window.feet)):
-        ks = np.flatnonzero(support[:, f] & ~hull)
-        if not ks.size:
-            continue
+    in_support = support & ~hull[:, None]
+    for f in np.flatnonzero(in_support.any(axis=0)):
+        ks = np.flatnonzero(in_support[:, f])
         yaw = float(window.feet[f, 2])
         if f in dec:
             a, b = sole.inner(margin if step_margin is None else step_margin, yaw_range)
@@ -201,7 +200,9 @@ def vrp_constraints(window: MpcWindow, sole: SoleRectangle, margin: float,
     if not ks_all:
         return VrpConstraints(np.zeros((0, 2 * N)), np.zeros((0, 3 * m)), np.zeros(0),
                               np.zeros(0, int), penalty)
-    k, nx, ny, h = (np.concatenate(v) for v in (ks_all, nx_all, ny_all, h_all))
+    counts = [len(ks) for ks in ks_all]
+    k, h = np.concatenate(ks_all), np.concatenate(h_all).astype(float)
+    nx, ny = (np.repeat(np.array(n, dtype=float), counts) for n in zip(*n_all, strict=True))
     order = np.lexsort((h, np.round(ny, 12), np.round(nx, 12), k))
     k, nx, ny, h = k[order], nx[order], ny[order], h[order]
     first = np.ones(len(k), dtype=bool)  # the tightest of each (sample, normal) comes first
