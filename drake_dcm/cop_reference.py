@@ -124,7 +124,7 @@ def build_cop_reference(
         for field in dc.fields(cop):
             getattr(cop, field.name).flags.writeable = False
         if len(_references) >= COP_REFERENCES_KEPT:
-            _references.pop(next(iter(_references)))
+            _references.pop(next(iter(_references), None), None)
         _references[key] = cop
     return cop
 
