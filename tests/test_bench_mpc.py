@@ -27,7 +27,8 @@ def test_bench_mpc_quick_writes_json_and_table(tmp_path):
         r = report["per_m_recovery"][m]
         assert r["solves"] == 4 and r["status"] == {"optimal": 4}
         assert r["median_ms"] >= r["without_windows"]["median_ms"] > 0
+        assert r["process"]["max_ms"] >= r["process"]["median_ms"] > 0
         assert r["solved_max"] >= 1
         assert r["max_rel_gap"] is None or r["max_rel_gap"] <= 1e-6
     assert "max_rel_gap" in proc.stdout and "CoP form" in proc.stdout
-    assert "recovery form" in proc.stdout
+    assert "recovery form" in proc.stdout and "process time median" in proc.stdout

@@ -119,15 +119,18 @@ def recovery_config(m: int) -> MpcConfig:
 
 def _recovery_form(m: int, instances: list, plan, ref, scip_checks: int) -> dict:
     """The CoP on the soles with the timing candidates (search_timing) on the same instances:
-    the whole search, without its window building, and SCIP on the chosen candidate."""
+    the whole search, without its window building, its process time (CPU, less inflated than
+    the wall time by other load on a shared machine), and SCIP on the chosen candidate."""
     solver = DcmMpcSolver(recovery_config(m), sole=default_sole())
     omega_of = OmegaForTiming(lambda _: ref.omega)  # flat ground: omega is one constant
     search_timing(solver, plan, plan, 1.0, pushed_dcm_state(ref.dcm, 1.0, np.zeros(2)),
                   omega_of)
-    total, no_windows, solved, bounded, statuses = [], [], [], [], {}
+    total, no_windows, cpu, solved, bounded, statuses = [], [], [], [], [], {}
     checks = _ScipChecks()
     for i, (t0, x0) in enumerate(instances):
+        cpu_start = time.process_time()
         r = search_timing(solver, plan, plan, t0, x0, omega_of)
+        cpu.append(1e3 * (time.process_time() - cpu_start))
         sol = r.solution
         statuses[sol.status] = statuses.get(sol.status, 0) + 1
         total.append(r.search_ms)
@@ -137,7 +140,7 @@ def _recovery_form(m: int, instances: list, plan, ref, scip_checks: int) -> dict
         if i < scip_checks and sol.ok:
             checks.add(solver, sol)
     return {"m": m, "solves": len(instances), **_stats(total),
-            "without_windows": _stats(no_windows), "status": statuses,
+            "without_windows": _stats(no_windows), "process": _stats(cpu), "status": statuses,
             "solved_median": float(np.median(solved)), "solved_max": int(np.max(solved)),
             "bounded_median": float(np.median(bounded)), "bounded_max": int(np.max(bounded)),
             **checks.entry()}
@@ -308,6 +311,11 @@ def format_table(report: dict) -> str:
                              ("without_windows", "-window"), ("solved", "solved"))
         lines.append("solved: median/max candidates solved in full; gap: SCIP on the chosen "
                      "candidate's program")
+        for e in report["per_m_recovery"].values():
+            if "process" in e:
+                p = e["process"]
+                lines.append(f"  m={e['m']}: process time median {p['median_ms']:.2f} p90 "
+                             f"{p['p90_ms']:.2f} p99 {p['p99_ms']:.2f} ms")
     return "\n".join(lines)
 
 
