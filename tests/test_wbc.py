@@ -316,3 +316,47 @@ def test_rotation_error_matches_drake(angles):
     expected = aa.angle() * aa.axis()
     if aa.angle() < 3.1:  # near a half turn the sign of the axis is arbitrary
         np.testing.assert_allclose(rotation_error(R_d, R), expected, atol=1e-8)
+
+
+def test_torque_rows_that_bind_the_forces_alone_fall_to_the_full_qp(rig):
+    """A double-support tick of a pushed fast walk (fig9_recovery's WBC, fig7's pace, 250 N
+    forward): with the accelerations held at their best for the forces, no force keeps every
+    torque within its limit, so the reduced problem is infeasible; the full problem (the
+    accelerations free) is solved instead, and its optimum is Clarabel's."""
+    from pydrake.solvers import ClarabelSolver, MathematicalProgram
+
+    from drake_dcm.scenario import load_simulation_scenario
+    from drake_dcm.wbc.qp import DAQP_INF
+
+    _, _, robot, _, _ = rig
+    case = np.load(REPO_ROOT / "tests" / "data" / "wbc_double_support_torque_bound.npz")
+    config = load_simulation_scenario(REPO_ROOT / "diagrams" / "fig9_recovery.yaml").control.wbc
+    wbc = WholeBodyControl(robot, config)
+    qp = wbc.qp
+    ref = WbcReference(case["ldot_d"], dict(zip(("left", "right"), map(bool, case["contact"]),
+                                                strict=True)),
+                       {}, case["R_pelvis"], case["R_torso"], case["q_joints"])
+    kin = wbc.evaluator.evaluate(wbc.evaluator.at_state(case["x"]))
+    terms = qp.terms(kin, make_command(robot, kin, ref, config))
+    f, _, _ = qp._daqp(qp.reduce(terms), qp._all_rows, case["active"])
+    assert f is None  # the reduced problem with every row has no solution
+    solution = wbc.solve(kin, ref, case["active"])
+    assert solution.success
+    assert np.all(np.abs(solution.tau) <= robot.effort_limits + 1e-6)
+    data = qp.dense(terms)
+    prog = MathematicalProgram()
+    xv = prog.NewContinuousVariables(qp.n)
+    prog.AddQuadraticCost(data.P, data.q, xv, is_convex=True)
+    prog.AddLinearEqualityConstraint(data.A_eq, data.b_eq, xv)
+    lo, hi = data.x_lo.copy(), data.x_hi.copy()
+    lo[lo <= -DAQP_INF], hi[hi >= DAQP_INF] = -np.inf, np.inf
+    prog.AddBoundingBoxConstraint(lo, hi, xv[:qp.nf])
+    l_in = data.l_in.copy()
+    l_in[l_in <= -DAQP_INF] = -np.inf
+    prog.AddLinearConstraint(data.A_in, l_in, data.u_in, xv)
+    result = ClarabelSolver().Solve(prog)
+    assert result.is_success()
+    x = np.concatenate([solution.forces.reshape(-1) / qp.f_scale, solution.vdot])
+    ref_x = result.GetSolution(xv)
+    cost = 0.5 * x @ data.P @ x + data.q @ x
+    assert cost == pytest.approx(0.5 * ref_x @ data.P @ ref_x + data.q @ ref_x, rel=1e-6, abs=1e-6)

@@ -21,8 +21,12 @@ screened: when nothing was active on the previous tick the unconstrained
 minimiser is tried first (on most ticks it is feasible, hence optimal);
 otherwise the QP is solved with the rows that were active on the previous
 tick, then any violated row is added and the QP solved again, until none is
-violated (after a few rounds, every row at once). The result is the exact
-optimum of the full problem. DAQP (a dual
+violated (after a few rounds, every row at once). While no torque row is
+active, the result is the exact optimum of the full problem. A torque row in
+the reduced problem binds the forces alone (the accelerations stay the best
+ones for the forces), so there it is a restriction of the full problem; when
+it leaves no feasible force, DAQP solves the full problem (`WbcQp.dense`, the
+accelerations free) instead. DAQP (a dual
 active-set solver for small dense QPs) is warm-started with the previous
 active set, which the caller carries from tick to tick (`WbcSolution.active`;
 the WBC system keeps it in its discrete state). `drake-dcm bench wbc
@@ -476,7 +480,30 @@ class WbcQp:
                 vdot = red.vdot(f)
                 return (f, vdot, red.joint_torques(f, vdot), iterations,
                         self._all_rows[lam != 0.0])
-        return None, None, None, iterations, self._no_active
+        return self._solve_full(red, iterations)
+
+    def _solve_full(self, red: ReducedQp, iterations: int = 0):
+        """DAQP on the full problem (`dense`: the accelerations free under the torque rows),
+        as `solve_reduced` returns it. In the reduced problem the accelerations are the best
+        ones for the forces without the torque rows, so the torque limits bind the forces
+        alone; a joint whose torque hardly depends on them (an arm, under a momentum task
+        that asks it for more than its limit) then leaves no feasible force, while the full
+        problem lowers that joint's acceleration."""
+        data = self.dense(red.terms)
+        m = len(data.b_eq)
+        A = np.vstack([data.A_eq, data.A_in])
+        upper = np.concatenate([data.x_hi, data.b_eq, data.u_in])
+        lower = np.concatenate([data.x_lo, data.b_eq, data.l_in])
+        sense = np.concatenate([red.sense, np.full(m, _EQUALITY, dtype=np.int32),
+                                np.zeros(len(data.u_in), dtype=np.int32)])
+        x, _, flag, info = daqp.solve(data.P, data.q, A, upper, lower, sense,
+                                      iter_limit=self._max_iter,
+                                      primal_tol=self.config.primal_tol)
+        iterations += int(info["iterations"])
+        if flag != 1 or not math.isfinite(x @ x):
+            return None, None, None, iterations, self._no_active
+        f, vdot = x[:self.nf].copy(), x[self.nf:].copy()
+        return f, vdot, red.joint_torques(f, vdot), iterations, self._no_active
 
     def _unconstrained(self, red: ReducedQp) -> np.ndarray | None:
         """The minimiser of the reduced cost with the swing foot's forces at 0, if it is
