@@ -10,7 +10,7 @@ from drake_dcm.bench.mpc import pushed_dcm_state
 from drake_dcm.mpc.config import FeasibilityConfig, MpcConfig, MpcTimingConfig
 from drake_dcm.mpc.dcm_mpc import DcmMpcSolver
 from drake_dcm.mpc.feasibility import SoleRectangle
-from drake_dcm.mpc.timing import search_timing, timing_candidates
+from drake_dcm.mpc.timing import search_timing, timing_candidates, trailing_reach_deadline
 from drake_dcm.robot.config import REPO_ROOT
 from drake_dcm.runner import run_scenario
 from drake_dcm.scenario import load_simulation_scenario
@@ -73,8 +73,36 @@ def test_double_support_search_equals_brute_force(fig9_gait, force, angle):
         assert fast.candidate.double_support == pytest.approx(0.45)
 
 
+def test_trailing_reach_deadline_is_when_the_com_leaves_the_reach():
+    sole = np.array([-0.1, 0.0])
+    # d = 0.1 m ahead, 0.5 m/s away from the sole: 0.3 m at 0.4 s
+    assert trailing_reach_deadline([0.0, 0.0], [0.5, 0.0], sole, 0.3) == pytest.approx(0.4)
+    # toward the sole: it passes over it and is 0.3 m beyond at 0.8 s
+    assert trailing_reach_deadline([0.0, 0.0], [-0.5, 0.0], sole, 0.3) == pytest.approx(0.8)
+    # sideways, from 0.1 m ahead: |(0.1, 0.5 t)| = 0.3 at t = sqrt(0.08) / 0.5
+    assert trailing_reach_deadline([0.0, 0.0], [0.0, 0.5], sole, 0.3) == pytest.approx(
+        np.sqrt(0.08) / 0.5)
+    assert trailing_reach_deadline([0.25, 0.0], [0.5, 0.0], sole, 0.3) == 0.0  # beyond already
+    assert trailing_reach_deadline([0.0, 0.0], [0.0, 0.0], sole, 0.3) == np.inf
+
+
+def test_double_support_candidates_end_within_the_trailing_reach(fig9_gait):
+    plan, _, _ = fig9_gait
+    cfg = MpcTimingConfig(**DS_TIMING)
+    start = plan.touchdown_time(2)
+    t0 = start + 0.1
+    c = timing_candidates(plan, plan, t0, cfg, 0.05, latest_liftoff=start + 0.5)
+    np.testing.assert_allclose(sorted(x.double_support for x in c), np.arange(0.25, 0.501, 0.05))
+    # none ends in time: the earliest that min_remaining allows stays, alone
+    late = timing_candidates(plan, plan, t0, cfg, 0.05, latest_liftoff=t0)
+    assert [x.double_support for x in late] == [pytest.approx(0.25)]
+    assert timing_candidates(plan, plan, t0, cfg, 0.05, latest_liftoff=np.inf) == \
+        timing_candidates(plan, plan, t0, cfg, 0.05)
+
+
 @pytest.mark.parametrize("field,value", [("min_double_support", 0.0),
-                                         ("max_double_support", 0.05)])
+                                         ("max_double_support", 0.05),
+                                         ("trailing_reach", -0.1), ("trailing_reach", np.nan)])
 def test_double_support_fields_are_validated(field, value):
     with pytest.raises(ConfigError, match=f"mpc.timing.{field}"):
         MpcConfig(timing=MpcTimingConfig(**{**DS_TIMING, field: value})).validate()
@@ -188,3 +216,22 @@ def test_paper_experiments_with_the_recovery_mpc(tmp_path, name):
     assert summary["steps_taken"] == 6 and summary["mpc_failures"] == 0
     if name == "fig8_turning_walk":
         assert summary["final_yaw_rad"] == pytest.approx(0.9, abs=0.05)
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("force", [-250.0, 250.0])
+def test_fast_walk_push_along_the_walk_is_survived_within_the_trailing_reach(tmp_path, force):
+    """Fig. 7's pace (0.35 m, 1.0 s steps, 0.3 s double support) with fig9_recovery's
+    features, 250 N forward or backward at mid swing of step 3 (fixed steps survive both):
+    without the trailing reach the timing search lengthens the next double support until the
+    trailing knee is straight (at its joint limit) at lift-off, and the robot falls."""
+    scenario = load_simulation_scenario(
+        REPO_ROOT / "diagrams" / "fig9_recovery.yaml",
+        scenario_text="{plan: {walk: {step_length: 0.35, step_duration: 1.0, "
+                      "double_support_duration: 0.3}}, run: {figures: false}}")
+    scenario.push.force = [force, 0.0, 0.0]
+    summary = run_scenario(scenario, tmp_path / "reach", progress=False)
+    assert not summary["fell"], summary["fall_reason"]
+    assert summary["steps_taken"] == 6 and summary["mpc_failures"] == 0
+    scenario.mpc.timing.trailing_reach = 0.0
+    assert run_scenario(scenario, tmp_path / "no_reach", progress=False)["fell"]

@@ -67,7 +67,11 @@ class MpcTimingConfig:
     also chooses when it ends (when the next step lifts off): its duration
     runs on the same grid from `max_double_support` (s) down to
     `min_double_support` (s), so the next foot can lift earlier or wait while
-    the CoP brings the DCM back. Off (`enabled: false`), the MPC is unchanged.
+    the CoP brings the DCM back. `trailing_reach` (m, 0: off) ends a double
+    support before the CoM is that far (horizontally) from the sole that lifts
+    next, at the CoM's measured velocity: the trailing knee then stays short of
+    full extension (`drake_dcm.mpc.timing`; needs the WBC's kinematics input).
+    Off (`enabled: false`), the MPC is unchanged.
     """
 
     enabled: bool = False
@@ -79,6 +83,7 @@ class MpcTimingConfig:
     adapt_double_support: bool = False
     min_double_support: float = 0.1
     max_double_support: float = 1.0
+    trailing_reach: float = 0.0
 
     def validate(self, name: str = "mpc.timing") -> None:
         check_range(f"{name}.min_single_support", self.min_single_support, 0.0, 10.0,
@@ -90,6 +95,7 @@ class MpcTimingConfig:
                     lo_open=True, unit="s")
         check_range(f"{name}.max_double_support", self.max_double_support,
                     self.min_double_support, 10.0, unit="s")
+        check_range(f"{name}.trailing_reach", self.trailing_reach, 0.0, 2.0, unit="m")
 
 
 @dc.dataclass

@@ -29,6 +29,13 @@ with the incumbent (minus its timing cost) as its cutoff, and the search
 ends when the lowest bound is not below the incumbent. In the frozen end of
 a phase (and in double support without `adapt_double_support`) the timing
 stays as it is.
+
+The trailing leg's reach (`MpcTimingConfig.trailing_reach`): a double support
+must end before the CoM is that far (horizontally) from the sole that lifts
+next, or the trailing knee reaches full extension (its joint limit) before
+lift-off. With the CoM at its measured horizontal velocity, that time
+(`trailing_reach_deadline`) bounds the double-support candidates; if every
+candidate ends later, the earliest one is kept.
 """
 
 from __future__ import annotations
@@ -132,10 +139,28 @@ def _grid(nominal: float, config: MpcTimingConfig, lowest: float | None = None) 
     return [round(nominal - j * config.grid, 12) for j in range(max(k, 0) + 1)]
 
 
+def trailing_reach_deadline(com: np.ndarray, com_vel: np.ndarray, sole: np.ndarray,
+                            reach: float) -> float:
+    """Time (s from now) when the CoM, moving at its horizontal velocity `com_vel` (m/s, W),
+    is `reach` (m) from the trailing sole's centre `sole` (horizontal, W): 0 if it is that
+    far already, inf if it never gets there. The root of |d + v tau| = reach with d =
+    com - sole."""
+    d = np.asarray(com, dtype=float)[:2] - np.asarray(sole, dtype=float)[:2]
+    v = np.asarray(com_vel, dtype=float)[:2]
+    c = float(d @ d) - reach * reach
+    if c >= 0.0:
+        return 0.0
+    a, b = float(v @ v), float(d @ v)
+    if a <= 1e-12:
+        return np.inf
+    return (-b + np.sqrt(b * b - a * c)) / a
+
+
 def _double_support_candidates(nominal: FootstepPlan, current: FootstepPlan, t0: float,
-                               config: MpcTimingConfig, freeze_time: float,
-                               i: int) -> list[TimingCandidate]:
-    """Durations of the double support after step i (the update at t0 lies in it)."""
+                               config: MpcTimingConfig, freeze_time: float, i: int,
+                               latest_liftoff: float = np.inf) -> list[TimingCandidate]:
+    """Durations of the double support after step i (the update at t0 lies in it) that end
+    by `latest_liftoff` (s; when none does, the earliest one)."""
     earliest = t0 + max(config.min_remaining, freeze_time) - 1e-9
     start = current.touchdown_time(i)
     in_effect = current.double_support_durations[i]
@@ -145,6 +170,9 @@ def _double_support_candidates(nominal: FootstepPlan, current: FootstepPlan, t0:
     ds = [d for d in grid if start + d >= earliest or abs(d - in_effect) < 1e-9]
     if not any(abs(d - in_effect) < 1e-9 for d in ds):
         ds.append(in_effect)
+    if np.isfinite(latest_liftoff):
+        reachable = [d for d in ds if start + d <= latest_liftoff + 1e-9]
+        ds = reachable or [min(ds, key=lambda d: (start + d < earliest, d))]
     out = [TimingCandidate(i, None, None, config.weight * (d - nominal_i) ** 2, float(d))
            for d in ds]
     out.sort(key=lambda c: (c.timing_cost, -c.double_support))
@@ -152,11 +180,14 @@ def _double_support_candidates(nominal: FootstepPlan, current: FootstepPlan, t0:
 
 
 def timing_candidates(nominal: FootstepPlan, current: FootstepPlan, t0: float,
-                      config: MpcTimingConfig, freeze_time: float) -> list[TimingCandidate]:
+                      config: MpcTimingConfig, freeze_time: float,
+                      latest_liftoff: float = np.inf) -> list[TimingCandidate]:
     """The feasible candidates at time t0 (s), cheapest timing first; empty when the timing
     is not adapted (double support, frozen swing, no steps).
 
-    `nominal` gives the nominal durations, `current` the timing in effect.
+    `nominal` gives the nominal durations, `current` the timing in effect;
+    `latest_liftoff` (s) bounds when a double support may end (the trailing
+    leg's reach).
     """
     if not current.steps:
         return []
@@ -167,7 +198,8 @@ def timing_candidates(nominal: FootstepPlan, current: FootstepPlan, t0: float,
         i = phase.step_index
         if not config.adapt_double_support or not 0 <= i < current.num_steps - 1:
             return []
-        return _double_support_candidates(nominal, current, t0, config, freeze_time, i)
+        return _double_support_candidates(nominal, current, t0, config, freeze_time, i,
+                                          latest_liftoff)
     i = phase.step_index
     earliest = t0 + max(config.min_remaining, freeze_time) - 1e-9
     in_effect = current.single_support_duration(i)
@@ -200,19 +232,22 @@ def unconstrained_minimum(H: np.ndarray, g: np.ndarray, c: float) -> float:
 
 def search_timing(solver: DcmMpcSolver, nominal: FootstepPlan, current: FootstepPlan,
                   t0: float, x0: np.ndarray, omega_of: OmegaOf, *,
-                  exhaustive: bool = False, **solve_kwargs) -> TimingResult:
+                  exhaustive: bool = False, latest_liftoff: float = np.inf,
+                  **solve_kwargs) -> TimingResult:
     """The MPC at t0 with the timing chosen too: the global optimum over the candidates.
 
     Arguments as `DcmMpcSolver.solve`; `current` carries the timing in effect,
     `nominal` the planner's. `omega_of(plan)` plans omega(t) for a retimed plan
-    (use an `OmegaForTiming`). `exhaustive` solves every candidate (no
+    (use an `OmegaForTiming`). `latest_liftoff` (s) bounds a double support's
+    end (`timing_candidates`). `exhaustive` solves every candidate (no
     pruning), the brute-force reference of the tests. `solve_kwargs` go to
     `DcmMpcSolver.solve_window`. Candidates that fail to solve are skipped; if
     none is optimal the timing in effect is kept with its (failed) solution.
     """
     t_start = time.perf_counter()
     config = solver.config.timing
-    candidates = timing_candidates(nominal, current, t0, config, solver.config.freeze_time)
+    candidates = timing_candidates(nominal, current, t0, config, solver.config.freeze_time,
+                                   latest_liftoff)
 
     window_ms = 0.0
 

@@ -21,7 +21,7 @@ from drake_dcm.mpc.config import MpcConfig
 from drake_dcm.mpc.dcm_mpc import DcmMpcSolver, MpcSolution
 from drake_dcm.mpc.feasibility import SoleRectangle
 from drake_dcm.mpc.stats import STATS, STATUS_CODES, MpcStats, MpcStatus
-from drake_dcm.mpc.timing import OmegaForTiming, search_timing
+from drake_dcm.mpc.timing import OmegaForTiming, search_timing, trailing_reach_deadline
 from drake_dcm.omega import OmegaTrajectory
 from drake_dcm.reference import DcmReference, PlanReference
 
@@ -128,6 +128,7 @@ class DcmMpc(LeafSystem):
             if self._config.timing.enabled:
                 found = search_timing(self._solver, nominal, plan, t, x0,
                                       self._omega_of or (lambda _: omega),
+                                      latest_liftoff=self._latest_liftoff(context, plan, t),
                                       swing_foot=swing_foot)
                 sol, plan, omega = found.solution, found.plan, found.omega
                 solve_ms = found.search_ms
@@ -159,6 +160,21 @@ class DcmMpc(LeafSystem):
             return None
         foot = kin.feet[phase.swing_side]
         return np.c_[foot.p[:2], foot.V[3:5]]
+
+    def _latest_liftoff(self, context, plan: FootstepPlan, t: float) -> float:
+        """In a double support, the latest time (s) the next foot may lift off while the CoM
+        stays within `timing.trailing_reach` of it (`trailing_reach_deadline`); inf when
+        that is off, outside a double support, or without the kinematics input."""
+        reach = self._config.timing.trailing_reach
+        if reach <= 0.0 or not self._kinematics.HasValue(context):
+            return np.inf
+        phase = plan.phase_at(t)
+        kin = self._kinematics.Eval(context)
+        nxt = phase.step_index + 1
+        if phase.kind != PhaseKind.DOUBLE or kin is None or not 0 <= nxt < plan.num_steps:
+            return np.inf
+        sole = kin.feet[plan.steps[nxt].side].p
+        return t + trailing_reach_deadline(kin.com, kin.com_vel, sole, reach)
 
     def _reference(self, sol: MpcSolution, omega: OmegaTrajectory) -> DcmReference:
         """3-D reference: x-y from the MPC window, z from the nominal height plan."""
