@@ -91,11 +91,17 @@ def test_double_support_candidates_end_within_the_trailing_reach(fig9_gait):
     cfg = MpcTimingConfig(**DS_TIMING)
     start = plan.touchdown_time(2)
     t0 = start + 0.1
-    c = timing_candidates(plan, plan, t0, cfg, 0.05, latest_liftoff=start + 0.5)
-    np.testing.assert_allclose(sorted(x.double_support for x in c), np.arange(0.25, 0.501, 0.05))
-    # none ends in time: the earliest that min_remaining allows stays, alone
-    late = timing_candidates(plan, plan, t0, cfg, 0.05, latest_liftoff=t0)
-    assert [x.double_support for x in late] == [pytest.approx(0.25)]
+    # longer than the nominal 0.45 s only up to the deadline; the nominal and shorter stay
+    c = timing_candidates(plan, plan, t0, cfg, 0.05, latest_liftoff=start + 0.6)
+    np.testing.assert_allclose(sorted(x.double_support for x in c), np.arange(0.25, 0.601, 0.05))
+    now = timing_candidates(plan, plan, t0, cfg, 0.05, latest_liftoff=t0)
+    np.testing.assert_allclose(sorted(x.double_support for x in now),
+                               np.arange(0.25, 0.451, 0.05))
+    # a double support already longer than nominal, past the deadline: the earliest end stays
+    long = plan.retimed(2, double_support=0.8)
+    t1 = start + 0.6
+    late = timing_candidates(plan, long, t1, cfg, 0.05, latest_liftoff=t1)
+    assert [x.double_support for x in late] == [pytest.approx(0.75)]
     assert timing_candidates(plan, plan, t0, cfg, 0.05, latest_liftoff=np.inf) == \
         timing_candidates(plan, plan, t0, cfg, 0.05)
 
@@ -223,8 +229,9 @@ def test_paper_experiments_with_the_recovery_mpc(tmp_path, name):
 def test_fast_walk_push_along_the_walk_is_survived_within_the_trailing_reach(tmp_path, force):
     """Fig. 7's pace (0.35 m, 1.0 s steps, 0.3 s double support) with fig9_recovery's
     features, 250 N forward or backward at mid swing of step 3 (fixed steps survive both):
-    without the trailing reach the timing search lengthens the next double support until the
-    trailing knee is straight (at its joint limit) at lift-off, and the robot falls."""
+    without the trailing reach the timing search lengthens a later double support beyond
+    nominal until the trailing knee is straight (at its joint limit) at lift-off, and the
+    robot falls."""
     scenario = load_simulation_scenario(
         REPO_ROOT / "diagrams" / "fig9_recovery.yaml",
         scenario_text="{plan: {walk: {step_length: 0.35, step_duration: 1.0, "

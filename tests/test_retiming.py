@@ -95,6 +95,26 @@ def test_retimed_swing_is_continuous_and_lands_at_the_new_time_at_rest():
     assert np.all(new.sample_many(grid).p[:, 2] >= -1e-12)  # never below the ground
 
 
+def test_a_descending_swing_given_more_time_rises_again_instead_of_dipping():
+    """Retimed to land soon (it descends fast), then given more time: one quintic from that
+    descent to rest at the target would pass below the ground; the foot rises again, and
+    stays continuous and above the target's height until it lands at rest."""
+    swing = _swing()
+    early = swing.retimed(1.4, swing.target, 1.55, max_acceleration=100.0)
+    now = early.sample(1.5)
+    assert now.v[2] < -0.3 and now.p[2] < 0.04  # low and coming down fast
+    later = early.retimed(1.5, swing.target, 1.75, max_acceleration=100.0)
+    b = later.sample(1.5)
+    np.testing.assert_allclose(b.p, now.p, atol=1e-12)
+    np.testing.assert_allclose(b.v, now.v, atol=1e-9)
+    np.testing.assert_allclose(b.a, now.a, atol=1e-7)
+    z = later.sample_many(np.linspace(1.5, 1.75, 251)).p[:, 2]
+    assert z.min() >= swing.target.z - 1e-9 and z.max() > now.p[2]
+    end = later.sample(1.75)
+    np.testing.assert_allclose(end.p[2], swing.target.z, atol=1e-12)
+    np.testing.assert_allclose(end.v, 0.0, atol=1e-9)
+
+
 def test_retimed_swing_is_stretched_to_bound_its_acceleration():
     swing = _swing()
     late = swing.retimed(1.6, swing.target, 1.7, max_acceleration=20.0)

@@ -67,10 +67,11 @@ class MpcTimingConfig:
     also chooses when it ends (when the next step lifts off): its duration
     runs on the same grid from `max_double_support` (s) down to
     `min_double_support` (s), so the next foot can lift earlier or wait while
-    the CoP brings the DCM back. `trailing_reach` (m, 0: off) ends a double
-    support before the CoM is that far (horizontally) from the sole that lifts
-    next, at the CoM's measured velocity: the trailing knee then stays short of
-    full extension (`drake_dcm.mpc.timing`; needs the WBC's kinematics input).
+    the CoP brings the DCM back. `trailing_reach` (m, 0: off): a double support
+    lasts longer than nominal only while the CoM, at its measured velocity,
+    stays that close (horizontally) to the sole that lifts next, so that the
+    trailing knee stays short of full extension (`drake_dcm.mpc.timing`; needs
+    the WBC's kinematics input).
     Off (`enabled: false`), the MPC is unchanged.
     """
 

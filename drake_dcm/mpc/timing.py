@@ -31,11 +31,12 @@ a phase (and in double support without `adapt_double_support`) the timing
 stays as it is.
 
 The trailing leg's reach (`MpcTimingConfig.trailing_reach`): a double support
-must end before the CoM is that far (horizontally) from the sole that lifts
-next, or the trailing knee reaches full extension (its joint limit) before
-lift-off. With the CoM at its measured horizontal velocity, that time
-(`trailing_reach_deadline`) bounds the double-support candidates; if every
-candidate ends later, the earliest one is kept.
+may last longer than its nominal duration only while the CoM stays that close
+(horizontally) to the sole that lifts next; further, the trailing knee reaches
+full extension (its joint limit) before lift-off. With the CoM at its
+measured horizontal velocity, that time (`trailing_reach_deadline`) bounds the
+double-support candidates longer than the nominal one (the nominal timing and
+shorter ones stay); if no candidate is left, the earliest one is kept.
 """
 
 from __future__ import annotations
@@ -159,8 +160,9 @@ def trailing_reach_deadline(com: np.ndarray, com_vel: np.ndarray, sole: np.ndarr
 def _double_support_candidates(nominal: FootstepPlan, current: FootstepPlan, t0: float,
                                config: MpcTimingConfig, freeze_time: float, i: int,
                                latest_liftoff: float = np.inf) -> list[TimingCandidate]:
-    """Durations of the double support after step i (the update at t0 lies in it) that end
-    by `latest_liftoff` (s; when none does, the earliest one)."""
+    """Durations of the double support after step i (the update at t0 lies in it); those
+    longer than the nominal one must end by `latest_liftoff` (s; when no candidate is
+    left, the earliest one stays)."""
     earliest = t0 + max(config.min_remaining, freeze_time) - 1e-9
     start = current.touchdown_time(i)
     in_effect = current.double_support_durations[i]
@@ -171,7 +173,8 @@ def _double_support_candidates(nominal: FootstepPlan, current: FootstepPlan, t0:
     if not any(abs(d - in_effect) < 1e-9 for d in ds):
         ds.append(in_effect)
     if np.isfinite(latest_liftoff):
-        reachable = [d for d in ds if start + d <= latest_liftoff + 1e-9]
+        reachable = [d for d in ds
+                     if d <= nominal_i + 1e-9 or start + d <= latest_liftoff + 1e-9]
         ds = reachable or [min(ds, key=lambda d: (start + d < earliest, d))]
     out = [TimingCandidate(i, None, None, config.weight * (d - nominal_i) ** 2, float(d))
            for d in ds]

@@ -42,6 +42,7 @@ from drake_dcm.wbc.grid import grid_row, grid_times
 
 _XYZ = [0, 1, 3]  # columns x, y, z of a sample's [x, y, yaw, z]
 LEVEL_TOLERANCE = 0.005  # m: swing ends closer in height than this count as level
+RELIFT_HEIGHT = 0.03  # m above the target: the apex of a retimed swing that must rise again
 
 
 @dc.dataclass
@@ -156,8 +157,11 @@ class SwingTrajectory:
 
         x, y, yaw: one quintic from the current desired state to rest at the target;
         z: up to the apex at the new mid-swing (if still ahead by 0.05 s or more), then
-        down to rest at the target height. If the sole's acceleration would exceed
-        `max_acceleration` (m/s^2), the remaining time is stretched until it does not
+        down to rest at the target height; a descending foot that would dip below the
+        target's height on the way (a later touchdown than it was heading for) rises to
+        `RELIFT_HEIGHT` above the target (or stays at its height) at half the time left.
+        If the sole's acceleration would exceed `max_acceleration` (m/s^2), the
+        remaining time is stretched until it does not
         (the foot lands later than asked). Position, velocity and acceleration stay
         continuous. Edge clearance (terrain) is not re-planned.
         """
@@ -178,6 +182,13 @@ class SwingTrajectory:
             else:
                 up = None
                 down = Quintic.fit(t, rest, now.p[2], now.v[2], now.a[2], target.z, 0.0, 0.0)
+                if down.evaluate(t + rest * np.linspace(0.0, 1.0, 41))[0].min() < target.z - 1e-4:
+                    # a descending foot given more time would dip below the target's height
+                    # (and touch down early, short of it): it rises again first
+                    high = max(float(now.p[2]), target.z + RELIFT_HEIGHT)
+                    up = Quintic.fit(t, 0.5 * rest, now.p[2], now.v[2], now.a[2], high, 0.0, 0.0)
+                    down = Quintic.fit(t + 0.5 * rest, 0.5 * rest, high, 0.0, 0.0, target.z, 0.0,
+                                       0.0)
             new = SwingTrajectory(self.t_start, end, target, planar, None, up, down,
                                   self.touchdown_speed, None if end <= t_end + 1e-9 else t_end)
             grid = t + rest * np.linspace(0.0, 1.0, 41)
