@@ -242,3 +242,26 @@ def test_fast_walk_push_along_the_walk_is_survived_within_the_trailing_reach(tmp
     assert summary["steps_taken"] == 6 and summary["mpc_failures"] == 0
     scenario.mpc.timing.trailing_reach = 0.0
     assert run_scenario(scenario, tmp_path / "no_reach", progress=False)["fell"]
+
+
+def test_recovery_form_solves_at_the_end_of_the_plan():
+    """In the last double support no step is left to adjust; with the CoP rows, a pushed DCM
+    still gets a plan (the node programs have no yaw bounds to set)."""
+    from drake_dcm.bench.mpc import recovery_config
+    from drake_dcm.footsteps import WalkConfig, generate_walk
+    from drake_dcm.mpc.feasibility import default_sole
+    from drake_dcm.mpc.timing import OmegaForTiming
+    from drake_dcm.reference import plan_reference
+
+    plan = generate_walk(WalkConfig(num_steps=6, step_length=0.35, step_duration=1.0,
+                                    double_support_duration=0.3))
+    ref = plan_reference(plan)
+    s = DcmMpcSolver(recovery_config(2), sole=default_sole())
+    omega_of = OmegaForTiming(lambda _: ref.omega)
+    assert plan.touchdown_time(plan.num_steps - 1) == pytest.approx(6.7)
+    for t0 in (6.65, 6.7, 6.8):  # the last swing is frozen, then the last double support
+        for angle in (90.0, 270.0):
+            a = np.radians(angle)
+            x0 = pushed_dcm_state(ref.dcm, t0, 100.0 * np.array([np.cos(a), np.sin(a)]))
+            r = search_timing(s, plan, plan, t0, x0, omega_of)
+            assert r.solution.ok and r.solution.steps.size == 0

@@ -187,10 +187,11 @@ class _NodeProgram:
             self.cost.evaluator().UpdateCoefficients(cost.H, cost.g, cost.c, is_convex=True)
         if self.swing_box is not None:
             self.swing_box.evaluator().set_bounds(cons.swing_box[0], cons.swing_box[1])
-        yaw_lo, yaw_hi = cons.yaw_domain[:, 0].copy(), cons.yaw_domain[:, 1].copy()
-        yaw_lo[0] = max(yaw_lo[0], cons.stance_yaw + cons.yaw_lo[0])
-        yaw_hi[0] = min(yaw_hi[0], cons.stance_yaw + cons.yaw_hi[0])
-        self.yaw_box.evaluator().set_bounds(yaw_lo, yaw_hi)
+        if m:  # (at the end of the plan no step is left to adjust)
+            yaw_lo, yaw_hi = cons.yaw_domain[:, 0].copy(), cons.yaw_domain[:, 1].copy()
+            yaw_lo[0] = max(yaw_lo[0], cons.stance_yaw + cons.yaw_lo[0])
+            yaw_hi[0] = min(yaw_hi[0], cons.stance_yaw + cons.yaw_hi[0])
+            self.yaw_box.evaluator().set_bounds(yaw_lo, yaw_hi)
         for j in range(m):
             for i, (ox, oy) in enumerate(cons.offsets[j]):
                 cone = self.cones[2 * j + i].evaluator()
