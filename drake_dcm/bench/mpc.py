@@ -4,7 +4,8 @@ Instances: DCM states along a Fig. 9-style plan (1.5 s steps, 0.45 s double
 support, 0.2 m steps), each hit by an impulsive push of random size (0-350 N
 for 0.1 s) and direction. For each m, our exact solver and the reference
 solvers (SCIP; Gurobi where its licence allows) solve the same condensed
-programs in the same run. The timing form (`mpc.timing` enabled, its
+programs in the same run; ours solve to their optimum (`TIME_LIMIT`, not
+the runtime's 1 s). The timing form (`mpc.timing` enabled, its
 defaults) runs the candidate search of `mpc.timing` on the same instances.
 
 The paper's form (eq. 20 with unconstrained DCM accelerations), the form
@@ -40,6 +41,9 @@ from drake_dcm.robot.config import REPO_ROOT
 from drake_dcm.scenario import load_simulation_scenario
 
 ROBOT_MASS = 77.5  # kg, for converting a push into a DCM jump
+#: s per solve: the bench times solves to their optimum (the runtime's limit is 1 s of wall
+#: time, which a loaded machine can reach)
+TIME_LIMIT = 60.0
 RECOVERY_SCENARIO = "diagrams/fig9_recovery.yaml"  # the recovery form's MPC section
 
 
@@ -70,7 +74,8 @@ def _constrained(ours: list[float], nodes: list[int]) -> dict:
 def _timing_entry(m: int, plan, ref, instances) -> dict:
     """The same instances with step timing adaptation (mpc.timing defaults, enabled): the
     whole candidate search, and the search without its window building."""
-    solver = DcmMpcSolver(MpcConfig(num_steps=m, timing=MpcTimingConfig(enabled=True)))
+    solver = DcmMpcSolver(MpcConfig(num_steps=m, timing=MpcTimingConfig(enabled=True),
+                                    time_limit=TIME_LIMIT))
     omega_of = OmegaForTiming(lambda _: ref.omega)  # flat ground: omega is one constant
     total, no_windows, solved, bounded, retimed = [], [], [], [], 0
     for t0, x0 in instances:
@@ -88,8 +93,9 @@ def _timing_entry(m: int, plan, ref, instances) -> dict:
 
 def _cop_form(m: int, instances: list, plan, ref, scip_checks: int) -> dict:
     """The CoP form on the paper form's instances: times, status, and the gap to SCIP."""
-    solver = DcmMpcSolver(MpcConfig(num_steps=m, feasibility=FeasibilityConfig(
-        cop_constraints=True)), sole=default_sole())
+    solver = DcmMpcSolver(MpcConfig(num_steps=m, time_limit=TIME_LIMIT,
+                                    feasibility=FeasibilityConfig(cop_constraints=True)),
+                          sole=default_sole())
     solver.solve(plan, plan, 1.0, pushed_dcm_state(ref.dcm, 1.0, np.zeros(2)), ref.omega)
     ours, total, nodes, statuses = [], [], [], {}
     checks = _ScipChecks()
@@ -113,7 +119,7 @@ def recovery_config(m: int) -> MpcConfig:
     """fig9_recovery's MPC section (timing with double-support retiming, the CoP rows, its
     weights and reach) for m steps, without the swing reach (it needs a swing foot state)."""
     mpc = load_simulation_scenario(REPO_ROOT / RECOVERY_SCENARIO).mpc
-    return dc.replace(mpc, num_steps=m,
+    return dc.replace(mpc, num_steps=m, time_limit=TIME_LIMIT,
                       feasibility=dc.replace(mpc.feasibility, swing_reach=False))
 
 
@@ -215,7 +221,7 @@ def run_mpc_bench(out_dir: Path, *, horizons=(1, 2, 3, 4, 6), solves: int = 200,
     rng = np.random.default_rng(seed)
     results, results_cop, results_rec = {}, {}, {}
     for m in horizons:
-        solver = DcmMpcSolver(MpcConfig(num_steps=m))
+        solver = DcmMpcSolver(MpcConfig(num_steps=m, time_limit=TIME_LIMIT))
         t_max = plan.liftoff_time(plan.num_steps - m - 2)  # m steps ahead stay in the plan
         times = np.round(rng.uniform(0.5, t_max, solves) / 0.05) * 0.05
         forces = rng.uniform(0.0, 350.0, solves)
