@@ -102,27 +102,18 @@ class QpTerms:
     vdot = e with E_v the floating-base rows of M, then the stance feet's
     Jacobians (m rows), and E_f zero except its first 6 rows, -JcT[:6]. `E`
     stacks [E_v; U] and `eb` [e; b_U]. `JcT` is J_c' (nv, 3 nc) in f~ units.
-    Bounds x_lo <= f~ <= x_hi with DAQP `sense` (equality where they meet).
+    The contact `mode` has m, W_inv and the bounds x_lo <= f~ <= x_hi.
     """
 
     P_ff: np.ndarray
     q_f: np.ndarray
     E: np.ndarray  # (m + k, nv)
-    m: int
     eb: np.ndarray  # (m + k,)
     q_d: np.ndarray  # (nv,)
-    W_inv: np.ndarray  # (k,)
     JcT: np.ndarray
     M: np.ndarray
     h: np.ndarray
-    x_lo: np.ndarray
-    x_hi: np.ndarray
-    sense: np.ndarray
-    free: slice  # the f~ not fixed by their bounds (the stance feet's)
-    S_reg: np.ndarray  # (m + k, m + k): W_inv on the task rows' diagonal, zero elsewhere
-    joints: slice  # the joints' rows and columns (`RobotModel.joint_v`)
-    lo_tol: np.ndarray  # x_lo and x_hi widened by the screening tolerance
-    hi_tol: np.ndarray
+    mode: ContactMode
 
 
 @dc.dataclass(slots=True)
@@ -137,9 +128,6 @@ class ReducedQp:
 
     H: np.ndarray
     g: np.ndarray
-    x_lo: np.ndarray
-    x_hi: np.ndarray
-    sense: np.ndarray
     ED: np.ndarray
     zd: np.ndarray
     SEw: np.ndarray
@@ -153,26 +141,26 @@ class ReducedQp:
     def joint_torques(self, f: np.ndarray, vdot: np.ndarray) -> np.ndarray:
         """tau (nv - 6,) N m of the joints, velocity order: M_j vdot + h_j - J_c,j' f."""
         t = self.terms
-        j = t.joints
-        tau = t.M[j] @ vdot
-        tau += t.h[j]
-        tau -= t.JcT[j] @ f
+        tau = t.M[6:] @ vdot
+        tau += t.h[6:]
+        tau -= t.JcT[6:] @ f
         return tau
 
     def torque_rows(self, joints: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """(T, t0) with tau_joints = t0 - T f for the joint rows `joints` (velocity order - 6)."""
         t = self.terms
-        M = t.M[t.joints][joints]
+        rows = joints + 6
+        M = t.M[rows]
         MD = M @ self.ED.T
-        T = MD @ self.SEw[:, :-1] + t.JcT[t.joints][joints]
-        t0 = MD @ self.SEw[:, -1] - M @ self.zd + t.h[t.joints][joints]
+        T = MD @ self.SEw[:, :-1] + t.JcT[rows]
+        t0 = MD @ self.SEw[:, -1] - M @ self.zd + t.h[rows]
         return T, t0
 
 
 @dc.dataclass(frozen=True)
-class _Mode:
+class ContactMode:
     """A contact mode's force bounds (f~) and DAQP sense, stance rows of J_feet, swinging
-    feet and task-row weights."""
+    feet, number m of equality rows and task-row weights."""
 
     x_lo: np.ndarray
     x_hi: np.ndarray
@@ -180,8 +168,9 @@ class _Mode:
     stance: slice
     free: slice  # the f~ of the stance feet (the others are fixed at 0)
     swing: tuple[str, ...]
+    m: int
     W_inv: np.ndarray  # 1 / weight of each task row
-    S_reg: np.ndarray
+    S_reg: np.ndarray  # (m + k, m + k): W_inv on the task rows' diagonal, zero elsewhere
     lo_tol: np.ndarray  # x_lo and x_hi widened by the screening tolerance
     hi_tol: np.ndarray
 
@@ -228,7 +217,7 @@ class WbcQp:
         nfr = len(self._A_friction)
         self._nfr = nfr
         self._all_rows = np.arange(nfr + nv - 6)  # friction rows, then the joints' torque rows
-        self._modes: dict[tuple[bool, ...], _Mode] = {}
+        self._modes: dict[tuple[bool, ...], ContactMode] = {}
         self._no_rows = np.zeros((0, self.nf))
         self._no_active = np.zeros(0, dtype=int)
         self.num_rows = len(self._all_rows)  # screened rows: friction, then joint torques
@@ -313,47 +302,49 @@ class WbcQp:
 
     def terms(self, kin: WbcKinematics, cmd: WbcCommand) -> QpTerms:
         """The QP's blocks for one tick (see `QpTerms`)."""
-        mode = self._mode(tuple([cmd.contact[side] for side in SIDES]))
+        mode = self._mode(tuple(map(cmd.contact.__getitem__, SIDES)))
         # Wrench maps: contact Jacobian and momentum rows from the lever arms.
         arms = np.concatenate([kin.r_corners, kin.corners - kin.com])
         B = self._B.copy()
-        B.flat[self._B_dest] = arms.take(self._B_src) * self._B_sign
+        B.put(self._B_dest, arms.take(self._B_src) * self._B_sign)
         nG = self._nG
         JcT = kin.J_feet.T @ B[:nG]
         A_lk = B[nG:]
-        if cmd.momentum_gain != 1.0:
-            A_lk *= cmd.momentum_gain
+        gain = cmd.momentum_gain
+        if gain != 1.0:
+            A_lk *= gain
         P_ff = A_lk.T @ A_lk
         P_ff += self._force_reg
         b_lk = np.concatenate([cmd.kdot_d, cmd.ldot_d])
         b_lk *= self._b_scale
         b_lk += self._b_offset
         q_f = b_lk @ A_lk
-        if cmd.momentum_gain != 1.0:
-            q_f *= cmd.momentum_gain
+        if gain != 1.0:
+            q_f *= gain
         # Equality rows (floating-base rows of the dynamics, stance feet at -d V), then the
         # task rows (torso, swinging feet): E = [E_v; U], eb = [e; b_U].
-        b, stance = self.robot.base_v, mode.stance
+        stance = mode.stance
         stance_acc = kin.V_feet[stance] * self.config.stance_foot_damping
         stance_acc += kin.Jdot_v_feet[stance]
-        swing = [kin.feet[side] for side in mode.swing]
-        E = np.concatenate([kin.M[b], kin.J_feet[stance], kin.J_torso,
-                            *(foot.J for foot in swing)])
-        eb = np.concatenate([kin.h[b], stance_acc, kin.Jdot_v_torso - cmd.torso_acc_d,
-                             *(foot.Jdot_v - cmd.foot_acc_d[side]
-                               for foot, side in zip(swing, mode.swing, strict=True))])
+        rows = [kin.M[:6], kin.J_feet[stance], kin.J_torso]
+        targets = [kin.h[:6], stance_acc, kin.Jdot_v_torso - cmd.torso_acc_d]
+        for side in mode.swing:
+            foot = kin.feet[side]
+            rows.append(foot.J)
+            targets.append(foot.Jdot_v - cmd.foot_acc_d[side])
+        E = np.concatenate(rows)
+        eb = np.concatenate(targets)
         np.negative(eb, out=eb)
-        q_d = self._neg_w_coordinates * cmd.vdot_d
-        return QpTerms(P_ff, q_f, E, len(E) - len(mode.W_inv), eb, q_d, mode.W_inv, JcT, kin.M,
-                       kin.h, mode.x_lo, mode.x_hi, mode.sense, mode.free, mode.S_reg,
-                       self.robot.joint_v, mode.lo_tol, mode.hi_tol)
+        return QpTerms(P_ff, q_f, E, eb, self._neg_w_coordinates * cmd.vdot_d, JcT, kin.M,
+                       kin.h, mode)
 
-    def _mode(self, contact: tuple[bool, ...]) -> _Mode:
-        """What a contact mode fixes (`_Mode`); built once per mode.
+    def _mode(self, contact: tuple[bool, ...]) -> ContactMode:
+        """What a contact mode fixes (`ContactMode`); built once per mode.
 
         In contact: f_min <= f_z <= f_max and free tangential forces; off: all zero.
         """
-        if contact not in self._modes:
+        mode = self._modes.get(contact)
+        if mode is None:
             c, nf = self.config, self.nf
             x_lo, x_hi = np.zeros(nf), np.zeros(nf)
             start = 0
@@ -377,9 +368,10 @@ class WbcQp:
             m = 6 + (stance.stop - stance.start)
             S_reg = np.zeros((m + len(W_inv), m + len(W_inv)))
             S_reg[m:, m:] = np.diag(W_inv)
-            self._modes[contact] = _Mode(x_lo, x_hi, sense, stance, free, swing, W_inv, S_reg,
-                                         x_lo - self._tol, x_hi + self._tol)
-        return self._modes[contact]
+            mode = self._modes[contact] = ContactMode(
+                x_lo, x_hi, sense, stance, free, swing, m, W_inv, S_reg, x_lo - self._tol,
+                x_hi + self._tol)
+        return mode
 
     def reduce(self, t: QpTerms) -> ReducedQp:
         """Eliminate vdot (see `ReducedQp`); the cost has no force-acceleration terms.
@@ -395,13 +387,15 @@ class WbcQp:
         """
         nf, E = self.nf, t.E
         ED = E * self._d_inv
-        S = ED @ E.T
-        S += t.S_reg
-        L, info = lapack.dpotrf(S, lower=1, overwrite_a=1)
+        # S' = E (E D^-1)' is (E D^-1) E' transposed, bit for bit; LAPACK reads S = S'' in
+        # column-major order, in place (S_reg is diagonal).
+        S = E @ ED.T
+        S += t.mode.S_reg
+        L, info = lapack.dpotrf(S.T, lower=1, overwrite_a=1, clean=0)  # reads the lower half
         if info != 0:
             raise np.linalg.LinAlgError(f"WBC constraints rank deficient (dpotrf {info})")
         rhs = np.zeros((len(E), nf + 1), order="F")
-        np.negative(t.JcT[self.robot.base_v], out=rhs[:6, :nf])
+        np.negative(t.JcT[:6], out=rhs[:6, :nf])
         w = rhs[:, nf]
         np.matmul(ED, t.q_d, out=w)
         w += t.eb
@@ -410,7 +404,7 @@ class WbcQp:
         H = KK[:nf, :nf] + t.P_ff
         g = t.q_f - KK[nf, :nf]
         SEw, _ = lapack.dtrtrs(L, K, lower=1, trans=1)  # S^-1 [E_f; 0 | w]
-        return ReducedQp(H, g, t.x_lo, t.x_hi, t.sense, ED, t.q_d * self._d_inv, SEw, t)
+        return ReducedQp(H, g, ED, t.q_d * self._d_inv, SEw, t)
 
     # -- solve ------------------------------------------------------------------------------
 
@@ -481,37 +475,39 @@ class WbcQp:
     def _unconstrained(self, red: ReducedQp) -> np.ndarray | None:
         """The minimiser of the reduced cost with the swing foot's forces at 0, if it is
         within the force bounds (else None)."""
-        free = red.terms.free
+        mode = red.terms.mode
+        free = mode.free
         _, f_free, info = lapack.dposv(red.H[free, free], red.g[free])
         if info != 0:
             return None
         f = np.zeros(self.nf)
         np.negative(f_free, out=f[free])
-        if (f < red.terms.lo_tol).any() or (f > red.terms.hi_tol).any():
+        if (f < mode.lo_tol).any() or (f > mode.hi_tol).any():
             return None
         return f
 
     def _feasible(self, f: np.ndarray, tau_j: np.ndarray) -> bool:
         """Whether the friction rows and the torque limits hold (within the tolerance)."""
-        return ((self._A_friction @ f).max() <= self._tol
-                and (np.abs(tau_j) - self._limits).max() <= self._tol)
+        return (np.maximum.reduce(self._A_friction @ f) <= self._tol
+                and np.maximum.reduce(np.abs(tau_j) - self._limits) <= self._tol)
 
     def _daqp(self, red: ReducedQp, rows: np.ndarray, warm: np.ndarray):
         """DAQP on the bounds and the rows `rows`, those in `warm` starting active:
         (f~, multipliers of the rows, iterations), f~ None on failure."""
-        nb = len(red.x_lo)
+        mode = red.terms.mode
+        nb = len(mode.x_lo)
         if len(rows):
             friction, joints = rows[rows < self._nfr], rows[rows >= self._nfr] - self._nfr
             T, t0 = red.torque_rows(joints)
             limits = self._limits[joints]
             A = np.vstack([self._A_friction[friction], T])
-            upper = np.concatenate([red.x_hi, np.zeros(len(friction)), t0 + limits])
-            lower = np.concatenate([red.x_lo, np.full(len(friction), -DAQP_INF), t0 - limits])
+            upper = np.concatenate([mode.x_hi, np.zeros(len(friction)), t0 + limits])
+            lower = np.concatenate([mode.x_lo, np.full(len(friction), -DAQP_INF), t0 - limits])
             warm_rows = self._warm_flags[rows.size] if rows is warm else np.where(
                 np.isin(rows, warm), _ACTIVE, 0).astype(np.int32)
-            sense = np.concatenate([red.sense, warm_rows])
+            sense = np.concatenate([mode.sense, warm_rows])
         else:
-            A, upper, lower, sense = self._no_rows, red.x_hi, red.x_lo, red.sense
+            A, upper, lower, sense = self._no_rows, mode.x_hi, mode.x_lo, mode.sense
         f, _, flag, info = daqp.solve(red.H, red.g, A, upper, lower, sense,
                                       iter_limit=self._max_iter,
                                       primal_tol=self.config.primal_tol)
@@ -525,7 +521,7 @@ class WbcQp:
         """Torques of a solve, or gravity compensation when it failed (f None)."""
         success = f is not None
         if not success:
-            f, vdot, tau_j = np.zeros(self.nf), np.zeros(self.nv), terms.h[terms.joints]
+            f, vdot, tau_j = np.zeros(self.nf), np.zeros(self.nv), terms.h[6:]
         tau = np.minimum(np.maximum(tau_j[self._to_actuators], self._neg_limits),
                          self.robot.effort_limits)
         return WbcSolution(tau, vdot, (f * self.f_scale).reshape(-1, 3), success, iterations,
@@ -535,15 +531,16 @@ class WbcQp:
 
     def dense(self, t: QpTerms) -> QpData:
         """The full QP (dense, n = nf + nv variables) with every friction and torque row."""
-        nf, n, nv, m = self.nf, self.n, self.nv, t.m
-        U, b_U, W = t.E[m:], t.eb[m:], 1.0 / t.W_inv
+        nf, n, nv, mode = self.nf, self.n, self.nv, t.mode
+        m = mode.m
+        U, b_U, W = t.E[m:], t.eb[m:], 1.0 / mode.W_inv
         P = np.zeros((n, n))
         P[:nf, :nf] = t.P_ff
         P[nf:, nf:] = np.diag(self._d) + U.T @ (W[:, None] * U)
         q = np.concatenate([t.q_f, t.q_d - (W * b_U) @ U])
         A_eq = np.zeros((m, n))
-        b, j = self.robot.base_v, t.joints
-        A_eq[:6, :nf] = -t.JcT[b]
+        j = self.robot.joint_v
+        A_eq[:6, :nf] = -t.JcT[:6]
         A_eq[:, nf:] = t.E[:m]
         A_tau = np.hstack([-t.JcT[j], t.M[j]])[self._to_actuators]
         A_in = np.vstack([np.hstack([self._A_friction, np.zeros((self._nfr, nv))]), A_tau])
@@ -551,4 +548,4 @@ class WbcQp:
         limits = self.robot.effort_limits
         l_in = np.concatenate([np.full(self._nfr, -DAQP_INF), -limits - h_a])
         u_in = np.concatenate([np.zeros(self._nfr), limits - h_a])
-        return QpData(P, q, A_eq, t.eb[:m].copy(), t.x_lo, t.x_hi, A_in, l_in, u_in)
+        return QpData(P, q, A_eq, t.eb[:m].copy(), mode.x_lo, mode.x_hi, A_in, l_in, u_in)
