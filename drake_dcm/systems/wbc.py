@@ -16,11 +16,15 @@ from drake_dcm.wbc.qp import WbcSolution
 from drake_dcm.wbc.stats import WbcStats
 from drake_dcm.wbc.tasks import WbcReference, swing_target
 
+# "solver_stats" entries, by index (`WbcStats`)
+_FAILURES, _ITERATIONS, _TICK_S = (WbcStats.get_fields().index(name)
+                                   for name in ("failures", "iterations", "tick_s"))
+
 
 def planned_cop(solution: WbcSolution, corners: np.ndarray) -> np.ndarray:
     """Centre of pressure (m, world) of the QP's corner forces; NaN with no normal force."""
     fz = solution.forces[:, 2]
-    total = fz.sum()
+    total = np.add.reduce(fz)
     if total <= 1e-9:
         return np.full(3, np.nan)
     return fz @ corners / total
@@ -101,17 +105,17 @@ class WholeBodyController(LeafSystem):
         active = self._no_active if count == 0 else previous[1:count + 1].astype(int)
         solution = self._control.solve(kin, ref, active)
         # The discrete state starts as a copy of the context's: write what changed, in place.
-        stats = WbcStats(discrete_state.get_mutable_value(self._stats))
+        stats = discrete_state.get_mutable_value(self._stats)
         if solution.success:
             discrete_state.set_value(self._tau, solution.tau)
             discrete_state.set_value(self._cop, planned_cop(solution, kin.corners))
-            discrete_state.set_value(self._force, solution.forces.sum(axis=0))
+            discrete_state.set_value(self._force, np.add.reduce(solution.forces))
         else:
-            stats.failures += 1.0
+            stats[_FAILURES] += 1.0
         new = len(solution.active)
         if new or count:
             rows = discrete_state.get_mutable_value(self._active)
             rows[0] = new
             rows[1:new + 1] = solution.active
-        stats.iterations = solution.iterations
-        stats.tick_s = time.perf_counter() - start + kin.calc_time
+        stats[_ITERATIONS] = solution.iterations
+        stats[_TICK_S] = time.perf_counter() - start + kin.calc_time
