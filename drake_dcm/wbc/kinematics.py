@@ -34,16 +34,17 @@ class FootKinematics:
 class WbcKinematics:
     """Dynamics and kinematics at one state (q, v).
 
-    `M vdot + h = B tau + J_c' f` with h = C(q, v) v - tau_g(q). `J_feet`
-    stacks the feet's Jacobians in `SIDES` order (each `feet[side].J` is a
-    view of it), likewise `Jdot_v_feet`, `V_feet`, `r_corners` and `corners`.
+    `M vdot + h = B tau + J_c' f` with h = C(q, v) v - tau_g(q). `X_feet`
+    stacks the soles' poses in `SIDES` order, `J_feet` their Jacobians,
+    likewise `Jdot_v_feet`, `V_feet`, `r_corners` and `corners`; `feet[side]`
+    views them one foot at a time.
     """
 
     q: np.ndarray
     v: np.ndarray
     M: np.ndarray  # (nv, nv), including reflected rotor inertia
     h: np.ndarray  # (nv,)
-    feet: dict[str, FootKinematics]
+    X_feet: np.ndarray  # (len(SIDES), 3, 4): [R_WS | p_WS] of each sole
     J_feet: np.ndarray  # (6 * len(SIDES), nv)
     Jdot_v_feet: np.ndarray  # (6 * len(SIDES),)
     V_feet: np.ndarray  # (6 * len(SIDES),)
@@ -59,6 +60,18 @@ class WbcKinematics:
     com_vel: np.ndarray  # (3,) m/s
     k_com: np.ndarray  # (3,) angular momentum about the CoM, in W (kg m^2/s)
     calc_time: float = 0.0  # s of wall-clock time it took to compute (for timing reports)
+    _feet: dict[str, FootKinematics] | None = dc.field(default=None, repr=False)
+
+    @property
+    def feet(self) -> dict[str, FootKinematics]:
+        """Each sole's `FootKinematics`, views of the stacked arrays (made on first use: most
+        ticks need one foot or none)."""
+        if self._feet is None:
+            X, rows = self.X_feet, [slice(6 * j, 6 * j + 6) for j in range(len(SIDES))]
+            self._feet = {side: FootKinematics(X[j, :, 3], X[j, :, :3], self.J_feet[rows[j]],
+                                               self.Jdot_v_feet[rows[j]], self.V_feet[rows[j]])
+                          for j, side in enumerate(SIDES)}
+        return self._feet
 
 
 class KinematicsEvaluator:
@@ -112,18 +125,14 @@ class KinematicsEvaluator:
             Jdot_v_feet[6 * j:6 * j + 6] = plant.CalcBiasSpatialAcceleration(
                 ctx, _KV, frame, zero, world, world).get_coeffs()
         V_feet = J_feet @ v
-        R = X[:, :, :3]
-        r = self._corners @ R.transpose(0, 2, 1)  # (feet, k, 3): corner offsets in W
+        r = self._corners @ X[:, :, :3].transpose(0, 2, 1)  # (feet, k, 3): corner offsets in W
         corners = r + X[:, None, :, 3]
-        feet = {side: FootKinematics(X[j, :, 3], R[j], J_feet[6 * j:6 * j + 6],
-                                     Jdot_v_feet[6 * j:6 * j + 6], V_feet[6 * j:6 * j + 6])
-                for j, side in enumerate(SIDES)}
         torso = self._torso
         J_torso = plant.CalcJacobianAngularVelocity(ctx, _KV, torso, world, world)
         com = plant.CalcCenterOfMassPositionInWorld(ctx)
         momentum = plant.CalcSpatialMomentumInWorldAboutPoint(ctx, com).get_coeffs()
         return WbcKinematics(
-            x[:nq], v, M, h, feet, J_feet, Jdot_v_feet, V_feet, r.reshape(-1, 3),
+            x[:nq], v, M, h, X, J_feet, Jdot_v_feet, V_feet, r.reshape(-1, 3),
             corners.reshape(-1, 3), quaternion_rotation(*x[:4].tolist()), x[4:7],
             torso.CalcPoseInWorld(ctx).GetAsMatrix34()[:, :3], J_torso @ v, J_torso,
             plant.CalcBiasSpatialAcceleration(ctx, _KV, torso, zero, world,
