@@ -27,7 +27,7 @@ def planned_cop(solution: WbcSolution, corners: np.ndarray) -> np.ndarray:
     total = np.add.reduce(fz)
     if total <= 1e-9:
         return np.full(3, np.nan)
-    return fz @ corners / total
+    return fz.dot(corners) / total
 
 
 class WholeBodyController(LeafSystem):

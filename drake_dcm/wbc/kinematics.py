@@ -124,7 +124,7 @@ class KinematicsEvaluator:
                                                                          world, world)
             Jdot_v_feet[6 * j:6 * j + 6] = plant.CalcBiasSpatialAcceleration(
                 ctx, _KV, frame, zero, world, world).get_coeffs()
-        V_feet = J_feet @ v
+        V_feet = J_feet.dot(v)
         r = self._corners @ X[:, :, :3].transpose(0, 2, 1)  # (feet, k, 3): corner offsets in W
         corners = r + X[:, None, :, 3]
         torso = self._torso
@@ -134,7 +134,7 @@ class KinematicsEvaluator:
         return WbcKinematics(
             x[:nq], v, M, h, X, J_feet, Jdot_v_feet, V_feet, r.reshape(-1, 3),
             corners.reshape(-1, 3), quaternion_rotation(*x[:4].tolist()), x[4:7],
-            torso.CalcPoseInWorld(ctx).GetAsMatrix34()[:, :3], J_torso @ v, J_torso,
+            torso.CalcPoseInWorld(ctx).GetAsMatrix34()[:, :3], J_torso.dot(v), J_torso,
             plant.CalcBiasSpatialAcceleration(ctx, _KV, torso, zero, world,
                                               world).get_coeffs()[:3],
             com, momentum[3:] / self.robot.mass, momentum[:3])

@@ -34,6 +34,10 @@ the full problem for them and for the tests.
 Every joint is actuated (the floating base is the only unactuated joint), so
 the torque rows are the joint rows 6.. of the dynamics in velocity order;
 `tau` is reordered to actuator order at the end.
+
+The products of one tick use `ndarray.dot`: the same BLAS calls as `@`
+(bit for bit) without the generalized-ufunc dispatch, which costs more than
+the arithmetic at these sizes. Likewise in the task laws and the kinematics.
 """
 
 from __future__ import annotations
@@ -313,7 +317,7 @@ class WbcQp:
         gain = cmd.momentum_gain
         if gain != 1.0:
             A_lk *= gain
-        P_ff = A_lk.T @ A_lk
+        P_ff = A_lk.T.dot(A_lk)
         P_ff += self._force_reg
         b_lk = np.concatenate([cmd.kdot_d, cmd.ldot_d])
         b_lk *= self._b_scale
@@ -389,7 +393,7 @@ class WbcQp:
         ED = E * self._d_inv
         # S' = E (E D^-1)' is (E D^-1) E' transposed, bit for bit; LAPACK reads S = S'' in
         # column-major order, in place (S_reg is diagonal).
-        S = E @ ED.T
+        S = E.dot(ED.T)
         S += t.mode.S_reg
         L, info = lapack.dpotrf(S.T, lower=1, overwrite_a=1, clean=0)  # reads the lower half
         if info != 0:
@@ -400,7 +404,7 @@ class WbcQp:
         np.matmul(ED, t.q_d, out=w)
         w += t.eb
         K, _ = lapack.dtrtrs(L, rhs, lower=1, overwrite_b=1)  # L^-1 [E_f; 0 | w]
-        KK = K.T @ K  # [K_f' K_f, K_f' K_w; ., .]
+        KK = K.T.dot(K)  # [K_f' K_f, K_f' K_w; ., .]
         H = KK[:nf, :nf] + t.P_ff
         g = t.q_f - KK[nf, :nf]
         SEw, _ = lapack.dtrtrs(L, K, lower=1, trans=1)  # S^-1 [E_f; 0 | w]
@@ -511,7 +515,7 @@ class WbcQp:
         f, _, flag, info = daqp.solve(red.H, red.g, A, upper, lower, sense,
                                       iter_limit=self._max_iter,
                                       primal_tol=self.config.primal_tol)
-        if flag != 1 or not math.isfinite(f @ f):
+        if flag != 1 or not math.isfinite(f.dot(f)):
             return None, None, int(info["iterations"])
         return f, info["lam"][nb:], int(info["iterations"])
 

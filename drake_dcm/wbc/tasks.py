@@ -52,7 +52,7 @@ class WbcReference:
 
 def rotation_error(R_d: np.ndarray, R: np.ndarray) -> np.ndarray:
     """Rotation vector (rad, world frame) taking R to R_d: log(R_d R')."""
-    E = R_d @ R.T
+    E = R_d.dot(R.T)
     (e00, e01, e02), (e10, e11, e12), (e20, e21, e22) = E.tolist()
     x, y, z = 0.5 * (e21 - e12), 0.5 * (e02 - e20), 0.5 * (e10 - e01)  # sin(angle) axis
     s = math.sqrt(x * x + y * y + z * z)
@@ -104,13 +104,12 @@ def make_command(robot: RobotModel, kin: WbcKinematics, ref: WbcReference,
         acc = target.V - foot.V
         acc *= c.swing_kd
         acc += target.A
-        acc[:3] += c.swing_kp * rotation_error(target.R, foot.R)
-        acc[3:] += c.swing_kp * (target.p - foot.p)
+        pose = np.concatenate([rotation_error(target.R, foot.R), target.p - foot.p])
+        pose *= c.swing_kp
+        acc += pose
         foot_acc[side] = acc
-    vdot_d = np.empty(len(kin.v))
-    base = vdot_d[robot.base_v]
-    base[:3] = c.pelvis_kp * rotation_error(ref.R_pelvis, kin.R_pelvis) - c.pelvis_kd * kin.v[:3]
-    base[3:] = 0.0
+    vdot_d = np.zeros(len(kin.v))  # the pelvis angular acceleration is vdot[0:3]
+    vdot_d[:3] = c.pelvis_kp * rotation_error(ref.R_pelvis, kin.R_pelvis) - c.pelvis_kd * kin.v[:3]
     joints = vdot_d[robot.joint_v]
     np.subtract(ref.q_joints, kin.q[robot.joint_q], out=joints)
     joints *= c.posture_kp
