@@ -118,14 +118,15 @@ class KinematicsEvaluator:
         h = plant.CalcInverseDynamics(ctx, self._vdot_gravity, self._no_forces)
         X = np.empty((nfeet, 3, 4))  # [R_WS | p_WS] of each sole
         J_feet, Jdot_v_feet = np.empty((6 * nfeet, nv)), np.empty(6 * nfeet)
+        r = np.empty((nfeet, self._k, 3))  # corner offsets from the sole centres, in W
         for j, frame in enumerate(self._soles):
             X[j] = frame.CalcPoseInWorld(ctx).GetAsMatrix34()
+            self._corners[j].dot(X[j, :, :3].T, out=r[j])
             J_feet[6 * j:6 * j + 6] = plant.CalcJacobianSpatialVelocity(ctx, _KV, frame, zero,
                                                                          world, world)
             Jdot_v_feet[6 * j:6 * j + 6] = plant.CalcBiasSpatialAcceleration(
                 ctx, _KV, frame, zero, world, world).get_coeffs()
         V_feet = J_feet.dot(v)
-        r = self._corners @ X[:, :, :3].transpose(0, 2, 1)  # (feet, k, 3): corner offsets in W
         corners = r + X[:, None, :, 3]
         torso = self._torso
         J_torso = plant.CalcJacobianAngularVelocity(ctx, _KV, torso, world, world)
