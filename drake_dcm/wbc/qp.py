@@ -138,7 +138,7 @@ class ReducedQp:
     terms: QpTerms
 
     def vdot(self, f: np.ndarray) -> np.ndarray:
-        vdot = (self.SEw[:, -1] - self.SEw[:, :-1] @ f) @ self.ED
+        vdot = (self.SEw[:, -1] - self.SEw[:, :-1].dot(f)).dot(self.ED)
         vdot -= self.zd
         return vdot
 
@@ -147,7 +147,7 @@ class ReducedQp:
         t = self.terms
         tau = t.M[6:] @ vdot
         tau += t.h[6:]
-        tau -= t.JcT[6:] @ f
+        tau -= t.JcT[6:].dot(f)
         return tau
 
     def torque_rows(self, joints: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -155,9 +155,9 @@ class ReducedQp:
         t = self.terms
         rows = joints + 6
         M = t.M[rows]
-        MD = M @ self.ED.T
-        T = MD @ self.SEw[:, :-1] + t.JcT[rows]
-        t0 = MD @ self.SEw[:, -1] - M @ self.zd + t.h[rows]
+        MD = M.dot(self.ED.T)
+        T = MD.dot(self.SEw[:, :-1]) + t.JcT[rows]
+        t0 = MD.dot(self.SEw[:, -1]) - M.dot(self.zd) + t.h[rows]
         return T, t0
 
 
@@ -312,7 +312,7 @@ class WbcQp:
         B = self._B.copy()
         B.put(self._B_dest, arms.take(self._B_src) * self._B_sign)
         nG = self._nG
-        JcT = kin.J_feet.T @ B[:nG]
+        JcT = kin.J_feet.T.dot(B[:nG])
         A_lk = B[nG:]
         gain = cmd.momentum_gain
         if gain != 1.0:
@@ -322,7 +322,7 @@ class WbcQp:
         b_lk = np.concatenate([cmd.kdot_d, cmd.ldot_d])
         b_lk *= self._b_scale
         b_lk += self._b_offset
-        q_f = b_lk @ A_lk
+        q_f = b_lk.dot(A_lk)
         if gain != 1.0:
             q_f *= gain
         # Equality rows (floating-base rows of the dynamics, stance feet at -d V), then the
@@ -401,7 +401,7 @@ class WbcQp:
         rhs = np.zeros((len(E), nf + 1), order="F")
         np.negative(t.JcT[:6], out=rhs[:6, :nf])
         w = rhs[:, nf]
-        np.matmul(ED, t.q_d, out=w)
+        ED.dot(t.q_d, out=w)
         w += t.eb
         K, _ = lapack.dtrtrs(L, rhs, lower=1, overwrite_b=1)  # L^-1 [E_f; 0 | w]
         KK = K.T.dot(K)  # [K_f' K_f, K_f' K_w; ., .]
@@ -466,7 +466,7 @@ class WbcQp:
             if self._feasible(f, tau_j):
                 return f, vdot, tau_j, iterations, rows[lam != 0.0] if len(rows) else rows
             rows = np.union1d(rows, np.flatnonzero(np.concatenate(
-                [self._A_friction @ f > self._tol, np.abs(tau_j) > self._limits_tol])))
+                [self._A_friction.dot(f) > self._tol, np.abs(tau_j) > self._limits_tol])))
         else:  # the screening did not settle: every row at once gives the exact optimum
             f, lam, iters = self._daqp(red, self._all_rows, warm)
             iterations += iters
@@ -492,7 +492,7 @@ class WbcQp:
 
     def _feasible(self, f: np.ndarray, tau_j: np.ndarray) -> bool:
         """Whether the friction rows and the torque limits hold (within the tolerance)."""
-        return (np.maximum.reduce(self._A_friction @ f) <= self._tol
+        return (np.maximum.reduce(self._A_friction.dot(f)) <= self._tol
                 and np.maximum.reduce(np.abs(tau_j) - self._limits) <= self._tol)
 
     def _daqp(self, red: ReducedQp, rows: np.ndarray, warm: np.ndarray):
