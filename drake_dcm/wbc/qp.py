@@ -486,8 +486,8 @@ class WbcQp:
             return None
         f = np.zeros(self.nf)
         np.negative(f_free, out=f[free])
-        if (f < mode.lo_tol).any() or (f > mode.hi_tol).any():
-            return None
+        if np.logical_or.reduce(f < mode.lo_tol) or np.logical_or.reduce(f > mode.hi_tol):
+            return None  # (`any` through its ufunc: no Python frame per call)
         return f
 
     def _feasible(self, f: np.ndarray, tau_j: np.ndarray) -> bool:
