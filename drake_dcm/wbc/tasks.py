@@ -52,6 +52,11 @@ class WbcReference:
 
 def rotation_error(R_d: np.ndarray, R: np.ndarray) -> np.ndarray:
     """Rotation vector (rad, world frame) taking R to R_d: log(R_d R')."""
+    return np.array(rotation_vector(R_d, R))
+
+
+def rotation_vector(R_d: np.ndarray, R: np.ndarray) -> tuple[float, float, float]:
+    """`rotation_error` as three floats."""
     E = R_d.dot(R.T)
     (e00, e01, e02), (e10, e11, e12), (e20, e21, e22) = E.tolist()
     x, y, z = 0.5 * (e21 - e12), 0.5 * (e02 - e20), 0.5 * (e10 - e01)  # sin(angle) axis
@@ -59,11 +64,18 @@ def rotation_error(R_d: np.ndarray, R: np.ndarray) -> np.ndarray:
     angle = math.atan2(s, 0.5 * (e00 + e11 + e22 - 1.0))
     if s < 1e-9:
         if angle < 1.0:
-            return np.array([x, y, z])  # small rotation
+            return x, y, z  # small rotation
         aa = RotationMatrix(E).ToAngleAxis()  # a half turn: the axis is not in the skew part
-        return aa.angle() * aa.axis()
+        return tuple((aa.angle() * aa.axis()).tolist())
     k = angle / s
-    return np.array([k * x, k * y, k * z])
+    return k * x, k * y, k * z
+
+
+def _pd(kp: float, error: tuple[float, float, float], kd: float,
+        rate: np.ndarray) -> tuple[float, float, float]:
+    """kp error - kd rate of 3-vectors, in floats (cheaper than numpy at this size)."""
+    (ex, ey, ez), (rx, ry, rz) = error, rate.tolist()
+    return kp * ex - kd * rx, kp * ey - kd * ry, kp * ez - kd * rz
 
 
 def swing_target(swing: SwingTrajectory, t: float, dt: float) -> FootTarget:
@@ -109,7 +121,8 @@ def make_command(robot: RobotModel, kin: WbcKinematics, ref: WbcReference,
         acc += pose
         foot_acc[side] = acc
     vdot_d = np.zeros(len(kin.v))  # the pelvis angular acceleration is vdot[0:3]
-    vdot_d[:3] = c.pelvis_kp * rotation_error(ref.R_pelvis, kin.R_pelvis) - c.pelvis_kd * kin.v[:3]
+    vdot_d[:3] = _pd(c.pelvis_kp, rotation_vector(ref.R_pelvis, kin.R_pelvis), c.pelvis_kd,
+                     kin.v[:3])
     joints = vdot_d[robot.joint_v]
     np.subtract(ref.q_joints, kin.q[robot.joint_q], out=joints)
     joints *= c.posture_kp
@@ -130,8 +143,8 @@ def make_command(robot: RobotModel, kin: WbcKinematics, ref: WbcReference,
         kdot_d=kdot_d,
         contact=ref.contact,
         foot_acc_d=foot_acc,
-        torso_acc_d=c.torso_kp * rotation_error(ref.R_torso, kin.R_torso)
-        - c.torso_kd * kin.w_torso,
+        torso_acc_d=np.array(_pd(c.torso_kp, rotation_vector(ref.R_torso, kin.R_torso),
+                                 c.torso_kd, kin.w_torso)),
         vdot_d=vdot_d,
         momentum_gain=gain,
     )
