@@ -407,7 +407,7 @@ class WbcQp:
         KK = K.T.dot(K)  # [K_f' K_f, K_f' K_w; ., .]
         H = KK[:nf, :nf] + t.P_ff
         g = t.q_f - KK[nf, :nf]
-        SEw, _ = lapack.dtrtrs(L, K, lower=1, trans=1)  # S^-1 [E_f; 0 | w]
+        SEw, _ = lapack.dtrtrs(L, K, lower=1, trans=1, overwrite_b=1)  # S^-1 [E_f; 0 | w]
         return ReducedQp(H, g, ED, t.q_d * self._d_inv, SEw, t)
 
     # -- solve ------------------------------------------------------------------------------
@@ -526,8 +526,9 @@ class WbcQp:
         success = f is not None
         if not success:
             f, vdot, tau_j = np.zeros(self.nf), np.zeros(self.nv), terms.h[6:]
-        tau = np.minimum(np.maximum(tau_j[self._to_actuators], self._neg_limits),
-                         self.robot.effort_limits)
+        tau = tau_j.take(self._to_actuators)
+        np.maximum(tau, self._neg_limits, out=tau)
+        np.minimum(tau, self.robot.effort_limits, out=tau)
         return WbcSolution(tau, vdot, (f * self.f_scale).reshape(-1, 3), success, iterations,
                            self._no_active if active is None else active)
 
