@@ -35,9 +35,11 @@ Every joint is actuated (the floating base is the only unactuated joint), so
 the torque rows are the joint rows 6.. of the dynamics in velocity order;
 `tau` is reordered to actuator order at the end.
 
-The products of one tick use `ndarray.dot`: the same BLAS calls as `@`
-(bit for bit) without the generalized-ufunc dispatch, which costs more than
-the arithmetic at these sizes. Likewise in the task laws and the kinematics.
+The products of one tick use `ndarray.dot`: on these operands it gives what
+`@` gives, bit for bit, without the generalized-ufunc dispatch, which costs
+more than the arithmetic at these sizes (likewise in the task laws and the
+kinematics). Rows of Drake's column-major M keep `@`: `.dot` sums them in
+another order.
 """
 
 from __future__ import annotations
@@ -145,7 +147,7 @@ class ReducedQp:
     def joint_torques(self, f: np.ndarray, vdot: np.ndarray) -> np.ndarray:
         """tau (nv - 6,) N m of the joints, velocity order: M_j vdot + h_j - J_c,j' f."""
         t = self.terms
-        tau = t.M[6:] @ vdot
+        tau = t.M[6:] @ vdot  # not `.dot` (see the module docstring)
         tau += t.h[6:]
         tau -= t.JcT[6:].dot(f)
         return tau
