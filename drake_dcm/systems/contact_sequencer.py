@@ -93,7 +93,7 @@ class ContactSequencer(LeafSystem):
     def _measure(self, context, side: str) -> tuple[np.ndarray, float, float]:
         """Sole position (m, W), yaw (rad) and vertical velocity (m/s) of one foot."""
         if self._kinematics.HasValue(context):
-            foot = self._kinematics.Eval(context).feet[side]
+            foot = self._kinematics.Eval(context).foot(side)
             return foot.p, yaw_of(foot.R), float(foot.V[5])
         ctx, frame = self._plant_context.Eval(context), self._soles[side]
         X = frame.CalcPoseInWorld(ctx).GetAsMatrix34()

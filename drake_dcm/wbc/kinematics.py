@@ -36,7 +36,7 @@ class WbcKinematics:
 
     `M vdot + h = B tau + J_c' f` with h = C(q, v) v - tau_g(q). `X_feet`
     stacks the soles' poses in `SIDES` order, `J_feet` their Jacobians,
-    likewise `Jdot_v_feet`, `V_feet`, `r_corners` and `corners`; `feet[side]`
+    likewise `Jdot_v_feet`, `V_feet`, `r_corners` and `corners`; `foot(side)`
     views them one foot at a time.
     """
 
@@ -60,18 +60,20 @@ class WbcKinematics:
     com_vel: np.ndarray  # (3,) m/s
     k_com: np.ndarray  # (3,) angular momentum about the CoM, in W (kg m^2/s)
     calc_time: float = 0.0  # s of wall-clock time it took to compute (for timing reports)
-    _feet: dict[str, FootKinematics] | None = dc.field(default=None, repr=False)
+
+    def foot(self, side: str) -> FootKinematics:
+        """One sole's `FootKinematics`: views of the stacked arrays (made when asked for: most
+        ticks need one foot or none)."""
+        j = SIDES.index(side)
+        rows = slice(6 * j, 6 * j + 6)
+        X = self.X_feet[j]
+        return FootKinematics(X[:, 3], X[:, :3], self.J_feet[rows], self.Jdot_v_feet[rows],
+                              self.V_feet[rows])
 
     @property
     def feet(self) -> dict[str, FootKinematics]:
-        """Each sole's `FootKinematics`, views of the stacked arrays (made on first use: most
-        ticks need one foot or none)."""
-        if self._feet is None:
-            X, rows = self.X_feet, [slice(6 * j, 6 * j + 6) for j in range(len(SIDES))]
-            self._feet = {side: FootKinematics(X[j, :, 3], X[j, :, :3], self.J_feet[rows[j]],
-                                               self.Jdot_v_feet[rows[j]], self.V_feet[rows[j]])
-                          for j, side in enumerate(SIDES)}
-        return self._feet
+        """`foot(side)` of every side."""
+        return {side: self.foot(side) for side in SIDES}
 
 
 class KinematicsEvaluator:

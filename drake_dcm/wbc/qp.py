@@ -174,6 +174,7 @@ class ContactMode:
     stance: slice
     free: slice  # the f~ of the stance feet (the others are fixed at 0)
     swing: tuple[str, ...]
+    swing_rows: tuple[slice, ...]  # rows of J_feet of each swinging foot
     m: int
     W_inv: np.ndarray  # 1 / weight of each task row
     S_reg: np.ndarray  # (m + k, m + k): W_inv on the task rows' diagonal, zero elsewhere
@@ -334,10 +335,9 @@ class WbcQp:
         stance_acc += kin.Jdot_v_feet[stance]
         rows = [kin.M[:6], kin.J_feet[stance], kin.J_torso]
         targets = [kin.h[:6], stance_acc, kin.Jdot_v_torso - cmd.torso_acc_d]
-        for side in mode.swing:
-            foot = kin.feet[side]
-            rows.append(foot.J)
-            targets.append(foot.Jdot_v - cmd.foot_acc_d[side])
+        for side, feet_rows in zip(mode.swing, mode.swing_rows, strict=True):
+            rows.append(kin.J_feet[feet_rows])
+            targets.append(kin.Jdot_v_feet[feet_rows] - cmd.foot_acc_d[side])
         E = np.concatenate(rows)
         eb = np.concatenate(targets)
         np.negative(eb, out=eb)
@@ -370,13 +370,15 @@ class WbcQp:
             free = slice(int(starts[on[0]]), int(starts[on[-1] + 1])) if on else slice(0, 0)
             swing = tuple(side for side, in_contact in zip(SIDES, contact, strict=True)
                           if not in_contact)
+            swing_rows = tuple(slice(6 * j, 6 * j + 6) for j, in_contact in enumerate(contact)
+                               if not in_contact)
             W_inv = 1.0 / self._task_weights[1 + len(swing)]
             m = 6 + (stance.stop - stance.start)
             S_reg = np.zeros((m + len(W_inv), m + len(W_inv)))
             S_reg[m:, m:] = np.diag(W_inv)
             mode = self._modes[contact] = ContactMode(
-                x_lo, x_hi, sense, stance, free, swing, m, W_inv, S_reg, x_lo - self._tol,
-                x_hi + self._tol)
+                x_lo, x_hi, sense, stance, free, swing, swing_rows, m, W_inv, S_reg,
+                x_lo - self._tol, x_hi + self._tol)
         return mode
 
     def reduce(self, t: QpTerms) -> ReducedQp:

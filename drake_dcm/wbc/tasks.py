@@ -98,8 +98,8 @@ def away_from_swing(kin: WbcKinematics, contact: dict[str, bool]) -> np.ndarray 
     stance = [side for side in SIDES if contact[side]]
     if len(stance) != 1:
         return None
-    foot = kin.feet[stance[0]]
-    swing = kin.feet[next(side for side in SIDES if not contact[side])]
+    foot = kin.foot(stance[0])
+    swing = kin.foot(next(side for side in SIDES if not contact[side]))
     lateral = foot.R[:2, 1] / np.hypot(*foot.R[:2, 1])
     return -lateral if float((swing.p[:2] - foot.p[:2]) @ lateral) > 0.0 else lateral
 
@@ -112,7 +112,7 @@ def make_command(robot: RobotModel, kin: WbcKinematics, ref: WbcReference,
     for side, target in ref.swing.items():
         if ref.contact[side]:
             continue
-        foot = kin.feet[side]
+        foot = kin.foot(side)
         acc = target.V - foot.V
         acc *= c.swing_kd
         acc += target.A
