@@ -52,18 +52,30 @@ class WbcReference:
 
 def rotation_error(R_d: np.ndarray, R: np.ndarray) -> np.ndarray:
     """Rotation vector (rad, world frame) taking R to R_d: log(R_d R')."""
-    E = R_d @ R.T
+    return np.array(rotation_vector(R_d, R))
+
+
+def rotation_vector(R_d: np.ndarray, R: np.ndarray) -> tuple[float, float, float]:
+    """`rotation_error` as three floats."""
+    E = R_d.dot(R.T)
     (e00, e01, e02), (e10, e11, e12), (e20, e21, e22) = E.tolist()
     x, y, z = 0.5 * (e21 - e12), 0.5 * (e02 - e20), 0.5 * (e10 - e01)  # sin(angle) axis
     s = math.sqrt(x * x + y * y + z * z)
     angle = math.atan2(s, 0.5 * (e00 + e11 + e22 - 1.0))
     if s < 1e-9:
         if angle < 1.0:
-            return np.array([x, y, z])  # small rotation
+            return x, y, z  # small rotation
         aa = RotationMatrix(E).ToAngleAxis()  # a half turn: the axis is not in the skew part
-        return aa.angle() * aa.axis()
+        return tuple((aa.angle() * aa.axis()).tolist())
     k = angle / s
-    return np.array([k * x, k * y, k * z])
+    return k * x, k * y, k * z
+
+
+def _pd(kp: float, error: tuple[float, float, float], kd: float,
+        rate: np.ndarray) -> tuple[float, float, float]:
+    """kp error - kd rate of 3-vectors, in floats (cheaper than numpy at this size)."""
+    (ex, ey, ez), (rx, ry, rz) = error, rate.tolist()
+    return kp * ex - kd * rx, kp * ey - kd * ry, kp * ez - kd * rz
 
 
 def swing_target(swing: SwingTrajectory, t: float, dt: float) -> FootTarget:
@@ -86,8 +98,8 @@ def away_from_swing(kin: WbcKinematics, contact: dict[str, bool]) -> np.ndarray 
     stance = [side for side in SIDES if contact[side]]
     if len(stance) != 1:
         return None
-    foot = kin.feet[stance[0]]
-    swing = kin.feet[next(side for side in SIDES if not contact[side])]
+    foot = kin.foot(stance[0])
+    swing = kin.foot(next(side for side in SIDES if not contact[side]))
     lateral = foot.R[:2, 1] / np.hypot(*foot.R[:2, 1])
     return -lateral if float((swing.p[:2] - foot.p[:2]) @ lateral) > 0.0 else lateral
 
@@ -100,17 +112,17 @@ def make_command(robot: RobotModel, kin: WbcKinematics, ref: WbcReference,
     for side, target in ref.swing.items():
         if ref.contact[side]:
             continue
-        foot = kin.feet[side]
+        foot = kin.foot(side)
         acc = target.V - foot.V
         acc *= c.swing_kd
         acc += target.A
-        acc[:3] += c.swing_kp * rotation_error(target.R, foot.R)
-        acc[3:] += c.swing_kp * (target.p - foot.p)
+        pose = np.concatenate([rotation_error(target.R, foot.R), target.p - foot.p])
+        pose *= c.swing_kp
+        acc += pose
         foot_acc[side] = acc
-    vdot_d = np.empty(len(kin.v))
-    base = vdot_d[robot.base_v]
-    base[:3] = c.pelvis_kp * rotation_error(ref.R_pelvis, kin.R_pelvis) - c.pelvis_kd * kin.v[:3]
-    base[3:] = 0.0
+    vdot_d = np.zeros(len(kin.v))  # the pelvis angular acceleration is vdot[0:3]
+    vdot_d[:3] = _pd(c.pelvis_kp, rotation_vector(ref.R_pelvis, kin.R_pelvis), c.pelvis_kd,
+                     kin.v[:3])
     joints = vdot_d[robot.joint_v]
     np.subtract(ref.q_joints, kin.q[robot.joint_q], out=joints)
     joints *= c.posture_kp
@@ -131,8 +143,8 @@ def make_command(robot: RobotModel, kin: WbcKinematics, ref: WbcReference,
         kdot_d=kdot_d,
         contact=ref.contact,
         foot_acc_d=foot_acc,
-        torso_acc_d=c.torso_kp * rotation_error(ref.R_torso, kin.R_torso)
-        - c.torso_kd * kin.w_torso,
+        torso_acc_d=np.array(_pd(c.torso_kp, rotation_vector(ref.R_torso, kin.R_torso),
+                                 c.torso_kd, kin.w_torso)),
         vdot_d=vdot_d,
         momentum_gain=gain,
     )
