@@ -496,7 +496,7 @@ class WbcQp:
         A = np.vstack([data.A_eq, data.A_in])
         upper = np.concatenate([data.x_hi, data.b_eq, data.u_in])
         lower = np.concatenate([data.x_lo, data.b_eq, data.l_in])
-        sense = np.concatenate([red.sense, np.full(m, _EQUALITY, dtype=np.int32),
+        sense = np.concatenate([red.terms.mode.sense, np.full(m, _EQUALITY, dtype=np.int32),
                                 np.zeros(len(data.u_in), dtype=np.int32)])
         x, _, flag, info = daqp.solve(data.P, data.q, A, upper, lower, sense,
                                       iter_limit=self._max_iter,
