@@ -268,11 +268,34 @@ def test_config_rejects_out_of_range(field, value):
             config.validate()
 
 
-def test_reduced_qp_matches_full_qp(rig):
-    """Eliminating vdot (KKT) and solving for the forces gives the full QP's optimum."""
+def _cost(data, x):
+    return 0.5 * x @ data.P @ x + data.q @ x
+
+
+def _clarabel_optimum(qp, data):
+    """Clarabel's optimum of the full WBC problem `data` (`WbcQp.dense`)."""
     from pydrake.solvers import ClarabelSolver, MathematicalProgram
 
     from drake_dcm.wbc.qp import DAQP_INF
+
+    prog = MathematicalProgram()
+    xv = prog.NewContinuousVariables(qp.n)
+    prog.AddQuadraticCost(data.P, data.q, xv, is_convex=True)
+    prog.AddLinearEqualityConstraint(data.A_eq, data.b_eq, xv)
+    lo, hi = data.x_lo.copy(), data.x_hi.copy()
+    lo[lo <= -DAQP_INF], hi[hi >= DAQP_INF] = -np.inf, np.inf
+    prog.AddBoundingBoxConstraint(lo, hi, xv[:qp.nf])
+    l_in = data.l_in.copy()
+    l_in[l_in <= -DAQP_INF] = -np.inf
+    prog.AddLinearConstraint(data.A_in, l_in, data.u_in, xv)
+    result = ClarabelSolver().Solve(prog)
+    assert result.is_success()
+    return result.GetSolution(xv)
+
+
+def test_reduced_qp_matches_full_qp(rig):
+    """Eliminating vdot (KKT) and solving for the forces gives the full QP's optimum."""
+
 
     _, _, robot, q, wbc = rig
     rng = np.random.default_rng(7)
@@ -287,20 +310,8 @@ def test_reduced_qp_matches_full_qp(rig):
         terms = qp.terms(kin, make_command(robot, kin, ref, wbc.config))
         data = qp.dense(terms)
         x, _ = qp.solve_terms(terms)
-        prog = MathematicalProgram()
-        xv = prog.NewContinuousVariables(qp.n)
-        prog.AddQuadraticCost(data.P, data.q, xv, is_convex=True)
-        prog.AddLinearEqualityConstraint(data.A_eq, data.b_eq, xv)
-        lo, hi = data.x_lo.copy(), data.x_hi.copy()
-        lo[lo <= -DAQP_INF], hi[hi >= DAQP_INF] = -np.inf, np.inf
-        prog.AddBoundingBoxConstraint(lo, hi, xv[:qp.nf])
-        l_in = data.l_in.copy()
-        l_in[l_in <= -DAQP_INF] = -np.inf
-        prog.AddLinearConstraint(data.A_in, l_in, data.u_in, xv)
-        ref_x = ClarabelSolver().Solve(prog).GetSolution(xv)
-        cost = 0.5 * x @ data.P @ x + data.q @ x
-        ref_cost = 0.5 * ref_x @ data.P @ ref_x + data.q @ ref_x
-        assert cost == pytest.approx(ref_cost, rel=1e-6, abs=1e-6)
+        assert _cost(data, x) == pytest.approx(_cost(data, _clarabel_optimum(qp, data)),
+                                               rel=1e-6, abs=1e-6)
         np.testing.assert_allclose(data.A_eq @ x, data.b_eq, atol=1e-7)
 
 
@@ -323,10 +334,8 @@ def test_torque_rows_that_bind_the_forces_alone_fall_to_the_full_qp(rig):
     forward): with the accelerations held at their best for the forces, no force keeps every
     torque within its limit, so the reduced problem is infeasible; the full problem (the
     accelerations free) is solved instead, and its optimum is Clarabel's."""
-    from pydrake.solvers import ClarabelSolver, MathematicalProgram
 
     from drake_dcm.scenario import load_simulation_scenario
-    from drake_dcm.wbc.qp import DAQP_INF
 
     _, _, robot, _, _ = rig
     case = np.load(REPO_ROOT / "tests" / "data" / "wbc_double_support_torque_bound.npz")
@@ -344,19 +353,6 @@ def test_torque_rows_that_bind_the_forces_alone_fall_to_the_full_qp(rig):
     assert solution.success
     assert np.all(np.abs(solution.tau) <= robot.effort_limits + 1e-6)
     data = qp.dense(terms)
-    prog = MathematicalProgram()
-    xv = prog.NewContinuousVariables(qp.n)
-    prog.AddQuadraticCost(data.P, data.q, xv, is_convex=True)
-    prog.AddLinearEqualityConstraint(data.A_eq, data.b_eq, xv)
-    lo, hi = data.x_lo.copy(), data.x_hi.copy()
-    lo[lo <= -DAQP_INF], hi[hi >= DAQP_INF] = -np.inf, np.inf
-    prog.AddBoundingBoxConstraint(lo, hi, xv[:qp.nf])
-    l_in = data.l_in.copy()
-    l_in[l_in <= -DAQP_INF] = -np.inf
-    prog.AddLinearConstraint(data.A_in, l_in, data.u_in, xv)
-    result = ClarabelSolver().Solve(prog)
-    assert result.is_success()
     x = np.concatenate([solution.forces.reshape(-1) / qp.f_scale, solution.vdot])
-    ref_x = result.GetSolution(xv)
-    cost = 0.5 * x @ data.P @ x + data.q @ x
-    assert cost == pytest.approx(0.5 * ref_x @ data.P @ ref_x + data.q @ ref_x, rel=1e-6, abs=1e-6)
+    assert _cost(data, x) == pytest.approx(_cost(data, _clarabel_optimum(qp, data)),
+                                           rel=1e-6, abs=1e-6)
