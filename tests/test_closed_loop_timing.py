@@ -45,7 +45,7 @@ def test_fig9_with_timing_lands_the_pushed_step_earlier(tmp_path):
 
 @pytest.mark.slow
 def test_backward_push_survived_only_with_timing(tmp_path):
-    force = [-375.0, 0.0, 0.0]
+    force = [-400.0, 0.0, 0.0]
     _, with_timing, _ = run("fig9_timing", tmp_path / "timing", force=force)
     assert not with_timing["fell"], with_timing["fall_reason"]
     assert with_timing["steps_taken"] == 6
