@@ -1,8 +1,9 @@
 # Fig. 9 gait and push (six 1.5 s steps, 0.45 s double support, 0.2 m; 200 N lateral on the torso for
 # 0.1 s midway through the third step) with the push-recovery features on, m = 2: the MPC also
 # chooses when the current swing lands (0.05 s grid down to 0.5 s of single support) and, in a
-# double support, when the next foot lifts (0.1-1.0 s of double support, ending before the CoM is
-# 0.3 m from the trailing sole: further, the trailing knee is straight before lift-off), the planned
+# double support, when the next foot lifts (0.1-1.0 s of double support, longer than nominal only
+# while the CoM stays within 0.3 m of the trailing sole: further, the trailing knee is straight by
+# lift-off), the planned
 # CoP stays 2 cm inside the placed soles (in a double support on placed feet, inside the hull of
 # both; 1 cm inside the future steps' soles), the swinging step stays within what the swing foot can reach
 # (10 m/s^2), and steps may come as close as 0.17 m beside the stance foot (the feet's collision
