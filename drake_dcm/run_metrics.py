@@ -35,7 +35,7 @@ import math
 import numpy as np
 
 from drake_dcm.footsteps import Footstep
-from drake_dcm.geometry import SIDES, convex_hull, rot2, side_sign, wrap_angle
+from drake_dcm.geometry import SIDES, convex_hull, rot2, side_sign, sole_polygon, wrap_angle
 
 #: m: a CoP closer than this to the support polygon's edge counts as at the edge
 EDGE_TOLERANCE = 0.005
@@ -132,13 +132,6 @@ def signed_distance(point: np.ndarray, polygon: np.ndarray) -> float:
         return float(s.max())
     u = np.clip(np.einsum("ij,ij->i", p - a, edge) / length**2, 0.0, 1.0)
     return float(np.min(np.linalg.norm(p - (a + u[:, None] * edge), axis=1)))
-
-
-def sole_polygon(corners: np.ndarray, foot: np.ndarray) -> np.ndarray:
-    """World corners (k, 2) of a sole with corners (k, 2+) in its own frame at foot =
-    [x, y, yaw] (or [x, y, z, yaw])."""
-    foot = np.asarray(foot, dtype=float)
-    return foot[:2] + np.asarray(corners)[:, :2] @ rot2(foot[-1]).T
 
 
 def support_polygons(t: np.ndarray, contact: np.ndarray, initial_feet: np.ndarray,

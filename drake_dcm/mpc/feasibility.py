@@ -70,7 +70,7 @@ import dataclasses as dc
 import numpy as np
 from pydrake.systems.framework import DiagramBuilder
 
-from drake_dcm.geometry import convex_hull, polygon_halfplanes
+from drake_dcm.geometry import convex_hull, polygon_halfplanes, sole_polygon
 from drake_dcm.mpc.window import MpcWindow
 from drake_dcm.reachability import swing_reach_interval
 from drake_dcm.robot.config import RobotConfig
@@ -145,9 +145,8 @@ class VrpConstraints:
 
 def sole_corners(foot: np.ndarray, half_length: float, half_width: float) -> np.ndarray:
     """World corners (4, 2) of the rectangle of half sizes (m) on `foot` [x, y, yaw]."""
-    c, s = np.cos(foot[2]), np.sin(foot[2])
     local = np.array([[1, 1], [-1, 1], [-1, -1], [1, -1]]) * [half_length, half_width]
-    return foot[:2] + local @ np.array([[c, s], [-s, c]])
+    return sole_polygon(local, foot)
 
 
 def vrp_constraints(window: MpcWindow, sole: SoleRectangle, margin: float,
