@@ -110,7 +110,7 @@ class QpTerms:
     `q_d`' vdot + 1/2 |U vdot - b_U|^2_W (d constant, U the torso and
     swing-foot task rows, W = diag(1 / `W_inv`)). Equalities E_f f~ + E_v
     vdot = e with E_v the floating-base rows of M, then the stance feet's
-    Jacobians (m rows), and E_f zero except its first 6 rows, -JcT[:6]. `E`
+    Jacobians (m rows), and E_f zero except its first 6 rows, -JcT[base_v]. `E`
     stacks [E_v; U] and `eb` [e; b_U]. `JcT` is J_c' (nv, 3 nc) in f~ units.
     The contact `mode` has m, W_inv and the bounds x_lo <= f~ <= x_hi.
     """
@@ -133,7 +133,7 @@ class ReducedQp:
     For given forces the best accelerations under the equalities are
     vdot(f) = D^-1 (E' lambda - q_d) with lambda = `SEw[:, -1] - SEw[:, :-1] f`
     (see `WbcQp.reduce`); `ED` = E D^-1 and `zd` = D^-1 q_d. The torques
-    follow from the joint rows of the dynamics.
+    follow from the joint rows `joints` (`RobotModel.joint_v`) of the dynamics.
     """
 
     H: np.ndarray
@@ -142,6 +142,7 @@ class ReducedQp:
     zd: np.ndarray
     SEw: np.ndarray
     terms: QpTerms
+    joints: slice
 
     def vdot(self, f: np.ndarray) -> np.ndarray:
         vdot = (self.SEw[:, -1] - self.SEw[:, :-1].dot(f)).dot(self.ED)
@@ -150,16 +151,17 @@ class ReducedQp:
 
     def joint_torques(self, f: np.ndarray, vdot: np.ndarray) -> np.ndarray:
         """tau (nv - 6,) N m of the joints, velocity order: M_j vdot + h_j - J_c,j' f."""
-        t = self.terms
-        tau = t.M[6:] @ vdot  # not `.dot` (see the module docstring)
-        tau += t.h[6:]
-        tau -= t.JcT[6:].dot(f)
+        t, j = self.terms, self.joints
+        tau = t.M[j] @ vdot  # not `.dot` (see the module docstring)
+        tau += t.h[j]
+        tau -= t.JcT[j].dot(f)
         return tau
 
     def torque_rows(self, joints: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """(T, t0) with tau_joints = t0 - T f for the joint rows `joints` (velocity order - 6)."""
+        """(T, t0) with tau_joints = t0 - T f for the joint rows `joints` (indices into
+        `self.joints`)."""
         t = self.terms
-        rows = joints + 6
+        rows = joints + self.joints.start
         M = t.M[rows]
         MD = M.dot(self.ED.T)
         T = MD.dot(self.SEw[:, :-1]) + t.JcT[rows]
@@ -337,8 +339,9 @@ class WbcQp:
         stance = mode.stance
         stance_acc = kin.V_feet[stance] * self.config.stance_foot_damping
         stance_acc += kin.Jdot_v_feet[stance]
-        rows = [kin.M[:6], kin.J_feet[stance], kin.J_torso]
-        targets = [kin.h[:6], stance_acc, kin.Jdot_v_torso - cmd.torso_acc_d]
+        base = self.robot.base_v
+        rows = [kin.M[base], kin.J_feet[stance], kin.J_torso]
+        targets = [kin.h[base], stance_acc, kin.Jdot_v_torso - cmd.torso_acc_d]
         for side, feet_rows in zip(mode.swing, mode.swing_rows, strict=True):
             rows.append(kin.J_feet[feet_rows])
             targets.append(kin.Jdot_v_feet[feet_rows] - cmd.foot_acc_d[side])
@@ -407,7 +410,7 @@ class WbcQp:
         if info != 0:
             raise np.linalg.LinAlgError(f"WBC constraints rank deficient (dpotrf {info})")
         rhs = np.zeros((len(E), nf + 1), order="F")
-        np.negative(t.JcT[:6], out=rhs[:6, :nf])
+        np.negative(t.JcT[self.robot.base_v], out=rhs[:6, :nf])
         w = rhs[:, nf]
         ED.dot(t.q_d, out=w)
         w += t.eb
@@ -416,7 +419,7 @@ class WbcQp:
         H = KK[:nf, :nf] + t.P_ff
         g = t.q_f - KK[nf, :nf]
         SEw, _ = lapack.dtrtrs(L, K, lower=1, trans=1, overwrite_b=1)  # S^-1 [E_f; 0 | w]
-        return ReducedQp(H, g, ED, t.q_d * self._d_inv, SEw, t)
+        return ReducedQp(H, g, ED, t.q_d * self._d_inv, SEw, t, self.robot.joint_v)
 
     # -- solve ------------------------------------------------------------------------------
 
@@ -556,7 +559,7 @@ class WbcQp:
         """Torques of a solve, or gravity compensation when it failed (f None)."""
         success = f is not None
         if not success:
-            f, vdot, tau_j = np.zeros(self.nf), np.zeros(self.nv), terms.h[6:]
+            f, vdot, tau_j = np.zeros(self.nf), np.zeros(self.nv), terms.h[self.robot.joint_v]
         tau = tau_j.take(self._to_actuators)
         np.maximum(tau, self._neg_limits, out=tau)
         np.minimum(tau, self.robot.effort_limits, out=tau)
@@ -576,7 +579,7 @@ class WbcQp:
         q = np.concatenate([t.q_f, t.q_d - (W * b_U) @ U])
         A_eq = np.zeros((m, n))
         j = self.robot.joint_v
-        A_eq[:6, :nf] = -t.JcT[:6]
+        A_eq[:6, :nf] = -t.JcT[self.robot.base_v]
         A_eq[:, nf:] = t.E[:m]
         A_tau = np.hstack([-t.JcT[j], t.M[j]])[self._to_actuators]
         A_in = np.vstack([np.hstack([self._A_friction, np.zeros((self._nfr, nv))]), A_tau])
