@@ -117,7 +117,7 @@ def build_cop_reference(
     config = config or CopReferenceConfig()
     config.validate()
     plan.validate()
-    key = (plan.content_key(), config.cop_inward_offset, config.cop_forward_offset)
+    key = (plan.content_key(), dc.astuple(config))
     cop = _references.get(key)
     if cop is None:
         cop = _cop_reference(plan, config)

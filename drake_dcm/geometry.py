@@ -48,13 +48,6 @@ def rot2(yaw: float) -> np.ndarray:
     return np.array([[c, -s], [s, c]])
 
 
-def sole_polygon(corners: np.ndarray, foot: np.ndarray) -> np.ndarray:
-    """World corners (k, 2) of a sole with corners (k, 2+) in its own frame at foot =
-    [x, y, yaw] (or [x, y, z, yaw])."""
-    foot = np.asarray(foot, dtype=float)
-    return foot[:2] + np.asarray(corners)[:, :2] @ rot2(foot[-1]).T
-
-
 def rot_z(yaw: float) -> np.ndarray:
     """3x3 rotation matrix about +z by `yaw` (rad)."""
     c, s = math.cos(yaw), math.sin(yaw)
@@ -169,6 +162,13 @@ def min_jerk_inverse(y: float) -> float:
 
 
 # -- convex polygons ------------------------------------------------------------------------
+
+
+def sole_polygon(corners: np.ndarray, foot: np.ndarray) -> np.ndarray:
+    """World corners (k, 2) of a sole with corners (k, 2+) in its own frame at foot =
+    [x, y, yaw] (or [x, y, z, yaw])."""
+    foot = np.asarray(foot, dtype=float)
+    return foot[:2] + np.asarray(corners)[:, :2] @ rot2(foot[-1]).T
 
 
 def convex_hull(points: np.ndarray) -> np.ndarray:

@@ -158,7 +158,7 @@ class DcmMpc(LeafSystem):
         kin = self._kinematics.Eval(context)
         if phase.kind != PhaseKind.SINGLE or kin is None:
             return None
-        foot = kin.feet[phase.swing_side]
+        foot = kin.foot(phase.swing_side)
         return np.c_[foot.p[:2], foot.V[3:5]]
 
     def _latest_liftoff(self, context, plan: FootstepPlan, t: float) -> float:
@@ -173,7 +173,7 @@ class DcmMpc(LeafSystem):
         nxt = phase.step_index + 1
         if phase.kind != PhaseKind.DOUBLE or kin is None or not 0 <= nxt < plan.num_steps:
             return np.inf
-        sole = kin.feet[plan.steps[nxt].side].p
+        sole = kin.foot(plan.steps[nxt].side).p
         return t + trailing_reach_deadline(kin.com, kin.com_vel, sole, reach)
 
     def _reference(self, sol: MpcSolution, omega: OmegaTrajectory) -> DcmReference:
