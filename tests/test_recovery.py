@@ -244,6 +244,25 @@ def test_fast_walk_push_along_the_walk_is_survived_within_the_trailing_reach(tmp
     assert run_scenario(scenario, tmp_path / "no_reach", progress=False)["fell"]
 
 
+@pytest.mark.slow
+def test_fast_walk_forward_push_needs_the_legs_posture_weight(tmp_path):
+    """Fig. 7's pace with fig9_recovery's features, 300 N forward at mid swing of step 3 (fixed
+    steps survive it): the trailing leg is stretched straight by lift-off, where its Jacobian
+    loses the direction along the leg. With the legs' posture weight at its default 1e-3 nothing
+    bends the knee again: the leg swings stiff-kneed, its foot drags and lands short, and the
+    robot falls; with fig9_recovery's 0.1 the knee bends and the step lands."""
+    scenario = load_simulation_scenario(
+        REPO_ROOT / "diagrams" / "fig9_recovery.yaml",
+        scenario_text="{plan: {walk: {step_length: 0.35, step_duration: 1.0, "
+                      "double_support_duration: 0.3}}, push: {force: [300.0, 0.0, 0.0]}, "
+                      "run: {figures: false}}")
+    summary = run_scenario(scenario, tmp_path / "legs", progress=False)
+    assert not summary["fell"], summary["fall_reason"]
+    assert summary["steps_taken"] == 6 and summary["mpc_failures"] == 0
+    scenario.control.wbc.w_posture_legs = 1e-3
+    assert run_scenario(scenario, tmp_path / "default", progress=False)["fell"]
+
+
 def test_recovery_form_solves_at_the_end_of_the_plan():
     """In the last double support no step is left to adjust; with the CoP rows, a pushed DCM
     still gets a plan (the node programs have no yaw bounds to set)."""
