@@ -18,6 +18,13 @@ ever forming the normal equations (whose condition number reaches 1e10 with
 F = 1e7), the Schur complement in the steps: with R_aug = [[R1, Z, z],
 [0, R22, r], [0, 0, rho]], the minimum over u_a is 1/2 ||R22 p_a + r_a||² + c_a,
 and u_a = -R1^{-1} (Z p_a + z_a).
+
+J depends only on b, dt and the weights, not on the steps or the timing, so
+`condense_reusing` keeps the QR of J itself, J = Q [R1; 0], and reduces the
+QR of the augmented matrix to Q' [K | k] (whose first N rows are [Z | z])
+and the QR of its remaining rows (R22, r, rho): the same Householder
+factorisation in exact arithmetic, for the timing candidates of one update,
+which share b.
 """
 
 from __future__ import annotations
@@ -26,10 +33,14 @@ import dataclasses as dc
 import functools
 
 import numpy as np
+from scipy.linalg import qr
+from scipy.linalg.lapack import dormqr
 
 from drake_dcm.dcm_forward import ForwardOperators, forward_dcm_operators
 from drake_dcm.mpc.config import MpcWeights
 from drake_dcm.mpc.window import MpcWindow
+
+FACTORS_KEPT = 160  # QR factors of J kept (one per window length and omega)
 
 
 @dc.dataclass(frozen=True)
@@ -52,20 +63,42 @@ def _forward_operators(b: bytes, dt: float) -> ForwardOperators:
     return ops
 
 
+def _acceleration_rows(ops: ForwardOperators, b_N: float, weights: MpcWeights) -> np.ndarray:
+    """J of the module docstring: the rows of eq. 20 in the DCM accelerations."""
+    sF, sR, sQ, sD = (np.sqrt(getattr(weights, w)) for w in ("F", "R", "Q", "D"))
+    return np.vstack([
+        sF * ops.Pu[-1:],
+        (sF / b_N) * ops.Vu[-1:],
+        sR * np.eye(ops.Pu.shape[0]),
+        sQ * ops.Yu,
+        sD * ops.Vu,
+    ])
+
+
+@functools.lru_cache(maxsize=FACTORS_KEPT)
+def _acceleration_factor(b: bytes, dt: float, weights: tuple[float, ...]
+                         ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The QR J = Q [R1; 0] of `_acceleration_rows` for b (float64 bytes), dt and the
+    weights (F, R, Q, D): (Householder vectors, their factors (LAPACK's dgeqrf), R1),
+    read-only and kept."""
+    ops = _forward_operators(b, dt)
+    w = MpcWeights(**dict(zip(("F", "R", "Q", "D"), weights, strict=True)))
+    J = _acceleration_rows(ops, float(np.frombuffer(b)[-1]), w)
+    (house, tau), _ = qr(J, mode="raw")
+    R1 = np.triu(house[:J.shape[1]])
+    for a in (house, tau, R1):
+        a.flags.writeable = False
+    return house, tau, R1
+
+
 def least_squares_blocks(window: MpcWindow, weights: MpcWeights) -> LeastSquaresBlocks:
     """Assemble [J | K | k] of the module docstring from eqs. 8, 9 and 19."""
     ops = _forward_operators(np.asarray(window.b, dtype=float).tobytes(), float(window.dt))
     N, m = window.num_samples, window.num_steps
-    sF, sR, sQ, sD = (np.sqrt(getattr(weights, w)) for w in ("F", "R", "Q", "D"))
+    sF, sQ, sD = (np.sqrt(getattr(weights, w)) for w in ("F", "Q", "D"))
     bN = window.b[-1]
     x0 = window.x0.T  # (2 state, 2 axes)
-    J = np.vstack([
-        sF * ops.Pu[-1:],
-        (sF / bN) * ops.Vu[-1:],
-        sR * np.eye(N),
-        sQ * ops.Yu,
-        sD * ops.Vu,
-    ])
+    J = _acceleration_rows(ops, bN, weights)
     K = np.vstack([np.zeros((N + 2, m)), -sQ * (window.M @ window.F_dec), np.zeros((N, m))])
     k = np.vstack([
         sF * (ops.P0[-1:] @ x0 - window.xi_f),
@@ -107,11 +140,33 @@ class CondensedCost:
 def condense(window: MpcWindow, weights: MpcWeights) -> CondensedCost:
     """Schur complement of eq. 20 in the steps, by QR (see the module docstring)."""
     blocks = least_squares_blocks(window, weights)
-    N, m = window.num_samples, window.num_steps
+    N = window.num_samples
     R_aug = np.linalg.qr(np.hstack([blocks.J, blocks.K, blocks.k]), mode="r")
-    R1, Z, z = R_aug[:N, :N], R_aug[:N, N:N + m], R_aug[:N, N + m:]
-    R22, r = R_aug[N:N + m, N:N + m], R_aug[N:N + m, N + m:]
-    rho = R_aug[N + m:N + m + 2, N + m:]
+    return _condensed(window, weights, blocks, R_aug[:N, :N], R_aug[:N, N:], R_aug[N:, N:])
+
+
+def condense_reusing(window: MpcWindow, weights: MpcWeights) -> CondensedCost:
+    """`condense` with the QR of J kept across windows of the same b (module docstring):
+    equal up to rounding."""
+    blocks = least_squares_blocks(window, weights)
+    N = window.num_samples
+    house, tau, R1 = _acceleration_factor(np.asarray(window.b, dtype=float).tobytes(),
+                                  float(window.dt), tuple(float(getattr(weights, w))
+                                                          for w in ("F", "R", "Q", "D")))
+    W, _, info = dormqr("L", "T", house, tau, np.hstack([blocks.K, blocks.k]),
+                        lwork=max(1, 64 * (window.num_steps + 2)))
+    if info != 0:
+        raise np.linalg.LinAlgError(f"dormqr: info {info}")
+    return _condensed(window, weights, blocks, R1, W[:N], np.linalg.qr(W[N:], mode="r"))
+
+
+def _condensed(window: MpcWindow, weights: MpcWeights, blocks: LeastSquaresBlocks,
+               R1: np.ndarray, Zz: np.ndarray, R_low: np.ndarray) -> CondensedCost:
+    """The cost from the QR [[R1, Zz], [0, R_low]] of [J | K | k] (R_low: the triangle of
+    the steps' and the constants' columns, [[R22, r], [0, rho]])."""
+    m = window.num_steps
+    Z, z = Zz[:, :m], Zz[:, m:]
+    R22, r, rho = R_low[:m, :m], R_low[:m, m:], R_low[m:m + 2, m:]
     H_axis = R22.T @ R22
     g_axis = R22.T @ r  # (m, 2)
     c = 0.5 * float(np.sum(r**2) + np.sum(np.triu(rho) ** 2))

@@ -27,7 +27,7 @@ from drake_dcm.mpc.program import StepConstraints, build_program, step_constrain
 from drake_dcm.mpc.reference_solvers import ReferenceStatus, solve_with_gurobi, solve_with_scip
 from drake_dcm.mpc.solver import ExactSolver, SolveResult
 from drake_dcm.mpc.stats import MpcStatus
-from drake_dcm.mpc.window import MpcWindow, build_window
+from drake_dcm.mpc.window import MpcWindow, WindowReuse, build_window
 from drake_dcm.omega import OmegaTrajectory
 from drake_dcm.reachability import TwoCircleRegion
 
@@ -92,16 +92,20 @@ class DcmMpcSolver:
             sole = default_sole()
         self.sole = sole
         self._exact = ExactSolver()
+        self._tails = WindowReuse()  # the timing candidates' windows
         if self.config.solver == "exact":
             for box in {False, feas.swing_reach}:
                 self._exact.prepare(self.config.num_steps, self.config.num_segments, box,
                                     cuts=feas.cop_constraints)
 
     def window(self, nominal: FootstepPlan, current: FootstepPlan, t0: float, x0: np.ndarray,
-               omega: OmegaTrajectory) -> MpcWindow:
+               omega: OmegaTrajectory, share_tails: bool = False) -> MpcWindow:
+        """`build_window` per the config; with `share_tails`, b and xi_f from the solver's
+        `WindowReuse` (the timing candidates: equal up to rounding)."""
         c = self.config
         return build_window(nominal, current, t0, x0, omega, num_steps=c.num_steps, dt=c.dt,
-                            freeze_time=c.freeze_time, cop_config=self.cop_config)
+                            freeze_time=c.freeze_time, cop_config=self.cop_config,
+                            reuse=self._tails if share_tails else None)
 
     def solve(self, nominal: FootstepPlan, current: FootstepPlan, t0: float, x0: np.ndarray,
               omega: OmegaTrajectory, *, swing_foot: np.ndarray | None = None,

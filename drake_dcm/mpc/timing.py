@@ -52,7 +52,7 @@ from collections.abc import Callable
 import numpy as np
 
 from drake_dcm.footsteps import FootstepPlan, PhaseKind
-from drake_dcm.mpc.condense import CondensedCost, condense
+from drake_dcm.mpc.condense import CondensedCost, condense_reusing
 from drake_dcm.mpc.config import MpcTimingConfig
 from drake_dcm.mpc.dcm_mpc import DcmMpcSolver, MpcSolution
 from drake_dcm.mpc.stats import MpcStatus
@@ -271,17 +271,20 @@ def search_timing(solver: DcmMpcSolver, nominal: FootstepPlan, current: Footstep
 
     window_ms = 0.0
 
-    def window_of(plan: FootstepPlan):
+    def window_of(plan: FootstepPlan, candidate: bool = True):
+        """A candidate's window (with the shared parts of `window.WindowReuse`), or with
+        `candidate` False the window of a direct solve."""
         nonlocal window_ms
         tw = time.perf_counter()
         omega = omega_of(plan)
-        window = solver.window(nominal.with_timing(plan), plan, t0, x0, omega)
+        window = solver.window(nominal.with_timing(plan), plan, t0, x0, omega,
+                               share_tails=candidate)
         ms = 1e3 * (time.perf_counter() - tw)
         window_ms += ms
         return window, omega, ms
 
     if not candidates:
-        window, omega, w_ms = window_of(current)
+        window, omega, w_ms = window_of(current, candidate=False)
         sol = solver.solve_window(window, window_ms=w_ms, **solve_kwargs)
         return TimingResult(sol, current, omega, None, sol.objective, 0, 0, 1,
                             1e3 * (time.perf_counter() - t_start), window_ms)
@@ -319,7 +322,9 @@ def search_timing(solver: DcmMpcSolver, nominal: FootstepPlan, current: Footstep
     if exhaustive:
         for c in order:
             plan = c.apply(current)
-            solve(c, _Candidate(plan, *window_of(plan)))
+            w = _Candidate(plan, *window_of(plan))
+            w.cost = condense_reusing(w.window, solver.weights)
+            solve(c, w)
         bounded = len(order) - 1
     else:
         # best first over lazily refined lower bounds (module docstring); a queue entry is
@@ -335,7 +340,7 @@ def search_timing(solver: DcmMpcSolver, nominal: FootstepPlan, current: Footstep
                 plan = c.apply(current)
                 window, omega, w_ms = window_of(plan)
                 bounded += k > 0
-                cost = condense(window, solver.weights)
+                cost = condense_reusing(window, solver.weights)
                 bound = max(bound, unconstrained_minimum(cost.H, cost.g, cost.c) + c.timing_cost)
                 heapq.heappush(queue, (bound, k, 1 if probing else 2, c,
                                        _Candidate(plan, window, omega, w_ms, cost)))
@@ -355,7 +360,7 @@ def search_timing(solver: DcmMpcSolver, nominal: FootstepPlan, current: Footstep
     ms = 1e3 * (time.perf_counter() - t_start)
     if best is None:
         if fallback is None:
-            window, omega, w_ms = window_of(current)
+            window, omega, w_ms = window_of(current, candidate=False)
             fallback = (solver.solve_window(window, window_ms=w_ms, **solve_kwargs), current,
                         omega)
         sol, plan, omega = fallback

@@ -15,7 +15,12 @@ import math
 
 import numpy as np
 
-from drake_dcm.cop_reference import CopReferenceConfig, build_cop_reference, foot_index
+from drake_dcm.cop_reference import (
+    CopReference,
+    CopReferenceConfig,
+    build_cop_reference,
+    foot_index,
+)
 from drake_dcm.dcm_reverse import reverse_dcm_initial_value
 from drake_dcm.footsteps import Footstep, FootstepPlan, PhaseKind
 from drake_dcm.geometry import Side, wrap_angle
@@ -23,6 +28,7 @@ from drake_dcm.omega import OmegaTrajectory
 from drake_dcm.validation import ConfigError, check_finite
 
 FINE_DT = 0.01  # s, grid of the reverse-time integration that gives xi_f
+TAILS_KEPT = 256  # plan tails whose xi_f a `TerminalDcmCache` keeps
 
 
 def first_adjustable_step(plan: FootstepPlan, t: float, freeze_time: float) -> int:
@@ -100,6 +106,64 @@ class MpcWindow:
         return self.M @ (self.P_fixed + self.F_dec @ np.asarray(steps_xy).reshape(-1, 2))
 
 
+def terminal_dcm(cop: CopReference, omega: OmegaTrajectory,
+                 t_N: float) -> tuple[np.ndarray, np.ndarray]:
+    """xi_f and its rate (2,) at t_N: the reverse-time integration of the plan from its end
+    back to t_N (eq. 11, row 0) on a grid of about FINE_DT."""
+    if t_N >= cop.duration:
+        return cop.sample(np.array([t_N]))[0, :2], np.zeros(2)
+    nf = max(1, math.ceil((cop.duration - t_N) / FINE_DT))
+    tf = np.linspace(t_N, cop.duration, nf + 1)
+    vrp_f = cop.sample(tf)[:, :2]
+    bf = omega.sample(tf).b
+    xi_f = reverse_dcm_initial_value(bf, vrp_f, vrp_f[-1], tf[1] - tf[0])
+    return xi_f, bf[0] * (xi_f - vrp_f[0])
+
+
+class WindowReuse:
+    """What the windows of timing candidates share (`build_window`), for a constant omega
+    (flat ground); a varying omega is sampled and integrated for every window.
+
+    b is then omega at every sample, exactly (sampling the constant
+    trajectory gives it up to rounding, which would make every window's
+    operators new), and xi_f depends only on the reference VRP after t_N as a
+    function of t - t_N: the segments that end after t_N (times relative to
+    t_N, to 1e-12 s) and their end conditions. Timing candidates shift the plan
+    after the current swing, and successive updates the window, so they share
+    those tails: the first one's xi_f serves the others (up to TAILS_KEPT
+    tails are kept). Equal to the windows without reuse up to rounding.
+    """
+
+    def __init__(self) -> None:
+        self._kept: dict[tuple, tuple[np.ndarray, np.ndarray]] = {}
+
+    @staticmethod
+    def _constant(omega: OmegaTrajectory) -> bool:
+        return bool(np.all(omega.omega == omega.omega[0]) and not np.any(omega.omega_dot))
+
+    def b(self, omega: OmegaTrajectory, t: np.ndarray) -> np.ndarray:
+        """b(t) (1/s) at the samples t (s)."""
+        return np.full(len(t), float(omega.omega[0])) if self._constant(omega) else omega.sample(
+            t).b
+
+    def terminal(self, cop: CopReference, omega: OmegaTrajectory,
+                 t_N: float) -> tuple[np.ndarray, np.ndarray]:
+        """`terminal_dcm`, from a tail seen before if there is one."""
+        if t_N >= cop.duration or not self._constant(omega):
+            return terminal_dcm(cop, omega, t_N)
+        s = int(np.searchsorted(cop.t_end, t_N, side="right"))
+        ends = cop.P_s[4 * s:, :2] + cop.F_e[4 * s:] @ cop.feet[:, :2]
+        key = (float(omega.omega[0]), math.ceil((cop.duration - t_N) / FINE_DT),
+               np.round(cop.t_start[s:] - t_N, 12).tobytes(),
+               np.round(cop.t_end[s:] - t_N, 12).tobytes(), ends.tobytes())
+        out = self._kept.get(key)
+        if out is None:
+            if len(self._kept) >= TAILS_KEPT:
+                self._kept.pop(next(iter(self._kept)))
+            out = self._kept[key] = terminal_dcm(cop, omega, t_N)
+        return out
+
+
 def build_window(
     nominal: FootstepPlan,
     current: FootstepPlan,
@@ -111,12 +175,14 @@ def build_window(
     dt: float,
     freeze_time: float,
     cop_config: CopReferenceConfig | None = None,
+    reuse: WindowReuse | None = None,
 ) -> MpcWindow:
     """The window at time t0 for DCM state x0 (2, 2).
 
     `nominal` is the planner's plan; `current` has the same timing and the
     steps as executed or adjusted so far. Steps before the first decision step
-    are taken from `current`, the rest from `nominal`.
+    are taken from `current`, the rest from `nominal`. `reuse`: b and xi_f
+    shared with other windows (timing candidates).
     """
     check_finite("t0", t0)
     x0 = np.asarray(x0, dtype=float).reshape(2, 2)
@@ -139,17 +205,9 @@ def build_window(
     fixed = [c for c in range(cop.F_e.shape[1]) if c not in cols]
     P_fixed = cop.P_s[:, :2] + cop.F_e[:, fixed] @ cop.feet[fixed, :2]
 
-    # xi_f by reverse-time integration of the plan from its end back to t_N (eq. 11, row 0)
     t_N = float(t[-1])
-    if t_N < cop.duration:
-        nf = max(1, math.ceil((cop.duration - t_N) / FINE_DT))
-        tf = np.linspace(t_N, cop.duration, nf + 1)
-        vrp_f = cop.sample(tf)[:, :2]
-        bf = omega.sample(tf).b
-        xi_f = reverse_dcm_initial_value(bf, vrp_f, vrp_f[-1], tf[1] - tf[0])
-        xi_dot_f = bf[0] * (xi_f - vrp_f[0])
-    else:
-        xi_f, xi_dot_f = cop.sample(np.array([t_N]))[0, :2], np.zeros(2)
+    xi_f, xi_dot_f = (terminal_dcm(cop, omega, t_N) if reuse is None
+                      else reuse.terminal(cop, omega, t_N))
 
     stance = plan.stance_foot(decision[0]) if decision else plan.foot_before_step(first, Side.LEFT)
     nominal_steps = np.array([[nominal.steps[j].x, nominal.steps[j].y, nominal.steps[j].yaw]
@@ -164,7 +222,8 @@ def build_window(
     swinging = bool(decision) and phase.kind == PhaseKind.SINGLE and phase.step_index == decision[0]
     M = cop.M(t)
     return MpcWindow(
-        t0=float(t0), dt=dt, t=t, b=omega.sample(t).b, x0=x0, xi_f=xi_f, xi_dot_f=xi_dot_f,
+        t0=float(t0), dt=dt, t=t, b=omega.sample(t).b if reuse is None else reuse.b(omega, t),
+        x0=x0, xi_f=xi_f, xi_dot_f=xi_dot_f,
         step_indices=decision, sides=tuple(nominal.steps[j].side for j in decision),
         nominal=nominal_steps,
         current=np.array([[current.steps[j].x, current.steps[j].y, current.steps[j].yaw]

@@ -1,0 +1,61 @@
+"""What the timing candidates' windows share (`WindowReuse`, `condense_reusing`) equals the
+windows and condensation of a direct solve up to rounding."""
+
+import numpy as np
+
+from drake_dcm.mpc.condense import condense, condense_reusing
+from drake_dcm.mpc.config import MpcConfig, MpcTimingConfig
+from drake_dcm.mpc.dcm_mpc import DcmMpcSolver
+from drake_dcm.mpc.timing import OmegaForTiming, timing_candidates
+from drake_dcm.mpc.window import WindowReuse, build_window
+from drake_dcm.omega import OmegaTrajectory
+
+
+def _windows(plan, ref, t0, reuse, omega_of):
+    """(plain, shared) windows of every timing candidate at t0."""
+    s = DcmMpcSolver(MpcConfig(num_steps=2, timing=MpcTimingConfig(
+        enabled=True, adapt_double_support=True)))
+    cands = timing_candidates(plan, plan, t0, s.config.timing, s.config.freeze_time)
+    assert len(cands) > 3
+    x0 = np.c_[ref.dcm.sample(t0).dcm[:2] + np.array([0.02, 0.05]), ref.dcm.sample(t0).dcm_dot[:2]]
+    out = []
+    for c in cands:
+        p = c.apply(plan)
+        kw = dict(num_steps=2, dt=s.config.dt, freeze_time=s.config.freeze_time)
+        out.append((build_window(plan.with_timing(p), p, t0, x0, omega_of(p), **kw),
+                    build_window(plan.with_timing(p), p, t0, x0, omega_of(p), reuse=reuse, **kw)))
+    return s, out
+
+
+def test_candidate_windows_and_condensation_equal_the_direct_ones(fig9_gait):
+    plan, ref, _ = fig9_gait
+    flat = OmegaForTiming(lambda _: ref.omega)  # flat ground: one constant omega
+    reuse = WindowReuse()
+    for t0 in (plan.liftoff_time(2) + 0.3, plan.touchdown_time(2) + 0.1):  # single, double
+        s, pairs = _windows(plan, ref, t0, reuse, flat)
+        for plain, shared in pairs:
+            np.testing.assert_allclose(shared.b, plain.b, rtol=1e-14)
+            np.testing.assert_allclose(shared.xi_f, plain.xi_f, rtol=0, atol=1e-12)
+            np.testing.assert_allclose(shared.xi_dot_f, plain.xi_dot_f, rtol=0, atol=1e-11)
+            np.testing.assert_array_equal(shared.M, plain.M)
+            a, b = condense(plain, s.weights), condense_reusing(shared, s.weights)
+            for f in ("H", "g", "R1", "Z", "z"):
+                x, y = getattr(a, f), getattr(b, f)
+                np.testing.assert_allclose(y, x, rtol=0, atol=1e-11 * np.abs(x).max(), err_msg=f)
+            assert abs(b.c - a.c) <= 1e-11 * abs(a.c)
+    # the candidates of one update share their tails: fewer integrations than windows
+    assert 0 < len(reuse._kept) < sum(1 for _ in pairs)
+
+
+def test_a_varying_omega_is_integrated_for_every_window(fig9_gait):
+    plan, ref, _ = fig9_gait
+    t = np.linspace(0.0, plan.duration, 200)
+    w = 3.2566 * (1.0 + 0.01 * np.sin(t))  # omega(t) of uneven ground: not constant
+    varying = OmegaTrajectory(t, w, 3.2566 * 0.01 * np.cos(t))
+    reuse = WindowReuse()
+    _, pairs = _windows(plan, ref, plan.liftoff_time(2) + 0.3, reuse, lambda _: varying)
+    for plain, shared in pairs:
+        np.testing.assert_array_equal(shared.b, plain.b)
+        np.testing.assert_array_equal(shared.xi_f, plain.xi_f)
+        np.testing.assert_array_equal(shared.xi_dot_f, plain.xi_dot_f)
+    assert not reuse._kept
