@@ -33,7 +33,7 @@ import dataclasses as dc
 import functools
 
 import numpy as np
-from scipy.linalg import qr
+from scipy.linalg import qr, solve_triangular
 from scipy.linalg.lapack import dormqr
 
 from drake_dcm.dcm_forward import ForwardOperators, forward_dcm_operators
@@ -75,20 +75,47 @@ def _acceleration_rows(ops: ForwardOperators, b_N: float, weights: MpcWeights) -
     ])
 
 
+class AccelerationFactor:
+    """The QR J = Q [R1; 0] of `_acceleration_rows` (Householder vectors and their factors,
+    LAPACK's dgeqrf), and what the VRP rows derive from it once: `vrp_gain` G = Yu R1^-1
+    (N, N), the VRP's rate in e = R1 u (`solver._VrpCuts`), and its Gram matrix G G'.
+    Read-only, shared by the windows of one b."""
+
+    def __init__(self, ops: ForwardOperators, J: np.ndarray) -> None:
+        (self.house, self.tau), _ = qr(J, mode="raw")
+        self.R1 = np.triu(self.house[:J.shape[1]])
+        self._ops = ops
+        self._gain: np.ndarray | None = None
+        self._gram: np.ndarray | None = None
+        for a in (self.house, self.tau, self.R1):
+            a.flags.writeable = False
+
+    @property
+    def vrp_gain(self) -> np.ndarray:
+        if self._gain is None:
+            self._gain = vrp_gain(self.R1, self._ops)
+            self._gain.flags.writeable = False
+        return self._gain
+
+    @property
+    def vrp_gram(self) -> np.ndarray:
+        if self._gram is None:
+            self._gram = self.vrp_gain @ self.vrp_gain.T
+            self._gram.flags.writeable = False
+        return self._gram
+
+
+def vrp_gain(R1: np.ndarray, ops: ForwardOperators) -> np.ndarray:
+    """G = Yu R1^-1 (N, N): the planned VRP of eq. 9 is Y0 x0 + G (e - Z p - z)."""
+    return solve_triangular(R1, ops.Yu.T, trans="T", check_finite=False).T
+
+
 @functools.lru_cache(maxsize=FACTORS_KEPT)
-def _acceleration_factor(b: bytes, dt: float, weights: tuple[float, ...]
-                         ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """The QR J = Q [R1; 0] of `_acceleration_rows` for b (float64 bytes), dt and the
-    weights (F, R, Q, D): (Householder vectors, their factors (LAPACK's dgeqrf), R1),
-    read-only and kept."""
+def _acceleration_factor(b: bytes, dt: float, weights: tuple[float, ...]) -> AccelerationFactor:
+    """The `AccelerationFactor` of b (float64 bytes), dt and the weights (F, R, Q, D), kept."""
     ops = _forward_operators(b, dt)
     w = MpcWeights(**dict(zip(("F", "R", "Q", "D"), weights, strict=True)))
-    J = _acceleration_rows(ops, float(np.frombuffer(b)[-1]), w)
-    (house, tau), _ = qr(J, mode="raw")
-    R1 = np.triu(house[:J.shape[1]])
-    for a in (house, tau, R1):
-        a.flags.writeable = False
-    return house, tau, R1
+    return AccelerationFactor(ops, _acceleration_rows(ops, float(np.frombuffer(b)[-1]), w))
 
 
 def least_squares_blocks(window: MpcWindow, weights: MpcWeights) -> LeastSquaresBlocks:
@@ -125,6 +152,7 @@ class CondensedCost:
     Z: np.ndarray
     z: np.ndarray
     blocks: LeastSquaresBlocks
+    factor: AccelerationFactor | None = None  # the shared QR of J (`condense_reusing`)
 
     def cost(self, v_f: np.ndarray) -> float:
         v_f = np.asarray(v_f, dtype=float)
@@ -150,18 +178,19 @@ def condense_reusing(window: MpcWindow, weights: MpcWeights) -> CondensedCost:
     equal up to rounding."""
     blocks = least_squares_blocks(window, weights)
     N = window.num_samples
-    house, tau, R1 = _acceleration_factor(np.asarray(window.b, dtype=float).tobytes(),
-                                  float(window.dt), tuple(float(getattr(weights, w))
-                                                          for w in ("F", "R", "Q", "D")))
-    W, _, info = dormqr("L", "T", house, tau, np.hstack([blocks.K, blocks.k]),
+    factor = _acceleration_factor(np.asarray(window.b, dtype=float).tobytes(), float(window.dt),
+                                  tuple(float(getattr(weights, w)) for w in ("F", "R", "Q", "D")))
+    W, _, info = dormqr("L", "T", factor.house, factor.tau, np.hstack([blocks.K, blocks.k]),
                         lwork=max(1, 64 * (window.num_steps + 2)))
     if info != 0:
         raise np.linalg.LinAlgError(f"dormqr: info {info}")
-    return _condensed(window, weights, blocks, R1, W[:N], np.linalg.qr(W[N:], mode="r"))
+    return _condensed(window, weights, blocks, factor.R1, W[:N],
+                      np.linalg.qr(W[N:], mode="r"), factor)
 
 
 def _condensed(window: MpcWindow, weights: MpcWeights, blocks: LeastSquaresBlocks,
-               R1: np.ndarray, Zz: np.ndarray, R_low: np.ndarray) -> CondensedCost:
+               R1: np.ndarray, Zz: np.ndarray, R_low: np.ndarray,
+               factor: AccelerationFactor | None = None) -> CondensedCost:
     """The cost from the QR [[R1, Zz], [0, R_low]] of [J | K | k] (R_low: the triangle of
     the steps' and the constants' columns, [[R22, r], [0, rho]])."""
     m = window.num_steps
@@ -183,7 +212,7 @@ def _condensed(window: MpcWindow, weights: MpcWeights, blocks: LeastSquaresBlock
     g[th] = -V * window.nominal[:, 2]
     c += 0.5 * T * float(np.sum(window.nominal[:, :2] ** 2)) + 0.5 * V * float(
         np.sum(window.nominal[:, 2] ** 2))
-    return CondensedCost(H, g, c, R1, Z, z, blocks)
+    return CondensedCost(H, g, c, R1, Z, z, blocks, factor)
 
 
 def full_cost_matrices(cost: CondensedCost, window: MpcWindow,

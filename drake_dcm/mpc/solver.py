@@ -58,10 +58,10 @@ import time
 
 import numpy as np
 from pydrake.solvers import ClarabelSolver, MathematicalProgram, SolutionResult, SolverOptions
-from scipy.linalg import solve_triangular
+from scipy.linalg import qr, solve_triangular
 from scipy.linalg.lapack import dposv
 
-from drake_dcm.mpc.condense import CondensedCost
+from drake_dcm.mpc.condense import CondensedCost, vrp_gain
 from drake_dcm.mpc.feasibility import VrpConstraints
 from drake_dcm.mpc.program import StepConstraints
 from drake_dcm.mpc.stats import MpcStatus
@@ -75,6 +75,10 @@ RELAX_ROUNDS = 20  # row and cut generation rounds of the relaxation
 RELAX_ITERATIONS = 200  # active-set iterations of a box QP
 PREPARED_CACHE = 32  # windows whose rows and relaxation are kept
 STEP_CUT_ROUNDS = 6  # rounds of step cuts in the relaxation
+ACTIVE_SET_ROUNDS = 8  # splits of the rows a node tries before its cut program
+RANK_TOL = 1e-9  # relative pivot of the binding rows' QR below which a row is dependent
+REFINE_ROUNDS = 2  # iterative refinement of the binding rows' multipliers
+MU_TOL = 1e-9  # relative to the penalty: a binding row's multiplier outside [0, penalty]
 
 
 @dc.dataclass(frozen=True)
@@ -114,7 +118,8 @@ class _NodeProgram:
     x = [v, t].
     """
 
-    def __init__(self, m: int, L: int, box: bool = False, cap: int = 0) -> None:
+    def __init__(self, m: int, L: int, box: bool = False, cap: int = 0,
+                 aux: bool = False) -> None:
         self.m, self.L, self.cap = m, L, cap
         prog = self.prog = MathematicalProgram()
         self.v = prog.NewContinuousVariables(3 * m, "v")  # [x, y, yaw] per step
@@ -134,6 +139,12 @@ class _NodeProgram:
                 np.zeros((cap, 2 * cap + 3 * m)), np.full(cap, -np.inf), np.ones(cap),
                 np.concatenate([self.t, self.v, self.excess]))
             self.x = np.concatenate([self.v, self.t])
+        if aux:  # 1/2 ||z||^2 with z = R v - d (`set_aux`)
+            z = prog.NewContinuousVariables(3 * m, "z")
+            prog.AddQuadraticCost(np.eye(3 * m), np.zeros(3 * m), 0.0, z, is_convex=True)
+            self.aux = prog.AddLinearEqualityConstraint(
+                np.hstack([np.eye(3 * m), -np.eye(3 * m)]), np.zeros(3 * m),
+                np.concatenate([z, self.v]))
         self.yaw_box = prog.AddBoundingBoxConstraint(np.zeros(m), np.zeros(m), self.v[2::3])
         self.swing_box = (prog.AddBoundingBoxConstraint(-np.ones(2), np.ones(2), self.v[0:2])
                           if box else None)
@@ -166,6 +177,10 @@ class _NodeProgram:
             self.options.SetOption(self.solver.solver_id(), name, 1e-10)
             self.retry_options.SetOption(self.solver.solver_id(), name, RETRY_TOL)
 
+    def set_aux(self, R: np.ndarray, d: np.ndarray) -> None:
+        """The cost term 1/2 ||R v - d||^2 (R (3m, 3m)) of a program built with `aux`."""
+        self.aux.evaluator().UpdateCoefficients(np.hstack([np.eye(3 * self.m), -R]), -d)
+
     def set_rows(self, C_t: np.ndarray, B: np.ndarray, h: np.ndarray, penalty: float) -> None:
         """Rows C_t t + B v - excess <= h (k <= cap rows, C_t (k, r) with r <= cap)."""
         k, r = C_t.shape
@@ -178,13 +193,17 @@ class _NodeProgram:
         self.rows.evaluator().UpdateCoefficients(A, np.full(self.cap, -np.inf), ub)
         self.penalty.evaluator().UpdateCoefficients(np.full(self.cap, penalty), 0.0)
 
+    def set_cost(self, H: np.ndarray, g: np.ndarray, c: float) -> None:
+        """The quadratic cost 1/2 v'Hv + g'v + c of the steps."""
+        if self.cost is None:
+            self.constant = c
+        else:
+            self.cost.evaluator().UpdateCoefficients(H, g, c, is_convex=True)
+
     def load(self, cost: CondensedCost, cons: StepConstraints) -> None:
         """Put one window's data into the program."""
         m, L, r = self.m, self.L, cons.radius
-        if self.cost is None:
-            self.constant = cost.c
-        else:
-            self.cost.evaluator().UpdateCoefficients(cost.H, cost.g, cost.c, is_convex=True)
+        self.set_cost(cost.H, cost.g, cost.c)
         if self.swing_box is not None:
             self.swing_box.evaluator().set_bounds(cons.swing_box[0], cons.swing_box[1])
         if m:  # (at the end of the plan no step is left to adjust)
@@ -243,7 +262,7 @@ class _VrpCuts:
         ops, N = cost.blocks.ops, cost.R1.shape[0]
         m = cost.Z.shape[1]
         self.cost, self.penalty = cost, vrp.penalty
-        G = solve_triangular(cost.R1, ops.Yu.T, trans="T").T  # Yu R1^-1 (N, N)
+        G = cost.factor.vrp_gain if cost.factor else vrp_gain(cost.R1, ops)  # Yu R1^-1
         c0 = ops.Y0 @ x0 - G @ cost.z  # VRP at e = 0, p = 0 (N, 2)
         Gz = -G @ cost.Z  # its rate in p_a (N, m)
         rows, k = np.arange(vrp.num_rows), vrp.sample
@@ -253,7 +272,8 @@ class _VrpCuts:
         np.multiply(nx[:, None], Gk, out=self.C[:, :N])
         np.multiply(ny[:, None], Gk, out=self.C[:, N:])
         self._G, self._normals, self._sample = G, np.stack([nx, ny], axis=1), k
-        self._GG: np.ndarray | None = None  # G G', once `gram` needs it
+        # G G', once `gram` needs it
+        self._GG: np.ndarray | None = cost.factor.vrp_gram if cost.factor else None
         self.B = vrp.A_p.copy()
         self.B[:, 0::3] += nx[:, None] * Gz[k]
         self.B[:, 1::3] += ny[:, None] * Gz[k]
@@ -310,7 +330,7 @@ class _VrpCuts:
         """DCM accelerations (N, 2) of steps v and e: u_a = R1^-1 (e_a - Z p_a - z_a)."""
         p = v.reshape(-1, 3)[:, :2]
         rhs = e.reshape(2, self.N).T - self.cost.z - (self.cost.Z @ p if p.size else 0.0)
-        return solve_triangular(self.cost.R1, rhs)
+        return solve_triangular(self.cost.R1, rhs, check_finite=False)
 
 
 @dc.dataclass
@@ -358,7 +378,8 @@ class _CopRelaxation:
         self.cost, self.cuts, self._cons, self._rel_gap = cost, cuts, cons, rel_gap
         n = len(cost.g)
         # L^-1 for H = L L' (a singular H raises LinAlgError)
-        self.linv = (solve_triangular(np.linalg.cholesky(cost.H), np.eye(n), lower=True)
+        self.linv = (solve_triangular(np.linalg.cholesky(cost.H), np.eye(n), lower=True,
+                                         check_finite=False)
                      if n else np.zeros((0, 0)))
         self.v_free = self._hinv(-cost.g)
         self.Bs, self.hs = np.zeros((0, n)), np.zeros(0)  # step cuts Bs v <= hs
@@ -583,7 +604,19 @@ def _step_cuts(cons: StepConstraints, v: np.ndarray) -> tuple[np.ndarray, np.nda
 
 class _CutNode:
     """Node relaxations with the VRP rows added as they are violated (same interface as
-    `_NodeProgram.solve`; x = [v, e])."""
+    `_NodeProgram.solve`; x = [v, e]).
+
+    A node first tries the rows' active set (`_solve_active_set`): with the
+    rows of S split into inactive (mu = 0), binding (C e + B v = h) and
+    exceeded (mu = penalty), the minimum over e is a quadratic in v, so the
+    node is the paper form's node program (steps and lambda only) with that
+    cost added; its solution is the node's optimum when the binding rows'
+    multipliers lie in [0, penalty], the inactive rows hold and the exceeded
+    ones are exceeded (the KKT conditions of the node with the rows of S).
+    Otherwise the split is updated and the program solved again, up to
+    ACTIVE_SET_ROUNDS times, and then the cut program with the rows (Clarabel
+    on e too) decides. The split carries over from node to node.
+    """
 
     def __init__(self, solver: ExactSolver, m: int, L: int, box: bool, cost: CondensedCost,
                  cons: StepConstraints, cuts: _VrpCuts) -> None:
@@ -594,13 +627,63 @@ class _CutNode:
         # results by node: a node's result keeps every row, so rows added later leave it
         # as it is (the branch and bound meets its first leaf again as a child)
         self._results: dict[tuple, tuple[bool, float, np.ndarray, np.ndarray]] = {}
+        # the split of the rows of S (by row index): 0 inactive, 1 binding, 2 exceeded;
+        # rows not in it start binding
+        self._split: dict[int, int] = {}
 
     def solve(self, ranges: list[tuple[int, int]]) -> tuple[bool, float, np.ndarray, np.ndarray]:
         """The node relaxation (as `_NodeProgram.solve`) with every violated row added."""
         key = tuple(ranges)
         if key not in self._results:
-            self._results[key] = self._solve(ranges)
+            self._results[key] = self._solve_active_set(ranges) or self._solve(ranges)
         return self._results[key]
+
+    def _solve_active_set(self, ranges: list[tuple[int, int]]
+                          ) -> tuple[bool, float, np.ndarray, np.ndarray] | None:
+        """The node by the rows' active set (class docstring), or None if it did not settle."""
+        cuts, cost = self.cuts, self._cost
+        P = cuts.penalty
+        if not self.m:
+            return None  # no step: nothing for the program to solve over
+        program = self._solver._node(*self._key, aux=True)
+        program.load(cost, self._cons)
+        for _ in range(ACTIVE_SET_ROUNDS):
+            S = np.asarray(cuts.active, dtype=int)
+            split = np.array([self._split.get(int(r), 1) for r in S], dtype=int)
+            A, X = S[split == 1], S[split == 2]
+            reduced = _binding_rows_cost(cuts, A, X)
+            if isinstance(reduced, np.ndarray):  # rows of A dependent in e: they turn inactive
+                for r in reduced:
+                    self._split[int(r)] = 0
+                continue
+            R_A, d_A, g_A, c_A, mu_of = reduced
+            program.set_cost(cost.H, cost.g + g_A, cost.c + c_A)
+            program.set_aux(R_A, d_A)
+            ok, _, v, lam = program.solve(ranges)
+            if not ok:
+                return None  # infeasible or unsolved: the cut program decides
+            mu_A, e = mu_of(v)
+            res = cuts.C[S] @ e + cuts.B[S] @ v - cuts.h[S]
+            if A.size and np.max(np.abs(res[split == 1])) > VRP_TOL:
+                return None  # the binding rows' solve lost accuracy
+            mu = np.zeros(len(S))
+            mu[split == 1], mu[split == 2] = mu_A, P
+            tol = MU_TOL * max(1.0, P)
+            wrong = [(split == 1) & (mu < -tol), (split == 1) & (mu > P + tol),
+                     (split == 0) & (res > VRP_TOL), (split == 2) & (res < -VRP_TOL)]
+            if not any(w.any() for w in wrong):
+                if not cuts.add(v, e):  # the KKT conditions hold, with every row
+                    value = (cost.cost(v) + 0.5 * float(e @ e)
+                             + P * float(np.sum(np.maximum(res, 0.0))))
+                    return True, value, np.concatenate([v, e]), lam
+                continue  # rows outside S were violated: they join S, binding
+            for r in S[wrong[0]]:
+                self._split[int(r)] = 0
+            for r in S[wrong[1]]:
+                self._split[int(r)] = 2
+            for r in S[wrong[2] | wrong[3]]:
+                self._split[int(r)] = 1
+        return None
 
     def _solve(self, ranges: list[tuple[int, int]]) -> tuple[bool, float, np.ndarray, np.ndarray]:
         m, cuts = self.m, self.cuts
@@ -620,12 +703,60 @@ class _CutNode:
                 return ok, val, np.concatenate([v, e]), lam
 
 
+def _binding_rows_cost(cuts: _VrpCuts, A: np.ndarray, X: np.ndarray):
+    """The minimum over e of 1/2||e||^2 + penalty * (the excess of the rows X) with the rows A
+    binding (C_A e + B_A v = h_A), as a quadratic in v: 1/2 ||R_A v - d_A||^2 + g_A'v + c_A,
+    returned as (R_A, d_A, g_A, c_A, mu_of) with mu_of(v) the rows A's multipliers and e;
+    if the rows A are linearly dependent in e, the rows of A past its rank instead.
+
+    With the rows X at the penalty, e = -C_A' mu_A - penalty C_X' 1 and C_A' = Q R (QR with
+    column pivoting): e(v) = -Q R^-T (B_A v - q) - penalty C_X' 1 with q = h_A + penalty
+    C_A C_X' 1 is affine, and the minimum is 1/2 ||e(v)||^2 + penalty * 1'(C_X e(v) + B_X v
+    - h_X). Its square is written over the (at most 3m) columns of e's rate in v, so that
+    the program sees the size of ||e||, not of the multipliers."""
+    P = cuts.penalty
+    n = cuts.B.shape[1]
+    cx = P * cuts.C[X].sum(axis=0)  # penalty C_X' 1
+    if A.size:
+        Qc, Rc, piv = qr(cuts.C[A].T, mode="economic", pivoting=True, check_finite=False)
+        diag = np.abs(np.diag(Rc))
+        rank = int(np.sum(diag > RANK_TOL * diag[0]))
+        if rank < len(A):
+            return A[piv[rank:]]
+        Ap = A[piv]
+        q = cuts.h[Ap] + cuts.C[Ap] @ cx
+
+        def rt_solve(w: np.ndarray) -> np.ndarray:  # R^-T w
+            return solve_triangular(Rc, w, trans="T", check_finite=False)
+
+        M, e0 = -Qc @ rt_solve(cuts.B[Ap]), Qc @ rt_solve(q) - cx
+    else:
+        M, e0 = np.zeros((cuts.C.shape[1], n)), -cx
+
+    def mu_of(v: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """(mu_A, e) at v, refined so that the rows A bind to rounding."""
+        if not A.size:
+            return np.zeros(0), -cx
+        y = rt_solve(cuts.B[Ap] @ v - q)
+        for _ in range(REFINE_ROUNDS):  # iterative refinement of C_A e + B_A v = h_A
+            y += rt_solve(cuts.C[Ap] @ (-(Qc @ y) - cx) + cuts.B[Ap] @ v - cuts.h[Ap])
+        mu = np.empty(len(A))
+        mu[piv] = solve_triangular(Rc, y, check_finite=False)
+        return mu, -(Qc @ y) - cx
+
+    Q, R = np.linalg.qr(M)  # thin: ||M v + e0||^2 = ||R v + Q'e0||^2 + ||e0||^2 - ||Q'e0||^2
+    d = -(Q.T @ e0)
+    g = P * (M.T @ cuts.C[X].sum(axis=0) + cuts.B[X].sum(axis=0))
+    c = 0.5 * float(e0 @ e0 - d @ d) + P * float(cuts.C[X].sum(axis=0) @ e0 - cuts.h[X].sum())
+    return R, d, g, c, mu_of
+
+
 class ExactSolver:
     """Global branch and bound for the condensed MPC; programs are cached per
     (m, L, box, VRP row capacity)."""
 
     def __init__(self) -> None:
-        self._nodes: dict[tuple[int, int, bool, int], _NodeProgram] = {}
+        self._nodes: dict[tuple[int, int, bool, int, bool], _NodeProgram] = {}
         self._seed = np.zeros(0, np.int64)  # keys of the rows that bound at the last optimum
         # the last relaxation's row keys and multipliers (the next relaxation's start)
         self._mu = (np.zeros(0, np.int64), np.zeros(0))
@@ -645,16 +776,20 @@ class ExactSolver:
     def prepare(self, max_steps: int, num_segments: int, box: bool = False,
                 cuts: bool = False) -> None:
         """Build the node programs for 1..max_steps steps ahead of time (not in a solve);
-        with `cuts`, also those for the VRP rows, for the first two row capacities."""
+        with `cuts`, also those for the VRP rows, for the first two row capacities, and
+        the active-set nodes' (`_CutNode`)."""
         for m in range(1, max_steps + 1):
             for cap in (0, *CUT_CAPACITIES[:2]) if cuts else (0,):
                 self._node(m, num_segments, box, cap)
+            if cuts:
+                self._node(m, num_segments, box, aux=True)
 
-    def _node(self, m: int, L: int, box: bool = False, cap: int = 0) -> _NodeProgram:
+    def _node(self, m: int, L: int, box: bool = False, cap: int = 0,
+              aux: bool = False) -> _NodeProgram:
         L = L if m > 1 else 0  # a single step has no sin/cos to approximate
-        node = self._nodes.get((m, L, box, cap))
+        node = self._nodes.get((m, L, box, cap, aux))
         if node is None:
-            node = self._nodes[(m, L, box, cap)] = _NodeProgram(m, L, box, cap)
+            node = self._nodes[(m, L, box, cap, aux)] = _NodeProgram(m, L, box, cap, aux)
         return node
 
     def solve(self, cost: CondensedCost, cons: StepConstraints, *, rel_gap: float = 1e-8,
