@@ -1,11 +1,16 @@
-"""What the timing candidates' windows share (`WindowReuse`, `condense_reusing`) equals the
-windows and condensation of a direct solve up to rounding."""
+"""What the timing candidates share: their windows (`WindowReuse`) and condensation
+(`condense_reusing`) equal a direct solve's up to rounding, and a relaxation started from
+another candidate's point keeps the optimum."""
 
 import numpy as np
+import pytest
 
+from drake_dcm.bench.mpc import pushed_dcm_state, recovery_config
 from drake_dcm.mpc.condense import condense, condense_reusing
 from drake_dcm.mpc.config import MpcConfig, MpcTimingConfig
 from drake_dcm.mpc.dcm_mpc import DcmMpcSolver
+from drake_dcm.mpc.feasibility import default_sole
+from drake_dcm.mpc.solver import _same_constraints
 from drake_dcm.mpc.timing import OmegaForTiming, timing_candidates
 from drake_dcm.mpc.window import WindowReuse, build_window
 from drake_dcm.omega import OmegaTrajectory
@@ -59,3 +64,33 @@ def test_a_varying_omega_is_integrated_for_every_window(fig9_gait):
         np.testing.assert_array_equal(shared.xi_f, plain.xi_f)
         np.testing.assert_array_equal(shared.xi_dot_f, plain.xi_dot_f)
     assert not reuse._kept
+
+
+def test_a_relaxation_started_from_another_candidates_point_keeps_the_optimum(fig9_gait):
+    """The probe of a timing candidate starts its relaxation from the last candidate's
+    multipliers and step cuts (valid: the step constraints do not depend on the timing): its
+    bound stays below its optimum, and its solve has the optimum of a fresh solver."""
+    plan, ref, _ = fig9_gait
+    config = recovery_config(2)
+    t0 = plan.liftoff_time(2) + 0.4
+    x0 = pushed_dcm_state(ref.dcm, t0, np.array([0.0, 300.0]))
+    flat = OmegaForTiming(lambda _: ref.omega)
+    solver = DcmMpcSolver(config, sole=default_sole())
+    cands = timing_candidates(plan, plan, t0, config.timing, config.freeze_time)
+    windows = [solver.window(plan.with_timing(p), p, t0, x0, flat(p), share_tails=True)
+               for p in (cands[0].apply(plan), cands[3].apply(plan))]
+    programs = [solver.programs(w) for w in windows]
+    assert _same_constraints(programs[0][1], programs[1][1])
+    fresh = DcmMpcSolver(config, sole=default_sole()).solve_window(windows[1])
+    assert fresh.ok
+
+    solver.solve_window(windows[0], programs=programs[0], cutoff=-np.inf)
+    probe = solver.solve_window(windows[1], programs=programs[1], cutoff=-np.inf)
+    relax = solver._exact._prepared[id(programs[1][0])][2]
+    assert len(relax.hs)  # the first candidate's step cuts
+    assert probe.objective <= fresh.objective * (1 + 1e-9)
+    sol = solver.solve_window(windows[1], programs=programs[1])
+    assert sol.ok and sol.objective == pytest.approx(fresh.objective, rel=1e-8)
+    # a window of the next step has other step constraints: no step cuts carry over
+    later = solver.window(plan, plan, plan.liftoff_time(3) + 0.4, x0, flat(plan))
+    assert not _same_constraints(solver.programs(later)[1], programs[0][1])

@@ -352,6 +352,32 @@ class _Relaxation:
                            np.zeros(cuts.num_rows))
 
 
+@dc.dataclass(frozen=True)
+class _Start:
+    """A point of a relaxation's box: row multipliers (R,), step cuts Bs v <= hs and their
+    multipliers (>= 0)."""
+
+    mu_rows: np.ndarray
+    Bs: np.ndarray
+    hs: np.ndarray
+    mu_steps: np.ndarray
+
+
+def _same_constraints(a: StepConstraints, b: StepConstraints) -> bool:
+    """Whether two windows have the same step constraints (so the same valid step cuts)."""
+    if a is b:
+        return True
+    if a.num_steps != b.num_steps or (a.swing_box is None) != (b.swing_box is None):
+        return False
+    arrays = [(a.stance_centers, b.stance_centers), (a.yaw_lo, b.yaw_lo), (a.yaw_hi, b.yaw_hi),
+              (a.yaw_domain, b.yaw_domain), *zip(a.offsets, b.offsets, strict=True),
+              *((p.breakpoints, q.breakpoints) for p, q in zip(a.pwl, b.pwl, strict=True))]
+    if a.swing_box is not None:
+        arrays.append((a.swing_box, b.swing_box))
+    return (a.radius == b.radius and a.stance_yaw == b.stance_yaw
+            and all(np.array_equal(x, y) for x, y in arrays))
+
+
 class _CopRelaxation:
     """The relaxation of the program with the VRP rows (module docstring).
 
@@ -373,8 +399,11 @@ class _CopRelaxation:
     """
 
     def __init__(self, cost: CondensedCost, cuts: _VrpCuts, cons: StepConstraints,
-                 mu0: np.ndarray, rel_gap: float) -> None:
-        """The relaxation of one window from the row multipliers mu0 (R,) (`solve` runs it)."""
+                 mu0: np.ndarray, rel_gap: float, start: _Start | None = None) -> None:
+        """The relaxation of one window from the row multipliers mu0 (R,), or from `start`
+        (with step cuts) (`solve` runs it)."""
+        n = len(cost.g)
+        start = start or _Start(mu0, np.zeros((0, n)), np.zeros(0), np.zeros(0))
         self.cost, self.cuts, self._cons, self._rel_gap = cost, cuts, cons, rel_gap
         n = len(cost.g)
         # L^-1 for H = L L' (a singular H raises LinAlgError)
@@ -382,19 +411,26 @@ class _CopRelaxation:
                                          check_finite=False)
                      if n else np.zeros((0, 0)))
         self.v_free = self._hinv(-cost.g)
-        self.Bs, self.hs = np.zeros((0, n)), np.zeros(0)  # step cuts Bs v <= hs
+        self.Bs, self.hs = start.Bs, start.hs  # step cuts Bs v <= hs
         self._BL = self._lin = None  # L^-1 B' and l over all rows (`_dual_qp`)
         # the state of `solve`: mu (rows, then step cuts), the subset S of the box QP, ...
-        self._mu = np.clip(mu0, 0.0, cuts.penalty)
-        D_zero = cost.c + 0.5 * float(cost.g @ self.v_free)  # D(0): no rows
-        if self._mu.any() and self.minimiser(self._mu)[0] < D_zero:
-            self._mu[:] = 0.0  # a start worse than mu = 0 would only slow the box QPs down
-        self._in_S = self._mu > 0  # the subset S of the box QP (rows, then step cuts)
+        self._mu = np.concatenate([np.clip(start.mu_rows, 0.0, cuts.penalty),
+                                   np.maximum(start.mu_steps, 0.0)])
+        # the subset S of the box QP (rows, then step cuts): the start's rows and cuts
+        self._in_S = self._mu > 0
+        if self._mu.any():  # the best of the start scaled by [0, 1] (D is a concave quadratic)
+            D0 = cost.c + 0.5 * float(cost.g @ self.v_free)  # D(0): no rows
+            D_half, D_one = self.minimiser(0.5 * self._mu)[0], self.minimiser(self._mu)[0]
+            curv = 4.0 * (D_one - 2.0 * D_half + D0)  # D(a) = D0 + slope a + curv a^2 / 2
+            slope = D_one - D0 - 0.5 * curv
+            self._mu *= float(np.clip(-slope / curv, 0.0, 1.0)) if curv < 0 else float(
+                slope > 0)
         self._solved = False  # whether mu is the box QP's optimum over S
         self._step_rounds, self._D_cut = 0, -np.inf
         self._rounds = 0  # points evaluated (at most RELAX_ROUNDS)
         self._point = None  # `_evaluate` at mu, once done
         self._best = None  # (D, v, e, row multipliers, value) of the best D so far
+        self._best_steps = np.zeros(0)  # and the step cuts' multipliers there
         self._done = False
 
     def _hinv(self, x: np.ndarray) -> np.ndarray:
@@ -419,6 +455,38 @@ class _CopRelaxation:
         value = (self.cost.cost(v) + 0.5 * float(e @ e)
                  + cuts.penalty * float(np.sum(np.maximum(res, 0.0))))
         return value, res
+
+    def step_cuts(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """(Bs, hs, their multipliers at the best D so far: cuts added since, at 0)."""
+        mu = np.zeros(len(self.hs))
+        mu[:len(self._best_steps)] = self._best_steps
+        return self.Bs, self.hs, mu
+
+    def offer(self, start: _Start) -> None:
+        """Go on from `start`, another relaxation's point (its step cuts join this one's, the
+        cuts of this one's alone at 0), if it gives a higher D than the best so far: any
+        point of the box is valid."""
+        if self._done or self._best is None or not (start.mu_rows.any() or start.mu_steps.any()):
+            return
+        index = {np.r_[b, h].tobytes(): i for i, (b, h) in enumerate(zip(self.Bs, self.hs,
+                                                                          strict=True))}
+        mu_own, new = np.zeros(len(self.hs)), []
+        for k, (b, h) in enumerate(zip(start.Bs, start.hs, strict=True)):
+            i = index.get(np.r_[b, h].tobytes())
+            if i is None:
+                new.append(k)
+            else:
+                mu_own[i] = start.mu_steps[k]
+        mu = np.concatenate([np.clip(start.mu_rows, 0.0, self.cuts.penalty), mu_own,
+                             np.maximum(start.mu_steps[new], 0.0)])
+        Bs, hs = self.Bs, self.hs
+        self.Bs, self.hs = np.vstack([Bs, start.Bs[new]]), np.concatenate([hs, start.hs[new]])
+        if self.minimiser(mu)[0] <= self._best[0]:
+            self.Bs, self.hs = Bs, hs
+            return
+        self._mu = mu
+        self._in_S = np.concatenate([self._in_S, np.zeros(len(new), dtype=bool)]) | (mu > 0)
+        self._solved, self._point = False, None
 
     def solve(self, target: float = np.inf) -> _Relaxation:
         """Maximise D, adding the rows that the minimiser violates, and then the step cuts
@@ -472,6 +540,7 @@ class _CopRelaxation:
             value = np.inf
         if self._best is None or D > self._best[0]:
             self._best = (D, v, e, self._mu[:self.cuts.num_rows].copy(), value)
+            self._best_steps = self._mu[self.cuts.num_rows:].copy()
         return D, v, value, res, feasible
 
     def _dual_qp(self, S: np.ndarray, mu: np.ndarray) -> np.ndarray:
@@ -758,20 +827,28 @@ class ExactSolver:
     def __init__(self) -> None:
         self._nodes: dict[tuple[int, int, bool, int, bool], _NodeProgram] = {}
         self._seed = np.zeros(0, np.int64)  # keys of the rows that bound at the last optimum
-        # the last relaxation's row keys and multipliers (the next relaxation's start)
-        self._mu = (np.zeros(0, np.int64), np.zeros(0))
+        # the last relaxation's row keys and multipliers, step constraints, step cuts and
+        # their multipliers (the start of the next relaxation, `_warm_start`)
+        self._last: tuple | None = None
         # per condensed cost (by identity): its rows and relaxation, kept for a later solve
         # of the same window (a timing candidate probed first, solved later)
         self._prepared: dict[int, tuple] = {}
 
-    def _warm_mu(self, vrp: VrpConstraints) -> np.ndarray:
-        """The last relaxation's multipliers on the rows of `vrp` with the same keys (a start
-        of the relaxation: any point of the box is valid)."""
-        keys, mu = self._mu
-        if vrp.keys is None or not mu.any():
-            return np.zeros(vrp.num_rows)
-        last = dict(zip(keys[mu > 0].tolist(), mu[mu > 0].tolist(), strict=True))
-        return np.array([last.get(k, 0.0) for k in vrp.keys.tolist()])
+    def _warm_start(self, vrp: VrpConstraints, cons: StepConstraints) -> _Start:
+        """The last relaxation's point for the rows of `vrp`: its multipliers on the rows with
+        the same keys, and its step cuts if its step constraints are `cons` (a timing
+        candidate's: they do not depend on the timing). Any point of the box is valid."""
+        n = 3 * cons.num_steps
+        start = _Start(np.zeros(vrp.num_rows), np.zeros((0, n)), np.zeros(0), np.zeros(0))
+        if self._last is None or vrp.keys is None:
+            return start
+        keys, mu, last_cons, Bs, hs, mu_s = self._last
+        if mu.any():
+            last = dict(zip(keys[mu > 0].tolist(), mu[mu > 0].tolist(), strict=True))
+            start.mu_rows[:] = [last.get(k, 0.0) for k in vrp.keys.tolist()]
+        if len(hs) and _same_constraints(cons, last_cons):
+            start = dc.replace(start, Bs=Bs, hs=hs, mu_steps=mu_s)
+        return start
 
     def prepare(self, max_steps: int, num_segments: int, box: bool = False,
                 cuts: bool = False) -> None:
@@ -869,20 +946,25 @@ class ExactSolver:
         else:
             if prepared is None:
                 try:
-                    relax = _CopRelaxation(cost, cuts, cons, self._warm_mu(vrp), rel_gap)
+                    start = self._warm_start(vrp, cons)
+                    relax = _CopRelaxation(cost, cuts, cons, start.mu_rows, rel_gap, start)
                 except np.linalg.LinAlgError:  # a singular H (T = 0): the cuts alone
                     relax = None
                 if len(self._prepared) >= PREPARED_CACHE:
                     self._prepared.pop(next(iter(self._prepared)))
                 self._prepared[id(cost)] = prepared = (cost, cuts, relax, paper_bound)
+            elif prepared[2] is not None:
+                # resumed (a timing candidate probed again): the relaxation that ran last,
+                # another candidate's, may be ahead of this one
+                prepared[2].offer(self._warm_start(vrp, cons))
             _, _, relax, paper_bound = prepared
             # a probe runs the relaxation up to its target, a solve up to the cutoff (a
             # relaxation that a probe stopped early resumes)
             rel = (_Relaxation.none(m, cuts) if relax is None
                    else relax.solve(target if probe else cutoff))
             rel.bound = max(rel.bound, paper_bound)
-            if vrp.keys is not None:
-                self._mu = (vrp.keys, rel.mu)
+            if vrp.keys is not None and relax is not None:
+                self._last = (vrp.keys, rel.mu, cons, *relax.step_cuts())
         if rel.bound >= cutoff:  # the optimum is not below the cutoff (or a probe's bound)
             return SolveResult(MpcStatus.CUTOFF, nan_steps, rel.bound, np.inf, _ms(t_start), 1)
         rows_rel = np.flatnonzero(rel.mu > 0)
