@@ -138,6 +138,10 @@ class DcmMpcSolver:
                                   feas.step_cop_margin)
         return cost, cons, vrp
 
+    def new_search(self) -> None:
+        """A timing search begins (`ExactSolver.new_search`: where its probes start)."""
+        self._exact.new_search()
+
     def solve_window(self, window: MpcWindow, window_ms: float = 0.0, *,
                      swing_foot: np.ndarray | None = None,
                      swing_time_left: float | None = None,

@@ -282,7 +282,7 @@ class _VrpCuts:
         self.num_rows = len(self.h)
         self.active: list[int] = []
         self._in_active = np.zeros(self.num_rows, dtype=bool)  # S as a mask
-        self._basis = np.zeros((2 * N, 0))
+        self._basis, self._basis_rows = np.zeros((2 * N, 0)), 0
 
     def add(self, v: np.ndarray, e: np.ndarray) -> bool:
         """Add the rows that (v, e) violates to S; whether there were any."""
@@ -297,10 +297,15 @@ class _VrpCuts:
             return False
         self.active.extend(int(r) for r in new)
         self._in_active[new] = True
-        C_S = self.C[self.active]
-        U, sv, _ = np.linalg.svd(C_S.T, full_matrices=False)
-        self._basis = U[:, sv > 1e-12 * sv[0]] if sv.size and sv[0] > 0 else U[:, :0]
         return True
+
+    def _update_basis(self) -> None:
+        """U: an orthonormal basis of the row space of S's e-coefficients (for the cut
+        program; kept until S grows)."""
+        if self._basis_rows != len(self.active):
+            U, sv, _ = np.linalg.svd(self.C[self.active].T, full_matrices=False)
+            self._basis = U[:, sv > 1e-12 * sv[0]] if sv.size and sv[0] > 0 else U[:, :0]
+            self._basis_rows = len(self.active)
 
     def gram(self, rows: np.ndarray) -> np.ndarray:
         """C_rows C_rows': row r's e-coefficients are n_r (x) G[k_r], so (C C')_rs =
@@ -312,10 +317,12 @@ class _VrpCuts:
 
     def rows(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """(C_S U, B_S, h_S): the rows of S over t, with e = U t."""
+        self._update_basis()
         S = self.active
         return self.C[S] @ self._basis, self.B[S], self.h[S]
 
     def e_of(self, t: np.ndarray) -> np.ndarray:
+        """e = U t for the t of a cut program with the rows of `rows`."""
         return self._basis @ t[:self._basis.shape[1]]
 
     def binding_keys(self, v: np.ndarray, e: np.ndarray) -> np.ndarray:
@@ -827,12 +834,19 @@ class ExactSolver:
     def __init__(self) -> None:
         self._nodes: dict[tuple[int, int, bool, int, bool], _NodeProgram] = {}
         self._seed = np.zeros(0, np.int64)  # keys of the rows that bound at the last optimum
-        # the last relaxation's row keys and multipliers, step constraints, step cuts and
-        # their multipliers (the start of the next relaxation, `_warm_start`)
+        # the start of the next relaxation (`_warm_start`): the row keys and multipliers, step
+        # constraints, step cuts, their multipliers, and the relaxation of the highest bound
+        # since `new_search` (before any, the last relaxation's), and that bound
         self._last: tuple | None = None
+        self._last_bound = -np.inf
         # per condensed cost (by identity): its rows and relaxation, kept for a later solve
         # of the same window (a timing candidate probed first, solved later)
         self._prepared: dict[int, tuple] = {}
+
+    def new_search(self) -> None:
+        """A timing search begins: the relaxations' starts come from its candidates' (the
+        highest bound so far), the first one's from the last relaxation before it."""
+        self._last_bound = -np.inf
 
     def _warm_start(self, vrp: VrpConstraints, cons: StepConstraints) -> _Start:
         """The last relaxation's point for the rows of `vrp`: its multipliers on the rows with
@@ -842,10 +856,12 @@ class ExactSolver:
         start = _Start(np.zeros(vrp.num_rows), np.zeros((0, n)), np.zeros(0), np.zeros(0))
         if self._last is None or vrp.keys is None:
             return start
-        keys, mu, last_cons, Bs, hs, mu_s = self._last
-        if mu.any():
-            last = dict(zip(keys[mu > 0].tolist(), mu[mu > 0].tolist(), strict=True))
-            start.mu_rows[:] = [last.get(k, 0.0) for k in vrp.keys.tolist()]
+        keys, mu, last_cons, Bs, hs, mu_s, _ = self._last
+        if mu.any():  # (a window's row keys are unique)
+            order = np.argsort(keys)
+            at = np.minimum(np.searchsorted(keys, vrp.keys, sorter=order), len(keys) - 1)
+            same = keys[order[at]] == vrp.keys
+            start.mu_rows[same] = mu[order[at[same]]]
         if len(hs) and _same_constraints(cons, last_cons):
             start = dc.replace(start, Bs=Bs, hs=hs, mu_steps=mu_s)
         return start
@@ -953,7 +969,7 @@ class ExactSolver:
                 if len(self._prepared) >= PREPARED_CACHE:
                     self._prepared.pop(next(iter(self._prepared)))
                 self._prepared[id(cost)] = prepared = (cost, cuts, relax, paper_bound)
-            elif prepared[2] is not None:
+            elif prepared[2] is not None and self._last and self._last[-1] is not prepared[2]:
                 # resumed (a timing candidate probed again): the relaxation that ran last,
                 # another candidate's, may be ahead of this one
                 prepared[2].offer(self._warm_start(vrp, cons))
@@ -963,8 +979,9 @@ class ExactSolver:
             rel = (_Relaxation.none(m, cuts) if relax is None
                    else relax.solve(target if probe else cutoff))
             rel.bound = max(rel.bound, paper_bound)
-            if vrp.keys is not None and relax is not None:
-                self._last = (vrp.keys, rel.mu, cons, *relax.step_cuts())
+            if vrp.keys is not None and relax is not None and rel.bound >= self._last_bound:
+                self._last = (vrp.keys, rel.mu, cons, *relax.step_cuts(), relax)
+                self._last_bound = rel.bound
         if rel.bound >= cutoff:  # the optimum is not below the cutoff (or a probe's bound)
             return SolveResult(MpcStatus.CUTOFF, nan_steps, rel.bound, np.inf, _ms(t_start), 1)
         rows_rel = np.flatnonzero(rel.mu > 0)

@@ -330,6 +330,7 @@ def search_timing(solver: DcmMpcSolver, nominal: FootstepPlan, current: Footstep
         # best first over lazily refined lower bounds (module docstring); a queue entry is
         # (bound, order, stage): 0 no window yet, 1 to probe, 2 to solve
         probing = solver.config.solver == "exact" and solver.config.feasibility.cop_constraints
+        solver.new_search()
         queue = [(c.timing_cost, k, 0, c, None) for k, c in enumerate(order)]
         heapq.heapify(queue)
         while queue:
