@@ -526,7 +526,12 @@ class _CopRelaxation:
                     self._done = True
                     break
                 self._step_rounds += 1
-                new = R + len(self.hs) + np.arange(len(b))
+            elif not feasible:  # rows join too: the cuts that v violates join them at once
+                a, b = _step_cuts(self._cons, v)
+            else:
+                b = ()
+            if len(b):
+                new = np.concatenate([new, R + len(self.hs) + np.arange(len(b))])
                 self.Bs, self.hs = np.vstack([self.Bs, a]), np.concatenate([self.hs, b])
                 self._mu = np.concatenate([self._mu, np.zeros(len(b))])
                 self._in_S = np.concatenate([self._in_S, np.zeros(len(b), dtype=bool)])
