@@ -115,11 +115,11 @@ def build_cop_reference(
     """CoP segments and the operators F_e, P_s of eq. 19 for a whole plan (read-only arrays,
     kept for the next call with an equal plan and config)."""
     config = config or CopReferenceConfig()
-    config.validate()
-    plan.validate()
     key = (plan.content_key(), dc.astuple(config))
-    cop = _references.get(key)
+    cop = _references.get(key)  # (a kept reference's plan and config were validated)
     if cop is None:
+        config.validate()
+        plan.validate()
         cop = _cop_reference(plan, config)
         for field in dc.fields(cop):
             getattr(cop, field.name).flags.writeable = False

@@ -76,7 +76,7 @@ def _acceleration_rows(ops: ForwardOperators, b_N: float, weights: MpcWeights) -
 
 
 class AccelerationFactor:
-    """The QR J = Q [R1; 0] of `_acceleration_rows` (Householder vectors and their factors,
+    """J of `_acceleration_rows`, its QR J = Q [R1; 0] (Householder vectors and their factors,
     LAPACK's dgeqrf), and what the VRP rows derive from it once: `vrp_gain` G = Yu R1^-1
     (N, N), the VRP's rate in e = R1 u (`solver._VrpCuts`), and its Gram matrix G G'.
     Read-only, shared by the windows of one b."""
@@ -84,10 +84,10 @@ class AccelerationFactor:
     def __init__(self, ops: ForwardOperators, J: np.ndarray) -> None:
         (self.house, self.tau), _ = qr(J, mode="raw")
         self.R1 = np.triu(self.house[:J.shape[1]])
-        self._ops = ops
+        self.J, self._ops = J, ops
         self._gain: np.ndarray | None = None
         self._gram: np.ndarray | None = None
-        for a in (self.house, self.tau, self.R1):
+        for a in (self.house, self.tau, self.R1, self.J):
             a.flags.writeable = False
 
     @property
@@ -118,14 +118,16 @@ def _acceleration_factor(b: bytes, dt: float, weights: tuple[float, ...]) -> Acc
     return AccelerationFactor(ops, _acceleration_rows(ops, float(np.frombuffer(b)[-1]), w))
 
 
-def least_squares_blocks(window: MpcWindow, weights: MpcWeights) -> LeastSquaresBlocks:
-    """Assemble [J | K | k] of the module docstring from eqs. 8, 9 and 19."""
+def least_squares_blocks(window: MpcWindow, weights: MpcWeights,
+                         J: np.ndarray | None = None) -> LeastSquaresBlocks:
+    """Assemble [J | K | k] of the module docstring from eqs. 8, 9 and 19 (`J`: the rows in
+    the accelerations if already built)."""
     ops = _forward_operators(np.asarray(window.b, dtype=float).tobytes(), float(window.dt))
     N, m = window.num_samples, window.num_steps
     sF, sQ, sD = (np.sqrt(getattr(weights, w)) for w in ("F", "Q", "D"))
     bN = window.b[-1]
     x0 = window.x0.T  # (2 state, 2 axes)
-    J = _acceleration_rows(ops, bN, weights)
+    J = _acceleration_rows(ops, bN, weights) if J is None else J
     K = np.vstack([np.zeros((N + 2, m)), -sQ * (window.M @ window.F_dec), np.zeros((N, m))])
     k = np.vstack([
         sF * (ops.P0[-1:] @ x0 - window.xi_f),
@@ -176,10 +178,10 @@ def condense(window: MpcWindow, weights: MpcWeights) -> CondensedCost:
 def condense_reusing(window: MpcWindow, weights: MpcWeights) -> CondensedCost:
     """`condense` with the QR of J kept across windows of the same b (module docstring):
     equal up to rounding."""
-    blocks = least_squares_blocks(window, weights)
     N = window.num_samples
     factor = _acceleration_factor(np.asarray(window.b, dtype=float).tobytes(), float(window.dt),
                                   tuple(float(getattr(weights, w)) for w in ("F", "R", "Q", "D")))
+    blocks = least_squares_blocks(window, weights, factor.J)
     W, _, info = dormqr("L", "T", factor.house, factor.tau, np.hstack([blocks.K, blocks.k]),
                         lwork=max(1, 64 * (window.num_steps + 2)))
     if info != 0:
