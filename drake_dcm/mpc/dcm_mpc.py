@@ -92,7 +92,7 @@ class DcmMpcSolver:
             sole = default_sole()
         self.sole = sole
         self._exact = ExactSolver()
-        self._tails = WindowReuse()  # the timing candidates' windows
+        self._reuse = WindowReuse()  # what the timing candidates' windows share
         if self.config.solver == "exact":
             for box in {False, feas.swing_reach}:
                 self._exact.prepare(self.config.num_steps, self.config.num_segments, box,
@@ -105,7 +105,7 @@ class DcmMpcSolver:
         c = self.config
         return build_window(nominal, current, t0, x0, omega, num_steps=c.num_steps, dt=c.dt,
                             freeze_time=c.freeze_time, cop_config=self.cop_config,
-                            reuse=self._tails if share_tails else None)
+                            reuse=self._reuse if share_tails else None)
 
     def solve(self, nominal: FootstepPlan, current: FootstepPlan, t0: float, x0: np.ndarray,
               omega: OmegaTrajectory, *, swing_foot: np.ndarray | None = None,

@@ -35,6 +35,14 @@ in the condensed variables and by cutting planes (`_VrpCuts`):
   optimum with all rows, and equal to it once it violates none: each node's
   bound and solution are those of the full node program, so the branch and
   bound stays exact.
+- A node is first solved by the rows' active set (`_CutNode`): with the
+  rows of S split into inactive, binding and exceeded, the minimum over e
+  is a least-squares term in the steps, so the node is the paper form's node
+  program (steps and lambda, a few variables) with that term; the KKT
+  conditions of the node with the rows of S (the binding rows' multipliers
+  in [0, penalty], the other rows on their side) confirm it, or the split
+  is updated. A node that does not settle that way goes to the cut program
+  (Clarabel over the rows and e, up to hundreds of dense rows).
 
 Before any node program, the rows' relaxation (`_CopRelaxation`): eq. 20
 with the L1 excess of the rows, the reachability cones, yaw limits and swing
@@ -47,7 +55,12 @@ search of `timing` probes them with cutoff -inf); when the relaxation's
 minimiser keeps every step constraint, with the duality gap closed, it is
 the optimum of the whole program (a relaxation's optimum that is feasible is
 optimal), found without a node program. Otherwise its rows with mu > 0 or
-binding seed S.
+binding seed S. A relaxation starts from the point of the timing search's
+relaxation with the highest bound so far (its multipliers by row key, scaled
+to the best of [0, 1], and its step cuts when the step constraints are the
+same), and a resumed one takes that point when it bounds higher: the
+candidates of one update share their rows and step constraints, so their
+relaxations need few rounds each.
 """
 
 from __future__ import annotations
