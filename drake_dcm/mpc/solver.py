@@ -88,7 +88,7 @@ RELAX_ROUNDS = 20  # row and cut generation rounds of the relaxation
 RELAX_ITERATIONS = 200  # active-set iterations of a box QP
 PREPARED_CACHE = 32  # windows whose rows and relaxation are kept
 STEP_CUT_ROUNDS = 6  # rounds of step cuts in the relaxation
-ACTIVE_SET_ROUNDS = 8  # splits of the rows a node tries before its cut program
+ACTIVE_SET_ROUNDS = 16  # splits of the rows a node tries before its cut program
 RANK_TOL = 1e-9  # relative pivot of the binding rows' QR below which a row is dependent
 REFINE_ROUNDS = 2  # iterative refinement of the binding rows' multipliers
 MU_TOL = 1e-9  # relative to the penalty: a binding row's multiplier outside [0, penalty]
@@ -713,7 +713,9 @@ class _CutNode:
     """
 
     def __init__(self, solver: ExactSolver, m: int, L: int, box: bool, cost: CondensedCost,
-                 cons: StepConstraints, cuts: _VrpCuts) -> None:
+                 cons: StepConstraints, cuts: _VrpCuts, mu: np.ndarray | None = None) -> None:
+        """`mu`: row multipliers (e.g. the relaxation's) that start the split: rows at the
+        penalty exceeded, the others binding."""
         self.m, self.L = m, L
         self._solver, self._key, self._cost, self._cons = solver, (m, L, box), cost, cons
         self.cuts = cuts
@@ -723,7 +725,8 @@ class _CutNode:
         self._results: dict[tuple, tuple[bool, float, np.ndarray, np.ndarray]] = {}
         # the split of the rows of S (by row index): 0 inactive, 1 binding, 2 exceeded;
         # rows not in it start binding
-        self._split: dict[int, int] = {}
+        self._split: dict[int, int] = ({} if mu is None else dict.fromkeys(
+            np.flatnonzero(mu >= cuts.penalty * (1.0 - MU_TOL)).tolist(), 2))
 
     def solve(self, ranges: list[tuple[int, int]]) -> tuple[bool, float, np.ndarray, np.ndarray]:
         """The node relaxation (as `_NodeProgram.solve`) with every violated row added."""
@@ -1017,7 +1020,7 @@ class ExactSolver:
         if self._seed.size and vrp.keys is not None:
             cuts.include(np.flatnonzero(np.isin(vrp.keys, self._seed)))
         cuts.include(rows_rel)
-        node = _CutNode(self, m, L if m > 1 else 0, box, cost, cons, cuts)
+        node = _CutNode(self, m, L if m > 1 else 0, box, cost, cons, cuts, rel.mu)
         try:
             res, x = _branch_and_bound(node, cons, rel_gap, time_limit, t_start, return_x=True,
                                        cutoff=cutoff)
