@@ -40,7 +40,7 @@ from drake_dcm.dcm_forward import ForwardOperators, forward_dcm_operators
 from drake_dcm.mpc.config import MpcWeights
 from drake_dcm.mpc.window import MpcWindow
 
-FACTORS_KEPT = 160  # QR factors of J kept (one per window length and omega)
+FACTORS_KEPT = 64  # factors of J kept (one per window length and omega; ~0.6 MB at N = 100)
 
 
 @dc.dataclass(frozen=True)
