@@ -18,6 +18,13 @@ ever forming the normal equations (whose condition number reaches 1e10 with
 F = 1e7), the Schur complement in the steps: with R_aug = [[R1, Z, z],
 [0, R22, r], [0, 0, rho]], the minimum over u_a is 1/2 ||R22 p_a + r_a||² + c_a,
 and u_a = -R1^{-1} (Z p_a + z_a).
+
+J depends only on b, dt and the weights, not on the steps or the timing, so
+`condense_reusing` keeps the QR of J itself, J = Q [R1; 0], and reduces the
+QR of the augmented matrix to Q' [K | k] (whose first N rows are [Z | z])
+and the QR of its remaining rows (R22, r, rho): the same Householder
+factorisation in exact arithmetic, for the timing candidates of one update,
+which share b.
 """
 
 from __future__ import annotations
@@ -26,10 +33,14 @@ import dataclasses as dc
 import functools
 
 import numpy as np
+from scipy.linalg import qr, solve_triangular
+from scipy.linalg.lapack import dormqr
 
 from drake_dcm.dcm_forward import ForwardOperators, forward_dcm_operators
 from drake_dcm.mpc.config import MpcWeights
 from drake_dcm.mpc.window import MpcWindow
+
+FACTORS_KEPT = 64  # factors of J kept (one per window length and omega; ~0.6 MB at N = 100)
 
 
 @dc.dataclass(frozen=True)
@@ -52,20 +63,71 @@ def _forward_operators(b: bytes, dt: float) -> ForwardOperators:
     return ops
 
 
-def least_squares_blocks(window: MpcWindow, weights: MpcWeights) -> LeastSquaresBlocks:
-    """Assemble [J | K | k] of the module docstring from eqs. 8, 9 and 19."""
-    ops = _forward_operators(np.asarray(window.b, dtype=float).tobytes(), float(window.dt))
-    N, m = window.num_samples, window.num_steps
+def _acceleration_rows(ops: ForwardOperators, b_N: float, weights: MpcWeights) -> np.ndarray:
+    """J of the module docstring: the rows of eq. 20 in the DCM accelerations."""
     sF, sR, sQ, sD = (np.sqrt(getattr(weights, w)) for w in ("F", "R", "Q", "D"))
-    bN = window.b[-1]
-    x0 = window.x0.T  # (2 state, 2 axes)
-    J = np.vstack([
+    return np.vstack([
         sF * ops.Pu[-1:],
-        (sF / bN) * ops.Vu[-1:],
-        sR * np.eye(N),
+        (sF / b_N) * ops.Vu[-1:],
+        sR * np.eye(ops.Pu.shape[0]),
         sQ * ops.Yu,
         sD * ops.Vu,
     ])
+
+
+class AccelerationFactor:
+    """J of `_acceleration_rows`, its QR J = Q [R1; 0] (Householder vectors and their factors,
+    LAPACK's dgeqrf), and what the VRP rows derive from it once: `vrp_gain` G = Yu R1^-1
+    (N, N), the VRP's rate in e = R1 u (`solver._VrpCuts`), and its Gram matrix G G'.
+    Read-only, shared by the windows of one b."""
+
+    def __init__(self, ops: ForwardOperators, J: np.ndarray) -> None:
+        (self.house, self.tau), _ = qr(J, mode="raw")
+        self.R1 = np.triu(self.house[:J.shape[1]])
+        self.J, self._ops = J, ops
+        self._gain: np.ndarray | None = None
+        self._gram: np.ndarray | None = None
+        for a in (self.house, self.tau, self.R1, self.J):
+            a.flags.writeable = False
+
+    @property
+    def vrp_gain(self) -> np.ndarray:
+        if self._gain is None:
+            self._gain = vrp_gain(self.R1, self._ops)
+            self._gain.flags.writeable = False
+        return self._gain
+
+    @property
+    def vrp_gram(self) -> np.ndarray:
+        if self._gram is None:
+            self._gram = self.vrp_gain @ self.vrp_gain.T
+            self._gram.flags.writeable = False
+        return self._gram
+
+
+def vrp_gain(R1: np.ndarray, ops: ForwardOperators) -> np.ndarray:
+    """G = Yu R1^-1 (N, N): the planned VRP of eq. 9 is Y0 x0 + G (e - Z p - z)."""
+    return solve_triangular(R1, ops.Yu.T, trans="T", check_finite=False).T
+
+
+@functools.lru_cache(maxsize=FACTORS_KEPT)
+def _acceleration_factor(b: bytes, dt: float, weights: tuple[float, ...]) -> AccelerationFactor:
+    """The `AccelerationFactor` of b (float64 bytes), dt and the weights (F, R, Q, D), kept."""
+    ops = _forward_operators(b, dt)
+    w = MpcWeights(**dict(zip(("F", "R", "Q", "D"), weights, strict=True)))
+    return AccelerationFactor(ops, _acceleration_rows(ops, float(np.frombuffer(b)[-1]), w))
+
+
+def least_squares_blocks(window: MpcWindow, weights: MpcWeights,
+                         J: np.ndarray | None = None) -> LeastSquaresBlocks:
+    """Assemble [J | K | k] of the module docstring from eqs. 8, 9 and 19 (`J`: the rows in
+    the accelerations if already built)."""
+    ops = _forward_operators(np.asarray(window.b, dtype=float).tobytes(), float(window.dt))
+    N, m = window.num_samples, window.num_steps
+    sF, sQ, sD = (np.sqrt(getattr(weights, w)) for w in ("F", "Q", "D"))
+    bN = window.b[-1]
+    x0 = window.x0.T  # (2 state, 2 axes)
+    J = _acceleration_rows(ops, bN, weights) if J is None else J
     K = np.vstack([np.zeros((N + 2, m)), -sQ * (window.M @ window.F_dec), np.zeros((N, m))])
     k = np.vstack([
         sF * (ops.P0[-1:] @ x0 - window.xi_f),
@@ -92,6 +154,7 @@ class CondensedCost:
     Z: np.ndarray
     z: np.ndarray
     blocks: LeastSquaresBlocks
+    factor: AccelerationFactor | None = None  # the shared QR of J (`condense_reusing`)
 
     def cost(self, v_f: np.ndarray) -> float:
         v_f = np.asarray(v_f, dtype=float)
@@ -107,11 +170,34 @@ class CondensedCost:
 def condense(window: MpcWindow, weights: MpcWeights) -> CondensedCost:
     """Schur complement of eq. 20 in the steps, by QR (see the module docstring)."""
     blocks = least_squares_blocks(window, weights)
-    N, m = window.num_samples, window.num_steps
+    N = window.num_samples
     R_aug = np.linalg.qr(np.hstack([blocks.J, blocks.K, blocks.k]), mode="r")
-    R1, Z, z = R_aug[:N, :N], R_aug[:N, N:N + m], R_aug[:N, N + m:]
-    R22, r = R_aug[N:N + m, N:N + m], R_aug[N:N + m, N + m:]
-    rho = R_aug[N + m:N + m + 2, N + m:]
+    return _condensed(window, weights, blocks, R_aug[:N, :N], R_aug[:N, N:], R_aug[N:, N:])
+
+
+def condense_reusing(window: MpcWindow, weights: MpcWeights) -> CondensedCost:
+    """`condense` with the QR of J kept across windows of the same b (module docstring):
+    equal up to rounding."""
+    N = window.num_samples
+    factor = _acceleration_factor(np.asarray(window.b, dtype=float).tobytes(), float(window.dt),
+                                  tuple(float(getattr(weights, w)) for w in ("F", "R", "Q", "D")))
+    blocks = least_squares_blocks(window, weights, factor.J)
+    W, _, info = dormqr("L", "T", factor.house, factor.tau, np.hstack([blocks.K, blocks.k]),
+                        lwork=max(1, 64 * (window.num_steps + 2)))
+    if info != 0:
+        raise np.linalg.LinAlgError(f"dormqr: info {info}")
+    return _condensed(window, weights, blocks, factor.R1, W[:N],
+                      np.linalg.qr(W[N:], mode="r"), factor)
+
+
+def _condensed(window: MpcWindow, weights: MpcWeights, blocks: LeastSquaresBlocks,
+               R1: np.ndarray, Zz: np.ndarray, R_low: np.ndarray,
+               factor: AccelerationFactor | None = None) -> CondensedCost:
+    """The cost from the QR [[R1, Zz], [0, R_low]] of [J | K | k] (R_low: the triangle of
+    the steps' and the constants' columns, [[R22, r], [0, rho]])."""
+    m = window.num_steps
+    Z, z = Zz[:, :m], Zz[:, m:]
+    R22, r, rho = R_low[:m, :m], R_low[:m, m:], R_low[m:m + 2, m:]
     H_axis = R22.T @ R22
     g_axis = R22.T @ r  # (m, 2)
     c = 0.5 * float(np.sum(r**2) + np.sum(np.triu(rho) ** 2))
@@ -128,7 +214,7 @@ def condense(window: MpcWindow, weights: MpcWeights) -> CondensedCost:
     g[th] = -V * window.nominal[:, 2]
     c += 0.5 * T * float(np.sum(window.nominal[:, :2] ** 2)) + 0.5 * V * float(
         np.sum(window.nominal[:, 2] ** 2))
-    return CondensedCost(H, g, c, R1, Z, z, blocks)
+    return CondensedCost(H, g, c, R1, Z, z, blocks, factor)
 
 
 def full_cost_matrices(cost: CondensedCost, window: MpcWindow,

@@ -35,6 +35,14 @@ in the condensed variables and by cutting planes (`_VrpCuts`):
   optimum with all rows, and equal to it once it violates none: each node's
   bound and solution are those of the full node program, so the branch and
   bound stays exact.
+- A node is first solved by the rows' active set (`_CutNode`): with the
+  rows of S split into inactive, binding and exceeded, the minimum over e
+  is a least-squares term in the steps, so the node is the paper form's node
+  program (steps and lambda, a few variables) with that term; the KKT
+  conditions of the node with the rows of S (the binding rows' multipliers
+  in [0, penalty], the other rows on their side) confirm it, or the split
+  is updated. A node that does not settle that way goes to the cut program
+  (Clarabel over the rows and e, up to hundreds of dense rows).
 
 Before any node program, the rows' relaxation (`_CopRelaxation`): eq. 20
 with the L1 excess of the rows, the reachability cones, yaw limits and swing
@@ -47,7 +55,12 @@ search of `timing` probes them with cutoff -inf); when the relaxation's
 minimiser keeps every step constraint, with the duality gap closed, it is
 the optimum of the whole program (a relaxation's optimum that is feasible is
 optimal), found without a node program. Otherwise its rows with mu > 0 or
-binding seed S.
+binding seed S. A relaxation starts from the point of the timing search's
+relaxation with the highest bound so far (its multipliers by row key, scaled
+to the best of [0, 1], and its step cuts when the step constraints are the
+same), and a resumed one takes that point when it bounds higher: the
+candidates of one update share their rows and step constraints, so their
+relaxations need few rounds each.
 """
 
 from __future__ import annotations
@@ -58,10 +71,10 @@ import time
 
 import numpy as np
 from pydrake.solvers import ClarabelSolver, MathematicalProgram, SolutionResult, SolverOptions
-from scipy.linalg import solve_triangular
+from scipy.linalg import qr, solve_triangular
 from scipy.linalg.lapack import dposv
 
-from drake_dcm.mpc.condense import CondensedCost
+from drake_dcm.mpc.condense import CondensedCost, vrp_gain
 from drake_dcm.mpc.feasibility import VrpConstraints
 from drake_dcm.mpc.program import StepConstraints
 from drake_dcm.mpc.stats import MpcStatus
@@ -75,6 +88,10 @@ RELAX_ROUNDS = 20  # row and cut generation rounds of the relaxation
 RELAX_ITERATIONS = 200  # active-set iterations of a box QP
 PREPARED_CACHE = 32  # windows whose rows and relaxation are kept
 STEP_CUT_ROUNDS = 6  # rounds of step cuts in the relaxation
+ACTIVE_SET_ROUNDS = 16  # splits of the rows a node tries before its cut program
+RANK_TOL = 1e-9  # relative pivot of the binding rows' QR below which a row is dependent
+REFINE_ROUNDS = 2  # iterative refinement of the binding rows' multipliers
+MU_TOL = 1e-9  # relative to the penalty: a binding row's multiplier outside [0, penalty]
 
 
 @dc.dataclass(frozen=True)
@@ -114,7 +131,8 @@ class _NodeProgram:
     x = [v, t].
     """
 
-    def __init__(self, m: int, L: int, box: bool = False, cap: int = 0) -> None:
+    def __init__(self, m: int, L: int, box: bool = False, cap: int = 0,
+                 aux: bool = False) -> None:
         self.m, self.L, self.cap = m, L, cap
         prog = self.prog = MathematicalProgram()
         self.v = prog.NewContinuousVariables(3 * m, "v")  # [x, y, yaw] per step
@@ -134,6 +152,12 @@ class _NodeProgram:
                 np.zeros((cap, 2 * cap + 3 * m)), np.full(cap, -np.inf), np.ones(cap),
                 np.concatenate([self.t, self.v, self.excess]))
             self.x = np.concatenate([self.v, self.t])
+        if aux:  # 1/2 ||z||^2 with z = R v - d (`set_aux`)
+            z = prog.NewContinuousVariables(3 * m, "z")
+            prog.AddQuadraticCost(np.eye(3 * m), np.zeros(3 * m), 0.0, z, is_convex=True)
+            self.aux = prog.AddLinearEqualityConstraint(
+                np.hstack([np.eye(3 * m), -np.eye(3 * m)]), np.zeros(3 * m),
+                np.concatenate([z, self.v]))
         self.yaw_box = prog.AddBoundingBoxConstraint(np.zeros(m), np.zeros(m), self.v[2::3])
         self.swing_box = (prog.AddBoundingBoxConstraint(-np.ones(2), np.ones(2), self.v[0:2])
                           if box else None)
@@ -166,6 +190,10 @@ class _NodeProgram:
             self.options.SetOption(self.solver.solver_id(), name, 1e-10)
             self.retry_options.SetOption(self.solver.solver_id(), name, RETRY_TOL)
 
+    def set_aux(self, R: np.ndarray, d: np.ndarray) -> None:
+        """The cost term 1/2 ||R v - d||^2 (R (3m, 3m)) of a program built with `aux`."""
+        self.aux.evaluator().UpdateCoefficients(np.hstack([np.eye(3 * self.m), -R]), -d)
+
     def set_rows(self, C_t: np.ndarray, B: np.ndarray, h: np.ndarray, penalty: float) -> None:
         """Rows C_t t + B v - excess <= h (k <= cap rows, C_t (k, r) with r <= cap)."""
         k, r = C_t.shape
@@ -178,13 +206,17 @@ class _NodeProgram:
         self.rows.evaluator().UpdateCoefficients(A, np.full(self.cap, -np.inf), ub)
         self.penalty.evaluator().UpdateCoefficients(np.full(self.cap, penalty), 0.0)
 
+    def set_cost(self, H: np.ndarray, g: np.ndarray, c: float) -> None:
+        """The quadratic cost 1/2 v'Hv + g'v + c of the steps."""
+        if self.cost is None:
+            self.constant = c
+        else:
+            self.cost.evaluator().UpdateCoefficients(H, g, c, is_convex=True)
+
     def load(self, cost: CondensedCost, cons: StepConstraints) -> None:
         """Put one window's data into the program."""
         m, L, r = self.m, self.L, cons.radius
-        if self.cost is None:
-            self.constant = cost.c
-        else:
-            self.cost.evaluator().UpdateCoefficients(cost.H, cost.g, cost.c, is_convex=True)
+        self.set_cost(cost.H, cost.g, cost.c)
         if self.swing_box is not None:
             self.swing_box.evaluator().set_bounds(cons.swing_box[0], cons.swing_box[1])
         if m:  # (at the end of the plan no step is left to adjust)
@@ -243,7 +275,7 @@ class _VrpCuts:
         ops, N = cost.blocks.ops, cost.R1.shape[0]
         m = cost.Z.shape[1]
         self.cost, self.penalty = cost, vrp.penalty
-        G = solve_triangular(cost.R1, ops.Yu.T, trans="T").T  # Yu R1^-1 (N, N)
+        G = cost.factor.vrp_gain if cost.factor else vrp_gain(cost.R1, ops)  # Yu R1^-1
         c0 = ops.Y0 @ x0 - G @ cost.z  # VRP at e = 0, p = 0 (N, 2)
         Gz = -G @ cost.Z  # its rate in p_a (N, m)
         rows, k = np.arange(vrp.num_rows), vrp.sample
@@ -253,7 +285,8 @@ class _VrpCuts:
         np.multiply(nx[:, None], Gk, out=self.C[:, :N])
         np.multiply(ny[:, None], Gk, out=self.C[:, N:])
         self._G, self._normals, self._sample = G, np.stack([nx, ny], axis=1), k
-        self._GG: np.ndarray | None = None  # G G', once `gram` needs it
+        # G G', once `gram` needs it
+        self._GG: np.ndarray | None = cost.factor.vrp_gram if cost.factor else None
         self.B = vrp.A_p.copy()
         self.B[:, 0::3] += nx[:, None] * Gz[k]
         self.B[:, 1::3] += ny[:, None] * Gz[k]
@@ -262,7 +295,7 @@ class _VrpCuts:
         self.num_rows = len(self.h)
         self.active: list[int] = []
         self._in_active = np.zeros(self.num_rows, dtype=bool)  # S as a mask
-        self._basis = np.zeros((2 * N, 0))
+        self._basis, self._basis_rows = np.zeros((2 * N, 0)), 0
 
     def add(self, v: np.ndarray, e: np.ndarray) -> bool:
         """Add the rows that (v, e) violates to S; whether there were any."""
@@ -277,10 +310,15 @@ class _VrpCuts:
             return False
         self.active.extend(int(r) for r in new)
         self._in_active[new] = True
-        C_S = self.C[self.active]
-        U, sv, _ = np.linalg.svd(C_S.T, full_matrices=False)
-        self._basis = U[:, sv > 1e-12 * sv[0]] if sv.size and sv[0] > 0 else U[:, :0]
         return True
+
+    def _update_basis(self) -> None:
+        """U: an orthonormal basis of the row space of S's e-coefficients (for the cut
+        program; kept until S grows)."""
+        if self._basis_rows != len(self.active):
+            U, sv, _ = np.linalg.svd(self.C[self.active].T, full_matrices=False)
+            self._basis = U[:, sv > 1e-12 * sv[0]] if sv.size and sv[0] > 0 else U[:, :0]
+            self._basis_rows = len(self.active)
 
     def gram(self, rows: np.ndarray) -> np.ndarray:
         """C_rows C_rows': row r's e-coefficients are n_r (x) G[k_r], so (C C')_rs =
@@ -292,10 +330,12 @@ class _VrpCuts:
 
     def rows(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """(C_S U, B_S, h_S): the rows of S over t, with e = U t."""
+        self._update_basis()
         S = self.active
         return self.C[S] @ self._basis, self.B[S], self.h[S]
 
     def e_of(self, t: np.ndarray) -> np.ndarray:
+        """e = U t for the t of a cut program with the rows of `rows`."""
         return self._basis @ t[:self._basis.shape[1]]
 
     def binding_keys(self, v: np.ndarray, e: np.ndarray) -> np.ndarray:
@@ -310,7 +350,7 @@ class _VrpCuts:
         """DCM accelerations (N, 2) of steps v and e: u_a = R1^-1 (e_a - Z p_a - z_a)."""
         p = v.reshape(-1, 3)[:, :2]
         rhs = e.reshape(2, self.N).T - self.cost.z - (self.cost.Z @ p if p.size else 0.0)
-        return solve_triangular(self.cost.R1, rhs)
+        return solve_triangular(self.cost.R1, rhs, check_finite=False)
 
 
 @dc.dataclass
@@ -330,6 +370,32 @@ class _Relaxation:
         """No relaxation: no bound, no point."""
         return _Relaxation(-np.inf, np.inf, np.zeros(3 * m), np.zeros(cuts.C.shape[1]),
                            np.zeros(cuts.num_rows))
+
+
+@dc.dataclass(frozen=True)
+class _Start:
+    """A point of a relaxation's box: row multipliers (R,), step cuts Bs v <= hs and their
+    multipliers (>= 0)."""
+
+    mu_rows: np.ndarray
+    Bs: np.ndarray
+    hs: np.ndarray
+    mu_steps: np.ndarray
+
+
+def _same_constraints(a: StepConstraints, b: StepConstraints) -> bool:
+    """Whether two windows have the same step constraints (so the same valid step cuts)."""
+    if a is b:
+        return True
+    if a.num_steps != b.num_steps or (a.swing_box is None) != (b.swing_box is None):
+        return False
+    arrays = [(a.stance_centers, b.stance_centers), (a.yaw_lo, b.yaw_lo), (a.yaw_hi, b.yaw_hi),
+              (a.yaw_domain, b.yaw_domain), *zip(a.offsets, b.offsets, strict=True),
+              *((p.breakpoints, q.breakpoints) for p, q in zip(a.pwl, b.pwl, strict=True))]
+    if a.swing_box is not None:
+        arrays.append((a.swing_box, b.swing_box))
+    return (a.radius == b.radius and a.stance_yaw == b.stance_yaw
+            and all(np.array_equal(x, y) for x, y in arrays))
 
 
 class _CopRelaxation:
@@ -353,27 +419,38 @@ class _CopRelaxation:
     """
 
     def __init__(self, cost: CondensedCost, cuts: _VrpCuts, cons: StepConstraints,
-                 mu0: np.ndarray, rel_gap: float) -> None:
-        """The relaxation of one window from the row multipliers mu0 (R,) (`solve` runs it)."""
+                 mu0: np.ndarray, rel_gap: float, start: _Start | None = None) -> None:
+        """The relaxation of one window from the row multipliers mu0 (R,), or from `start`
+        (with step cuts) (`solve` runs it)."""
+        n = len(cost.g)
+        start = start or _Start(mu0, np.zeros((0, n)), np.zeros(0), np.zeros(0))
         self.cost, self.cuts, self._cons, self._rel_gap = cost, cuts, cons, rel_gap
         n = len(cost.g)
         # L^-1 for H = L L' (a singular H raises LinAlgError)
-        self.linv = (solve_triangular(np.linalg.cholesky(cost.H), np.eye(n), lower=True)
+        self.linv = (solve_triangular(np.linalg.cholesky(cost.H), np.eye(n), lower=True,
+                                         check_finite=False)
                      if n else np.zeros((0, 0)))
         self.v_free = self._hinv(-cost.g)
-        self.Bs, self.hs = np.zeros((0, n)), np.zeros(0)  # step cuts Bs v <= hs
+        self.Bs, self.hs = start.Bs, start.hs  # step cuts Bs v <= hs
         self._BL = self._lin = None  # L^-1 B' and l over all rows (`_dual_qp`)
         # the state of `solve`: mu (rows, then step cuts), the subset S of the box QP, ...
-        self._mu = np.clip(mu0, 0.0, cuts.penalty)
-        D_zero = cost.c + 0.5 * float(cost.g @ self.v_free)  # D(0): no rows
-        if self._mu.any() and self.minimiser(self._mu)[0] < D_zero:
-            self._mu[:] = 0.0  # a start worse than mu = 0 would only slow the box QPs down
-        self._in_S = self._mu > 0  # the subset S of the box QP (rows, then step cuts)
+        self._mu = np.concatenate([np.clip(start.mu_rows, 0.0, cuts.penalty),
+                                   np.maximum(start.mu_steps, 0.0)])
+        # the subset S of the box QP (rows, then step cuts): the start's rows and cuts
+        self._in_S = self._mu > 0
+        if self._mu.any():  # the best of the start scaled by [0, 1] (D is a concave quadratic)
+            D0 = cost.c + 0.5 * float(cost.g @ self.v_free)  # D(0): no rows
+            D_half, D_one = self.minimiser(0.5 * self._mu)[0], self.minimiser(self._mu)[0]
+            curv = 4.0 * (D_one - 2.0 * D_half + D0)  # D(a) = D0 + slope a + curv a^2 / 2
+            slope = D_one - D0 - 0.5 * curv
+            self._mu *= float(np.clip(-slope / curv, 0.0, 1.0)) if curv < 0 else float(
+                slope > 0)
         self._solved = False  # whether mu is the box QP's optimum over S
         self._step_rounds, self._D_cut = 0, -np.inf
         self._rounds = 0  # points evaluated (at most RELAX_ROUNDS)
         self._point = None  # `_evaluate` at mu, once done
         self._best = None  # (D, v, e, row multipliers, value) of the best D so far
+        self._best_steps = np.zeros(0)  # and the step cuts' multipliers there
         self._done = False
 
     def _hinv(self, x: np.ndarray) -> np.ndarray:
@@ -398,6 +475,38 @@ class _CopRelaxation:
         value = (self.cost.cost(v) + 0.5 * float(e @ e)
                  + cuts.penalty * float(np.sum(np.maximum(res, 0.0))))
         return value, res
+
+    def step_cuts(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """(Bs, hs, their multipliers at the best D so far: cuts added since, at 0)."""
+        mu = np.zeros(len(self.hs))
+        mu[:len(self._best_steps)] = self._best_steps
+        return self.Bs, self.hs, mu
+
+    def offer(self, start: _Start) -> None:
+        """Go on from `start`, another relaxation's point (its step cuts join this one's, the
+        cuts of this one's alone at 0), if it gives a higher D than the best so far: any
+        point of the box is valid."""
+        if self._done or self._best is None or not (start.mu_rows.any() or start.mu_steps.any()):
+            return
+        index = {np.r_[b, h].tobytes(): i for i, (b, h) in enumerate(zip(self.Bs, self.hs,
+                                                                          strict=True))}
+        mu_own, new = np.zeros(len(self.hs)), []
+        for k, (b, h) in enumerate(zip(start.Bs, start.hs, strict=True)):
+            i = index.get(np.r_[b, h].tobytes())
+            if i is None:
+                new.append(k)
+            else:
+                mu_own[i] = start.mu_steps[k]
+        mu = np.concatenate([np.clip(start.mu_rows, 0.0, self.cuts.penalty), mu_own,
+                             np.maximum(start.mu_steps[new], 0.0)])
+        Bs, hs = self.Bs, self.hs
+        self.Bs, self.hs = np.vstack([Bs, start.Bs[new]]), np.concatenate([hs, start.hs[new]])
+        if self.minimiser(mu)[0] <= self._best[0]:
+            self.Bs, self.hs = Bs, hs
+            return
+        self._mu = mu
+        self._in_S = np.concatenate([self._in_S, np.zeros(len(new), dtype=bool)]) | (mu > 0)
+        self._solved, self._point = False, None
 
     def solve(self, target: float = np.inf) -> _Relaxation:
         """Maximise D, adding the rows that the minimiser violates, and then the step cuts
@@ -430,7 +539,12 @@ class _CopRelaxation:
                     self._done = True
                     break
                 self._step_rounds += 1
-                new = R + len(self.hs) + np.arange(len(b))
+            elif not feasible:  # rows join too: the cuts that v violates join them at once
+                a, b = _step_cuts(self._cons, v)
+            else:
+                b = ()
+            if len(b):
+                new = np.concatenate([new, R + len(self.hs) + np.arange(len(b))])
                 self.Bs, self.hs = np.vstack([self.Bs, a]), np.concatenate([self.hs, b])
                 self._mu = np.concatenate([self._mu, np.zeros(len(b))])
                 self._in_S = np.concatenate([self._in_S, np.zeros(len(b), dtype=bool)])
@@ -451,6 +565,7 @@ class _CopRelaxation:
             value = np.inf
         if self._best is None or D > self._best[0]:
             self._best = (D, v, e, self._mu[:self.cuts.num_rows].copy(), value)
+            self._best_steps = self._mu[self.cuts.num_rows:].copy()
         return D, v, value, res, feasible
 
     def _dual_qp(self, S: np.ndarray, mu: np.ndarray) -> np.ndarray:
@@ -583,10 +698,24 @@ def _step_cuts(cons: StepConstraints, v: np.ndarray) -> tuple[np.ndarray, np.nda
 
 class _CutNode:
     """Node relaxations with the VRP rows added as they are violated (same interface as
-    `_NodeProgram.solve`; x = [v, e])."""
+    `_NodeProgram.solve`; x = [v, e]).
+
+    A node first tries the rows' active set (`_solve_active_set`): with the
+    rows of S split into inactive (mu = 0), binding (C e + B v = h) and
+    exceeded (mu = penalty), the minimum over e is a quadratic in v, so the
+    node is the paper form's node program (steps and lambda only) with that
+    cost added; its solution is the node's optimum when the binding rows'
+    multipliers lie in [0, penalty], the inactive rows hold and the exceeded
+    ones are exceeded (the KKT conditions of the node with the rows of S).
+    Otherwise the split is updated and the program solved again, up to
+    ACTIVE_SET_ROUNDS times, and then the cut program with the rows (Clarabel
+    on e too) decides. The split carries over from node to node.
+    """
 
     def __init__(self, solver: ExactSolver, m: int, L: int, box: bool, cost: CondensedCost,
-                 cons: StepConstraints, cuts: _VrpCuts) -> None:
+                 cons: StepConstraints, cuts: _VrpCuts, mu: np.ndarray | None = None) -> None:
+        """`mu`: row multipliers (e.g. the relaxation's) that start the split: rows at the
+        penalty exceeded, the others binding."""
         self.m, self.L = m, L
         self._solver, self._key, self._cost, self._cons = solver, (m, L, box), cost, cons
         self.cuts = cuts
@@ -594,13 +723,64 @@ class _CutNode:
         # results by node: a node's result keeps every row, so rows added later leave it
         # as it is (the branch and bound meets its first leaf again as a child)
         self._results: dict[tuple, tuple[bool, float, np.ndarray, np.ndarray]] = {}
+        # the split of the rows of S (by row index): 0 inactive, 1 binding, 2 exceeded;
+        # rows not in it start binding
+        self._split: dict[int, int] = ({} if mu is None else dict.fromkeys(
+            np.flatnonzero(mu >= cuts.penalty * (1.0 - MU_TOL)).tolist(), 2))
 
     def solve(self, ranges: list[tuple[int, int]]) -> tuple[bool, float, np.ndarray, np.ndarray]:
         """The node relaxation (as `_NodeProgram.solve`) with every violated row added."""
         key = tuple(ranges)
         if key not in self._results:
-            self._results[key] = self._solve(ranges)
+            self._results[key] = self._solve_active_set(ranges) or self._solve(ranges)
         return self._results[key]
+
+    def _solve_active_set(self, ranges: list[tuple[int, int]]
+                          ) -> tuple[bool, float, np.ndarray, np.ndarray] | None:
+        """The node by the rows' active set (class docstring), or None if it did not settle."""
+        cuts, cost = self.cuts, self._cost
+        P = cuts.penalty
+        if not self.m:
+            return None  # no step: nothing for the program to solve over
+        program = self._solver._node(*self._key, aux=True)
+        program.load(cost, self._cons)
+        for _ in range(ACTIVE_SET_ROUNDS):
+            S = np.asarray(cuts.active, dtype=int)
+            split = np.array([self._split.get(int(r), 1) for r in S], dtype=int)
+            A, X = S[split == 1], S[split == 2]
+            reduced = _binding_rows_cost(cuts, A, X)
+            if isinstance(reduced, np.ndarray):  # rows of A dependent in e: they turn inactive
+                for r in reduced:
+                    self._split[int(r)] = 0
+                continue
+            R_A, d_A, g_A, c_A, mu_of = reduced
+            program.set_cost(cost.H, cost.g + g_A, cost.c + c_A)
+            program.set_aux(R_A, d_A)
+            ok, _, v, lam = program.solve(ranges)
+            if not ok:
+                return None  # infeasible or unsolved: the cut program decides
+            mu_A, e = mu_of(v)
+            res = cuts.C[S] @ e + cuts.B[S] @ v - cuts.h[S]
+            if A.size and np.max(np.abs(res[split == 1])) > VRP_TOL:
+                return None  # the binding rows' solve lost accuracy
+            mu = np.zeros(len(S))
+            mu[split == 1], mu[split == 2] = mu_A, P
+            tol = MU_TOL * max(1.0, P)
+            wrong = [(split == 1) & (mu < -tol), (split == 1) & (mu > P + tol),
+                     (split == 0) & (res > VRP_TOL), (split == 2) & (res < -VRP_TOL)]
+            if not any(w.any() for w in wrong):
+                if not cuts.add(v, e):  # the KKT conditions hold, with every row
+                    value = (cost.cost(v) + 0.5 * float(e @ e)
+                             + P * float(np.sum(np.maximum(res, 0.0))))
+                    return True, value, np.concatenate([v, e]), lam
+                continue  # rows outside S were violated: they join S, binding
+            for r in S[wrong[0]]:
+                self._split[int(r)] = 0
+            for r in S[wrong[1]]:
+                self._split[int(r)] = 2
+            for r in S[wrong[2] | wrong[3]]:
+                self._split[int(r)] = 1
+        return None
 
     def _solve(self, ranges: list[tuple[int, int]]) -> tuple[bool, float, np.ndarray, np.ndarray]:
         m, cuts = self.m, self.cuts
@@ -620,41 +800,110 @@ class _CutNode:
                 return ok, val, np.concatenate([v, e]), lam
 
 
+def _binding_rows_cost(cuts: _VrpCuts, A: np.ndarray, X: np.ndarray):
+    """The minimum over e of 1/2||e||^2 + penalty * (the excess of the rows X) with the rows A
+    binding (C_A e + B_A v = h_A), as a quadratic in v: 1/2 ||R_A v - d_A||^2 + g_A'v + c_A,
+    returned as (R_A, d_A, g_A, c_A, mu_of) with mu_of(v) the rows A's multipliers and e;
+    if the rows A are linearly dependent in e, the rows of A past its rank instead.
+
+    With the rows X at the penalty, e = -C_A' mu_A - penalty C_X' 1 and C_A' = Q R (QR with
+    column pivoting): e(v) = -Q R^-T (B_A v - q) - penalty C_X' 1 with q = h_A + penalty
+    C_A C_X' 1 is affine, and the minimum is 1/2 ||e(v)||^2 + penalty * 1'(C_X e(v) + B_X v
+    - h_X). Its square is written over the (at most 3m) columns of e's rate in v, so that
+    the program sees the size of ||e||, not of the multipliers."""
+    P = cuts.penalty
+    n = cuts.B.shape[1]
+    cx = P * cuts.C[X].sum(axis=0)  # penalty C_X' 1
+    if A.size:
+        Qc, Rc, piv = qr(cuts.C[A].T, mode="economic", pivoting=True, check_finite=False)
+        diag = np.abs(np.diag(Rc))
+        rank = int(np.sum(diag > RANK_TOL * diag[0]))
+        if rank < len(A):
+            return A[piv[rank:]]
+        Ap = A[piv]
+        q = cuts.h[Ap] + cuts.C[Ap] @ cx
+
+        def rt_solve(w: np.ndarray) -> np.ndarray:  # R^-T w
+            return solve_triangular(Rc, w, trans="T", check_finite=False)
+
+        M, e0 = -Qc @ rt_solve(cuts.B[Ap]), Qc @ rt_solve(q) - cx
+    else:
+        M, e0 = np.zeros((cuts.C.shape[1], n)), -cx
+
+    def mu_of(v: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """(mu_A, e) at v, refined so that the rows A bind to rounding."""
+        if not A.size:
+            return np.zeros(0), -cx
+        y = rt_solve(cuts.B[Ap] @ v - q)
+        for _ in range(REFINE_ROUNDS):  # iterative refinement of C_A e + B_A v = h_A
+            y += rt_solve(cuts.C[Ap] @ (-(Qc @ y) - cx) + cuts.B[Ap] @ v - cuts.h[Ap])
+        mu = np.empty(len(A))
+        mu[piv] = solve_triangular(Rc, y, check_finite=False)
+        return mu, -(Qc @ y) - cx
+
+    Q, R = np.linalg.qr(M)  # thin: ||M v + e0||^2 = ||R v + Q'e0||^2 + ||e0||^2 - ||Q'e0||^2
+    d = -(Q.T @ e0)
+    g = P * (M.T @ cuts.C[X].sum(axis=0) + cuts.B[X].sum(axis=0))
+    c = 0.5 * float(e0 @ e0 - d @ d) + P * float(cuts.C[X].sum(axis=0) @ e0 - cuts.h[X].sum())
+    return R, d, g, c, mu_of
+
+
 class ExactSolver:
     """Global branch and bound for the condensed MPC; programs are cached per
     (m, L, box, VRP row capacity)."""
 
     def __init__(self) -> None:
-        self._nodes: dict[tuple[int, int, bool, int], _NodeProgram] = {}
+        self._nodes: dict[tuple[int, int, bool, int, bool], _NodeProgram] = {}
         self._seed = np.zeros(0, np.int64)  # keys of the rows that bound at the last optimum
-        # the last relaxation's row keys and multipliers (the next relaxation's start)
-        self._mu = (np.zeros(0, np.int64), np.zeros(0))
+        # the start of the next relaxation (`_warm_start`): the row keys and multipliers, step
+        # constraints, step cuts, their multipliers, and the relaxation of the highest bound
+        # since `new_search` (before any, the last relaxation's), and that bound
+        self._last: tuple | None = None
+        self._last_bound = -np.inf
         # per condensed cost (by identity): its rows and relaxation, kept for a later solve
         # of the same window (a timing candidate probed first, solved later)
         self._prepared: dict[int, tuple] = {}
 
-    def _warm_mu(self, vrp: VrpConstraints) -> np.ndarray:
-        """The last relaxation's multipliers on the rows of `vrp` with the same keys (a start
-        of the relaxation: any point of the box is valid)."""
-        keys, mu = self._mu
-        if vrp.keys is None or not mu.any():
-            return np.zeros(vrp.num_rows)
-        last = dict(zip(keys[mu > 0].tolist(), mu[mu > 0].tolist(), strict=True))
-        return np.array([last.get(k, 0.0) for k in vrp.keys.tolist()])
+    def new_search(self) -> None:
+        """A timing search begins: the relaxations' starts come from its candidates' (the
+        highest bound so far), the first one's from the last relaxation before it."""
+        self._last_bound = -np.inf
+
+    def _warm_start(self, vrp: VrpConstraints, cons: StepConstraints) -> _Start:
+        """The last relaxation's point for the rows of `vrp`: its multipliers on the rows with
+        the same keys, and its step cuts if its step constraints are `cons` (a timing
+        candidate's: they do not depend on the timing). Any point of the box is valid."""
+        n = 3 * cons.num_steps
+        start = _Start(np.zeros(vrp.num_rows), np.zeros((0, n)), np.zeros(0), np.zeros(0))
+        if self._last is None or vrp.keys is None:
+            return start
+        keys, mu, last_cons, Bs, hs, mu_s, _ = self._last
+        if mu.any():  # (a window's row keys are unique)
+            order = np.argsort(keys)
+            at = np.minimum(np.searchsorted(keys, vrp.keys, sorter=order), len(keys) - 1)
+            same = keys[order[at]] == vrp.keys
+            start.mu_rows[same] = mu[order[at[same]]]
+        if len(hs) and _same_constraints(cons, last_cons):
+            start = dc.replace(start, Bs=Bs, hs=hs, mu_steps=mu_s)
+        return start
 
     def prepare(self, max_steps: int, num_segments: int, box: bool = False,
                 cuts: bool = False) -> None:
         """Build the node programs for 1..max_steps steps ahead of time (not in a solve);
-        with `cuts`, also those for the VRP rows, for the first two row capacities."""
+        with `cuts`, also those for the VRP rows, for the first two row capacities, and
+        the active-set nodes' (`_CutNode`)."""
         for m in range(1, max_steps + 1):
             for cap in (0, *CUT_CAPACITIES[:2]) if cuts else (0,):
                 self._node(m, num_segments, box, cap)
+            if cuts:
+                self._node(m, num_segments, box, aux=True)
 
-    def _node(self, m: int, L: int, box: bool = False, cap: int = 0) -> _NodeProgram:
+    def _node(self, m: int, L: int, box: bool = False, cap: int = 0,
+              aux: bool = False) -> _NodeProgram:
         L = L if m > 1 else 0  # a single step has no sin/cos to approximate
-        node = self._nodes.get((m, L, box, cap))
+        node = self._nodes.get((m, L, box, cap, aux))
         if node is None:
-            node = self._nodes[(m, L, box, cap)] = _NodeProgram(m, L, box, cap)
+            node = self._nodes[(m, L, box, cap, aux)] = _NodeProgram(m, L, box, cap, aux)
         return node
 
     def solve(self, cost: CondensedCost, cons: StepConstraints, *, rel_gap: float = 1e-8,
@@ -734,20 +983,26 @@ class ExactSolver:
         else:
             if prepared is None:
                 try:
-                    relax = _CopRelaxation(cost, cuts, cons, self._warm_mu(vrp), rel_gap)
+                    start = self._warm_start(vrp, cons)
+                    relax = _CopRelaxation(cost, cuts, cons, start.mu_rows, rel_gap, start)
                 except np.linalg.LinAlgError:  # a singular H (T = 0): the cuts alone
                     relax = None
                 if len(self._prepared) >= PREPARED_CACHE:
                     self._prepared.pop(next(iter(self._prepared)))
                 self._prepared[id(cost)] = prepared = (cost, cuts, relax, paper_bound)
+            elif prepared[2] is not None and self._last and self._last[-1] is not prepared[2]:
+                # resumed (a timing candidate probed again): the relaxation that ran last,
+                # another candidate's, may be ahead of this one
+                prepared[2].offer(self._warm_start(vrp, cons))
             _, _, relax, paper_bound = prepared
             # a probe runs the relaxation up to its target, a solve up to the cutoff (a
             # relaxation that a probe stopped early resumes)
             rel = (_Relaxation.none(m, cuts) if relax is None
                    else relax.solve(target if probe else cutoff))
             rel.bound = max(rel.bound, paper_bound)
-            if vrp.keys is not None:
-                self._mu = (vrp.keys, rel.mu)
+            if vrp.keys is not None and relax is not None and rel.bound >= self._last_bound:
+                self._last = (vrp.keys, rel.mu, cons, *relax.step_cuts(), relax)
+                self._last_bound = rel.bound
         if rel.bound >= cutoff:  # the optimum is not below the cutoff (or a probe's bound)
             return SolveResult(MpcStatus.CUTOFF, nan_steps, rel.bound, np.inf, _ms(t_start), 1)
         rows_rel = np.flatnonzero(rel.mu > 0)
@@ -765,7 +1020,7 @@ class ExactSolver:
         if self._seed.size and vrp.keys is not None:
             cuts.include(np.flatnonzero(np.isin(vrp.keys, self._seed)))
         cuts.include(rows_rel)
-        node = _CutNode(self, m, L if m > 1 else 0, box, cost, cons, cuts)
+        node = _CutNode(self, m, L if m > 1 else 0, box, cost, cons, cuts, rel.mu)
         try:
             res, x = _branch_and_bound(node, cons, rel_gap, time_limit, t_start, return_x=True,
                                        cutoff=cutoff)
