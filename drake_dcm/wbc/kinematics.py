@@ -36,7 +36,8 @@ class WbcKinematics:
 
     `M vdot + h = B tau + J_c' f` with h = C(q, v) v - tau_g(q). `X_feet`
     stacks the soles' poses in `SIDES` order, `J_feet` their Jacobians,
-    likewise `Jdot_v_feet`, `V_feet`, `r_corners` and `corners`; `foot(side)`
+    likewise `Jdot_v_feet`, `V_feet`, `r_corners` and `corners`; `arms` stacks the
+    contact points' lever arms for the QP's wrench maps; `foot(side)`
     views them one foot at a time.
     """
 
@@ -50,6 +51,7 @@ class WbcKinematics:
     V_feet: np.ndarray  # (6 * len(SIDES),)
     r_corners: np.ndarray  # (nc, 3) contact points relative to their sole centre, in W (m)
     corners: np.ndarray  # (nc, 3) contact points in W (m)
+    arms: np.ndarray  # (2 nc, 3): r_corners, then corners - com (m; r_corners is a view)
     R_pelvis: np.ndarray  # R_WP
     p_pelvis: np.ndarray  # (3,) pelvis origin in W (m)
     R_torso: np.ndarray  # R_WT
@@ -94,9 +96,11 @@ class KinematicsEvaluator:
         self._zero = np.zeros(3)
         self._no_forces = MultibodyForces(self.plant)
         counts = {len(robot.corners[side]) for side in SIDES}
-        if len(counts) != 1:
-            raise ValueError("KinematicsEvaluator: every foot needs the same number of corners")
+        if len(counts) != 1 or len(SIDES) != 2:
+            raise ValueError("KinematicsEvaluator: two feet with the same number of corners")
         self._k = counts.pop()
+        self._nc = 2 * self._k
+        self._J_feet_shape = (12, robot.nv)
         self._corners = np.array([robot.corners[side] for side in SIDES])  # (feet, k, 3) in S
         # Uniform gravity is equivalent to accelerating the whole robot upwards at g: with the
         # base accelerating at +g z (world frame) and the joints at rest, inverse dynamics
@@ -112,31 +116,39 @@ class KinematicsEvaluator:
 
     def evaluate(self, ctx) -> WbcKinematics:
         """The bundle at the state of the plant context `ctx`."""
-        plant, world, zero = self.plant, self._world, self._zero
-        nq, nv, nfeet = self.robot.nq, self.robot.nv, len(SIDES)
+        plant, world, zero, nq = self.plant, self._world, self._zero, self.robot.nq
+        (left, right), torso, corners_S = self._soles, self._torso, self._corners
         x = plant.GetPositionsAndVelocities(ctx)
         v = x[nq:]
         M = plant.CalcMassMatrix(ctx)
         h = plant.CalcInverseDynamics(ctx, self._vdot_gravity, self._no_forces)
-        X = np.empty((nfeet, 3, 4))  # [R_WS | p_WS] of each sole
-        J_feet, Jdot_v_feet = np.empty((6 * nfeet, nv)), np.empty(6 * nfeet)
-        r = np.empty((nfeet, self._k, 3))  # corner offsets from the sole centres, in W
-        for j, frame in enumerate(self._soles):
-            X[j] = frame.CalcPoseInWorld(ctx).GetAsMatrix34()
-            self._corners[j].dot(X[j, :, :3].T, out=r[j])
-            J_feet[6 * j:6 * j + 6] = plant.CalcJacobianSpatialVelocity(ctx, _KV, frame, zero,
-                                                                         world, world)
-            Jdot_v_feet[6 * j:6 * j + 6] = plant.CalcBiasSpatialAcceleration(
-                ctx, _KV, frame, zero, world, world).get_coeffs()
-        V_feet = J_feet.dot(v)
-        corners = r + X[:, None, :, 3]
-        torso = self._torso
-        J_torso = plant.CalcJacobianAngularVelocity(ctx, _KV, torso, world, world)
+        # Both soles unrolled (`SIDES` order), into C-ordered buffers: J_feet.dot(v) below
+        # sums in the order it always has.
+        X = np.empty((2, 3, 4))  # [R_WS | p_WS] of each sole
+        X[0] = left.CalcPoseInWorld(ctx).GetAsMatrix34()
+        X[1] = right.CalcPoseInWorld(ctx).GetAsMatrix34()
+        J_feet, Jdot_v_feet = np.empty(self._J_feet_shape), np.empty(12)
+        J_feet[:6] = plant.CalcJacobianSpatialVelocity(ctx, _KV, left, zero, world, world)
+        J_feet[6:] = plant.CalcJacobianSpatialVelocity(ctx, _KV, right, zero, world, world)
+        Jdot_v_feet[:6] = plant.CalcBiasSpatialAcceleration(ctx, _KV, left, zero, world,
+                                                            world).get_coeffs()
+        Jdot_v_feet[6:] = plant.CalcBiasSpatialAcceleration(ctx, _KV, right, zero, world,
+                                                            world).get_coeffs()
         com = plant.CalcCenterOfMassPositionInWorld(ctx)
+        # Lever arms: the corner offsets from their sole centres (in W), then the corners
+        # relative to the CoM.
+        k, nc = self._k, self._nc
+        arms = np.empty((2 * nc, 3))
+        corners_S[0].dot(X[0, :, :3].T, out=arms[:k])
+        corners_S[1].dot(X[1, :, :3].T, out=arms[k:nc])
+        corners = arms[:nc].reshape(2, k, 3) + X[:, None, :, 3]
+        corners = corners.reshape(nc, 3)
+        np.subtract(corners, com, out=arms[nc:])
+        J_torso = plant.CalcJacobianAngularVelocity(ctx, _KV, torso, world, world)
         momentum = plant.CalcSpatialMomentumInWorldAboutPoint(ctx, com).get_coeffs()
         return WbcKinematics(
-            x[:nq], v, M, h, X, J_feet, Jdot_v_feet, V_feet, r.reshape(-1, 3),
-            corners.reshape(-1, 3), quaternion_rotation(*x[:4].tolist()), x[4:7],
+            x[:nq], v, M, h, X, J_feet, Jdot_v_feet, J_feet.dot(v), arms[:nc], corners, arms,
+            quaternion_rotation(*x[:4].tolist()), x[4:7],
             torso.CalcPoseInWorld(ctx).GetAsMatrix34()[:, :3], J_torso.dot(v), J_torso,
             plant.CalcBiasSpatialAcceleration(ctx, _KV, torso, zero, world,
                                               world).get_coeffs()[:3],

@@ -276,8 +276,8 @@ class WbcQp:
         centre), so J_c' = J_feet' G. A_lk = [sqrt(w_k) A_k; sqrt(w_l) A_l] maps
         them to the weighted momentum rates: A_l f~ = sum f / m and A_k f~ =
         sum (c_i - com) x f_i / (m rho^2), rho the robot's `gyration_radius`. Each
-        tick writes the lever arms [r (nc, 3); c - com (nc, 3)] into the
-        cross-product entries:
+        tick writes the lever arms `WbcKinematics.arms` = [r (nc, 3); c - com (nc, 3)]
+        into the cross-product entries:
         B.flat[_B_dest] = arms.flat[_B_src] * _B_sign.
         """
         c, nf, nc = self.config, self.nf, self.nc
@@ -317,9 +317,8 @@ class WbcQp:
         """The QP's blocks for one tick (see `QpTerms`)."""
         mode = self._mode(tuple(map(cmd.contact.__getitem__, SIDES)))
         # Wrench maps: contact Jacobian and momentum rows from the lever arms.
-        arms = np.concatenate([kin.r_corners, kin.corners - kin.com])
         B = self._B.copy()
-        B.put(self._B_dest, arms.take(self._B_src) * self._B_sign)
+        B.put(self._B_dest, kin.arms.take(self._B_src) * self._B_sign)
         nG = self._nG
         JcT = kin.J_feet.T.dot(B[:nG])
         A_lk = B[nG:]

@@ -112,11 +112,12 @@ def make_command(robot: RobotModel, kin: WbcKinematics, ref: WbcReference,
     for side, target in ref.swing.items():
         if ref.contact[side]:
             continue
-        foot = kin.foot(side)
-        acc = target.V - foot.V
+        j = SIDES.index(side)  # the sole's rows of the stacked kinematics
+        X = kin.X_feet[j]
+        acc = target.V - kin.V_feet[6 * j:6 * j + 6]
         acc *= c.swing_kd
         acc += target.A
-        pose = np.concatenate([rotation_error(target.R, foot.R), target.p - foot.p])
+        pose = np.array([*rotation_vector(target.R, X[:, :3]), *(target.p - X[:, 3]).tolist()])
         pose *= c.swing_kp
         acc += pose
         foot_acc[side] = acc
