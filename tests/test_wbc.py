@@ -209,6 +209,10 @@ def test_kinematics_match_drake(rig):
         np.testing.assert_allclose(corners, (X @ robot.corners[side].T).T, atol=1e-12)
     np.testing.assert_allclose(kin.r_corners + np.repeat([kin.feet[s].p for s in ("left", "right")],
                                                          4, axis=0), kin.corners, atol=1e-12)
+    # the QP's lever arms: the corner offsets, then the corners relative to the CoM
+    com = plant.CalcCenterOfMassPositionInWorld(ctx)
+    np.testing.assert_array_equal(kin.arms[:8], kin.r_corners)
+    np.testing.assert_allclose(kin.arms[8:], kin.corners - com, atol=1e-12)
 
 
 def test_wbc_system_kinematics_output(rig):
