@@ -226,41 +226,39 @@ def test_paper_experiments_with_the_recovery_mpc(tmp_path, name):
         assert summary["final_yaw_rad"] == pytest.approx(0.9, abs=0.05)
 
 
-@pytest.mark.slow
-def test_fast_walk_backward_push_is_survived_within_the_trailing_reach(tmp_path):
+def fast_walk_survives_only_with(tmp_path, force_x: float, switch_off) -> None:
     """Fig. 7's pace (0.35 m, 1.0 s steps, 0.3 s double support) with fig9_recovery's
-    features, 500 N backward at mid swing of step 3: survived; without the trailing reach
-    (double supports longer than nominal while the CoM is out of the trailing sole's reach)
-    the same push falls."""
+    features and a push of force_x (N) along the walk at mid swing of step 3: survived, and
+    with `switch_off(scenario)` applied the same push falls."""
     scenario = load_simulation_scenario(
         REPO_ROOT / "diagrams" / "fig9_recovery.yaml",
         scenario_text="{plan: {walk: {step_length: 0.35, step_duration: 1.0, "
-                      "double_support_duration: 0.3}}, push: {force: [-500.0, 0.0, 0.0]}, "
+                      f"double_support_duration: 0.3}}}}, push: {{force: [{force_x}, 0.0, 0.0]}}, "
                       "run: {figures: false}}")
-    summary = run_scenario(scenario, tmp_path / "reach", progress=False)
+    summary = run_scenario(scenario, tmp_path / "on", progress=False)
     assert not summary["fell"], summary["fall_reason"]
     assert summary["steps_taken"] == 6 and summary["mpc_failures"] == 0
-    scenario.mpc.timing.trailing_reach = 0.0
-    assert run_scenario(scenario, tmp_path / "no_reach", progress=False)["fell"]
+    switch_off(scenario)
+    assert run_scenario(scenario, tmp_path / "off", progress=False)["fell"]
+
+
+@pytest.mark.slow
+def test_fast_walk_backward_push_is_survived_within_the_trailing_reach(tmp_path):
+    """500 N backward: without the trailing reach (double supports longer than nominal while
+    the CoM is out of the trailing sole's reach) it falls."""
+    fast_walk_survives_only_with(
+        tmp_path, -500.0, lambda s: setattr(s.mpc.timing, "trailing_reach", 0.0))
 
 
 @pytest.mark.slow
 def test_fast_walk_forward_push_needs_the_legs_posture_weight(tmp_path):
-    """Fig. 7's pace with fig9_recovery's features, 300 N forward at mid swing of step 3 (fixed
-    steps survive it): the trailing leg is stretched straight by lift-off, where its Jacobian
-    loses the direction along the leg. With the legs' posture weight at its default 1e-3 nothing
-    bends the knee again: the leg swings stiff-kneed, its foot drags and lands short, and the
-    robot falls; with fig9_recovery's 0.1 the knee bends and the step lands."""
-    scenario = load_simulation_scenario(
-        REPO_ROOT / "diagrams" / "fig9_recovery.yaml",
-        scenario_text="{plan: {walk: {step_length: 0.35, step_duration: 1.0, "
-                      "double_support_duration: 0.3}}, push: {force: [300.0, 0.0, 0.0]}, "
-                      "run: {figures: false}}")
-    summary = run_scenario(scenario, tmp_path / "legs", progress=False)
-    assert not summary["fell"], summary["fall_reason"]
-    assert summary["steps_taken"] == 6 and summary["mpc_failures"] == 0
-    scenario.control.wbc.w_posture_legs = 1e-3
-    assert run_scenario(scenario, tmp_path / "default", progress=False)["fell"]
+    """300 N forward (fixed steps survive it): the trailing leg is stretched straight by
+    lift-off, where its Jacobian loses the direction along the leg. With the legs' posture
+    weight at its default 1e-3 nothing bends the knee again: the leg swings stiff-kneed, its
+    foot drags and lands short, and the robot falls; with fig9_recovery's 0.1 the knee bends
+    and the step lands."""
+    fast_walk_survives_only_with(
+        tmp_path, 300.0, lambda s: setattr(s.control.wbc, "w_posture_legs", 1e-3))
 
 
 def test_recovery_form_solves_at_the_end_of_the_plan():
