@@ -14,10 +14,10 @@
 # The whole-body controller's angular momentum strategy is on: where no step can catch the CMP
 # (away from the swinging foot, or in double support) it may leave the soles by up to 5 cm
 # through the angular momentum rate (up to 6 N m s and 0.4 rad of torso tilt), the momentum
-# tasks then weighted 36x (gain 6) over the torso, pelvis and posture tasks. The legs' posture
-# weight is 0.1 (default 1e-3): at a straight knee the leg's Jacobian loses the direction along
-# the leg, and with 1e-3 nothing in the QP bends it again, so a trailing leg stretched straight
-# by lift-off swings stiff-kneed and its foot drags.
+# tasks then weighted 36x (gain 6) over the torso, pelvis and posture tasks. A swinging leg's
+# posture weight is 0.1 (the legs' default 1e-3): at a straight knee the leg's Jacobian loses the
+# direction along the leg, and with 1e-3 nothing in the QP bends it again, so a trailing leg
+# stretched straight by lift-off swings stiff-kneed and its foot drags.
 # Run: drake-dcm simulate diagrams/fig9_recovery.yaml --out out/fig9_recovery   (edit push: to probe)
 name: fig9_recovery
 robot:
@@ -61,7 +61,7 @@ mpc:
     swing_max_acc: 10.0
 control:
   wbc: {cmp_max_offset: 0.05, cmp_max_momentum: 6.0, cmp_max_lean: 0.4, cmp_momentum_gain: 6.0,
-        w_posture_legs: 0.1}
+        w_posture_swing_leg: 0.1}
 push:
   force: [0.0, 200.0, 0.0]  # N, world frame (+x forward, +y left)
   step: 3        # the third step (its left foot swings)

@@ -52,6 +52,7 @@ class WbcConfig:
     torso_kd: float = 30.0
     w_posture: float = 0.1
     w_posture_legs: float = 1e-3
+    w_posture_swing_leg: float = 0.0  # a swinging leg's joints (0: w_posture_legs)
     posture_kp: float = 100.0
     posture_kd: float = 20.0
     w_vdot: float = 1e-4  # regularisation of all accelerations

@@ -184,6 +184,9 @@ class ContactMode:
     m: int
     W_inv: np.ndarray  # 1 / weight of each task row
     S_reg: np.ndarray  # (m + k, m + k): W_inv on the task rows' diagonal, zero elsewhere
+    d: np.ndarray  # (nv,) diagonal of the acceleration block (the swinging legs' posture)
+    d_inv: np.ndarray
+    neg_w_coordinates: np.ndarray  # minus the weights of the targets `WbcCommand.vdot_d`
     lo_tol: np.ndarray  # x_lo and x_hi widened by the screening tolerance
     hi_tol: np.ndarray
 
@@ -248,10 +251,16 @@ class WbcQp:
         d = np.full(nv, config.w_vdot)
         d[:3] += config.w_pelvis  # the pelvis angular acceleration is vdot[0:3]
         d[self._act] += self._w_posture
-        self._d = d
-        self._d_inv = 1.0 / d
-        self._w_coordinates = d - config.w_vdot  # weights of the targets `WbcCommand.vdot_d`
-        self._neg_w_coordinates = -self._w_coordinates
+        self._d = d  # a swinging leg's joints: `_mode`
+        # velocity indices of the joints that move each foot (a swinging leg's posture weight)
+        plant = robot.plant
+        feet = {side: robot.foot_body(side).index() for side in SIDES}
+        self._leg_v = {side: np.array([v for v, name in zip(robot.actuated_v, robot.joint_names,
+                                                            strict=True)
+                                       if feet[side] in plant.GetBodiesKinematicallyAffectedBy(
+                                           [plant.GetJointByName(name,
+                                                                 robot.model_instance).index()])])
+                       for side in SIDES}
         # Row weights of the stacked task Jacobians: torso (3), then each swinging foot (6).
         self._task_weights = {1 + k: np.concatenate([np.full(3, config.w_torso),
                                                      np.full(6 * k, config.w_swing_foot)])
@@ -347,7 +356,7 @@ class WbcQp:
         E = np.concatenate(rows)
         eb = np.concatenate(targets)
         np.negative(eb, out=eb)
-        return QpTerms(P_ff, q_f, E, eb, self._neg_w_coordinates * cmd.vdot_d, JcT, kin.M,
+        return QpTerms(P_ff, q_f, E, eb, mode.neg_w_coordinates * cmd.vdot_d, JcT, kin.M,
                        kin.h, mode)
 
     def _mode(self, contact: tuple[bool, ...]) -> ContactMode:
@@ -382,9 +391,14 @@ class WbcQp:
             m = 6 + (stance.stop - stance.start)
             S_reg = np.zeros((m + len(W_inv), m + len(W_inv)))
             S_reg[m:, m:] = np.diag(W_inv)
+            d = self._d
+            if c.w_posture_swing_leg > 0.0 and swing:
+                d = d.copy()
+                for side in swing:
+                    d[self._leg_v[side]] += c.w_posture_swing_leg - c.w_posture_legs
             mode = self._modes[contact] = ContactMode(
                 x_lo, x_hi, sense, stance, free, swing, swing_rows, m, W_inv, S_reg,
-                x_lo - self._tol, x_hi + self._tol)
+                d, 1.0 / d, -(d - c.w_vdot), x_lo - self._tol, x_hi + self._tol)
         return mode
 
     def reduce(self, t: QpTerms) -> ReducedQp:
@@ -400,7 +414,7 @@ class WbcQp:
         wrappers at this size).
         """
         nf, E = self.nf, t.E
-        ED = E * self._d_inv
+        ED = E * t.mode.d_inv
         # S' = E (E D^-1)' is (E D^-1) E' transposed, bit for bit; LAPACK reads S = S'' in
         # column-major order, in place (S_reg is diagonal).
         S = E.dot(ED.T)
@@ -418,7 +432,7 @@ class WbcQp:
         H = KK[:nf, :nf] + t.P_ff
         g = t.q_f - KK[nf, :nf]
         SEw, _ = lapack.dtrtrs(L, K, lower=1, trans=1, overwrite_b=1)  # S^-1 [E_f; 0 | w]
-        return ReducedQp(H, g, ED, t.q_d * self._d_inv, SEw, t, self.robot.joint_v)
+        return ReducedQp(H, g, ED, t.q_d * t.mode.d_inv, SEw, t, self.robot.joint_v)
 
     # -- solve ------------------------------------------------------------------------------
 
@@ -574,7 +588,7 @@ class WbcQp:
         U, b_U, W = t.E[m:], t.eb[m:], 1.0 / mode.W_inv
         P = np.zeros((n, n))
         P[:nf, :nf] = t.P_ff
-        P[nf:, nf:] = np.diag(self._d) + U.T @ (W[:, None] * U)
+        P[nf:, nf:] = np.diag(mode.d) + U.T @ (W[:, None] * U)
         q = np.concatenate([t.q_f, t.q_d - (W * b_U) @ U])
         A_eq = np.zeros((m, n))
         j = self.robot.joint_v
