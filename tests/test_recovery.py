@@ -198,10 +198,8 @@ def test_early_stance_side_push_is_survived(tmp_path):
 
 
 @pytest.mark.slow
-@pytest.mark.xfail(strict=True, reason="with the legs' posture weight 0.1 the MPC falls here "
-                   "(it survives with 1e-3, at which the fig7 pace falls along the walk)")
 def test_late_push_that_fixed_steps_survive_is_survived(tmp_path):
-    """+y 450 N at phase 0.9 of step 3: the fixed steps walk through it, and so should the MPC
+    """+y 450 N at phase 0.9 of step 3: the fixed steps walk through it, and so does the MPC
     (with the double support's rows on the hull of both soles; on the rectangle about the
     reference weight transfer it cut the double support short and fell)."""
     fixed = run_recovery(tmp_path / "fixed", [0.0, 450.0, 0.0], phase=0.9, mpc=False)
@@ -226,15 +224,15 @@ def test_paper_experiments_with_the_recovery_mpc(tmp_path, name):
         assert summary["final_yaw_rad"] == pytest.approx(0.9, abs=0.05)
 
 
-def fast_walk_survives_only_with(tmp_path, force_x: float, switch_off) -> None:
+def fast_walk_survives_only_with(tmp_path, force: tuple[float, float], switch_off) -> None:
     """Fig. 7's pace (0.35 m, 1.0 s steps, 0.3 s double support) with fig9_recovery's
-    features and a push of force_x (N) along the walk at mid swing of step 3: survived, and
+    features and a horizontal push `force` (N, world) at mid swing of step 3: survived, and
     with `switch_off(scenario)` applied the same push falls."""
     scenario = load_simulation_scenario(
         REPO_ROOT / "diagrams" / "fig9_recovery.yaml",
         scenario_text="{plan: {walk: {step_length: 0.35, step_duration: 1.0, "
-                      f"double_support_duration: 0.3}}}}, push: {{force: [{force_x}, 0.0, 0.0]}}, "
-                      "run: {figures: false}}")
+                      "double_support_duration: 0.3}}, "
+                      f"push: {{force: [{force[0]}, {force[1]}, 0.0]}}, run: {{figures: false}}}}")
     summary = run_scenario(scenario, tmp_path / "on", progress=False)
     assert not summary["fell"], summary["fall_reason"]
     assert summary["steps_taken"] == 6 and summary["mpc_failures"] == 0
@@ -243,22 +241,22 @@ def fast_walk_survives_only_with(tmp_path, force_x: float, switch_off) -> None:
 
 
 @pytest.mark.slow
-def test_fast_walk_backward_push_is_survived_within_the_trailing_reach(tmp_path):
-    """500 N backward: without the trailing reach (double supports longer than nominal while
-    the CoM is out of the trailing sole's reach) it falls."""
+def test_fast_walk_lateral_push_is_survived_within_the_trailing_reach(tmp_path):
+    """+y 350 N: without the trailing reach (double supports longer than nominal while the CoM
+    is out of the trailing sole's reach) it falls."""
     fast_walk_survives_only_with(
-        tmp_path, -500.0, lambda s: setattr(s.mpc.timing, "trailing_reach", 0.0))
+        tmp_path, (0.0, 350.0), lambda s: setattr(s.mpc.timing, "trailing_reach", 0.0))
 
 
 @pytest.mark.slow
-def test_fast_walk_forward_push_needs_the_legs_posture_weight(tmp_path):
+def test_fast_walk_forward_push_needs_the_swinging_legs_posture_weight(tmp_path):
     """300 N forward (fixed steps survive it): the trailing leg is stretched straight by
-    lift-off, where its Jacobian loses the direction along the leg. With the legs' posture
-    weight at its default 1e-3 nothing bends the knee again: the leg swings stiff-kneed, its
-    foot drags and lands short, and the robot falls; with fig9_recovery's 0.1 the knee bends
-    and the step lands."""
+    lift-off, where its Jacobian loses the direction along the leg. With the swinging leg's
+    posture weighted as the legs' default 1e-3 nothing bends the knee again: the leg swings
+    stiff-kneed, its foot drags and lands short, and the robot falls; with fig9_recovery's 0.1
+    the knee bends and the step lands."""
     fast_walk_survives_only_with(
-        tmp_path, 300.0, lambda s: setattr(s.control.wbc, "w_posture_legs", 1e-3))
+        tmp_path, (300.0, 0.0), lambda s: setattr(s.control.wbc, "w_posture_swing_leg", 0.0))
 
 
 def test_recovery_form_solves_at_the_end_of_the_plan():

@@ -360,3 +360,35 @@ def test_torque_rows_that_bind_the_forces_alone_fall_to_the_full_qp(rig):
     x = np.concatenate([solution.forces.reshape(-1) / qp.f_scale, solution.vdot])
     assert _cost(data, x) == pytest.approx(_cost(data, _clarabel_optimum(qp, data)),
                                            rel=1e-6, abs=1e-6)
+
+
+def test_swinging_legs_posture_weight_bends_a_straight_knee(rig):
+    """At a straight knee (0 rad, its limit) the swing foot's task cannot bend it (the leg's
+    Jacobian has lost the direction along the leg); the swinging leg's posture weight pulls it
+    towards the nominal bend, and only the swinging leg's joints weigh more."""
+    _, _, robot, q0, default = rig
+    q = q0.copy()
+    for name in ("r_hip_pitch", "r_knee", "r_ankle_pitch"):
+        q[robot.joint_q_index(name)] = 0.0
+    knee = robot.plant.GetJointByName("r_knee").velocity_start()
+    weighted = WholeBodyControl(robot, WbcConfig(w_posture_swing_leg=0.1))
+    contact = {"left": True, "right": False}
+    knee_acc = []
+    for wbc in (default, weighted):
+        kin = wbc.evaluator.evaluate(wbc.evaluator.at_state(_x(q, np.zeros(robot.nv))))
+        foot = kin.foot("right")
+        ref = WbcReference(np.zeros(3), contact,
+                           {"right": FootTarget(foot.p + np.array([0.0, 0.0, 0.03]), foot.R)},
+                           np.eye(3), np.eye(3), q0[robot.joint_q])
+        solution = wbc.solve(kin, ref)
+        assert solution.success
+        knee_acc.append(solution.vdot[knee])
+    assert knee_acc[1] > 3.0 * knee_acc[0] > 0.0  # rad/s^2 of flexion (17.6 and 73 today)
+    base = default.qp._mode((True, False)).d
+    mode = weighted.qp._mode((True, False)).d
+    changed = np.flatnonzero(mode != base)
+    right_leg = [robot.plant.GetJointByName(name).velocity_start()
+                 for name in ("r_hip_yaw", "r_hip_roll", "r_hip_pitch", "r_knee",
+                              "r_ankle_pitch", "r_ankle_roll")]
+    assert sorted(changed) == sorted(right_leg)
+    np.testing.assert_array_equal(weighted.qp._mode((True, True)).d, base)

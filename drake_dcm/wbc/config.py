@@ -18,7 +18,10 @@ class WbcConfig:
     suit robots of any mass. Gains are PD gains (1/s^2, 1/s) on pose errors. The
     posture task pulls every joint towards the nominal posture, with a much
     smaller weight on the leg joints (those between the pelvis and a foot),
-    whose motion the feet, pelvis and momentum tasks already determine.
+    whose motion the feet, pelvis and momentum tasks already determine, except at a
+    straight knee: there the leg's Jacobian loses the direction along the leg, and a
+    swinging leg needs `w_posture_swing_leg` (its joints' weight while its foot swings; 0:
+    `w_posture_legs`) to bend it again.
     Friction uses an inner pyramid of the cone of coefficient `mu`.
 
     The angular momentum (CMP) strategy (`drake_dcm.wbc.cmp`, off while `cmp_max_offset` is
