@@ -83,7 +83,7 @@ class RobotModel:
     actuated_q: np.ndarray  # (nu,) position index of actuator k's joint
     actuated_v: np.ndarray  # (nu,) velocity index of actuator k's joint
     effort_limits: np.ndarray  # (nu,) N m
-    leg_joints: np.ndarray  # (nu,) bool: actuator k's joint lies between the pelvis and a foot
+    foot_joints: dict[str, np.ndarray]  # side -> (nu,) bool: actuator k's joint moves that foot
     base_q: slice  # the pelvis's floating-base positions in q: its quaternion, then p_WP
     base_v: slice  # its velocities in v: [w_WP; v_WP] (world frame)
     joint_q: slice  # the joints' positions in q, in velocity order
@@ -93,6 +93,11 @@ class RobotModel:
     corners: dict[str, np.ndarray]  # side -> (4, 3) contact points in the sole frame
     foot_body_names: dict[str, str]
     sole_frame_names: dict[str, str]
+
+    @property
+    def leg_joints(self) -> np.ndarray:
+        """(nu,) bool: actuator k's joint lies between the pelvis and a foot."""
+        return np.logical_or.reduce([self.foot_joints[side] for side in SIDES])
 
     def sole_frame(self, side: str):
         return self.plant.GetFrameByName(self.sole_frame_names[side], self.model_instance)
@@ -186,7 +191,9 @@ def make_robot_model(plant: MultibodyPlant, scene_graph: SceneGraph, instance: M
         actuated_q=np.array([j.position_start() for j in joints]),
         actuated_v=np.array([j.velocity_start() for j in joints]),
         effort_limits=np.array([a.effort_limit() for a in actuators]),
-        leg_joints=np.array([_moves_a_foot(plant, j.index(), instance, sides) for j in joints]),
+        foot_joints={side: np.array([_moves_a_foot(plant, j.index(), instance, name)
+                                     for j in joints])
+                     for side, name in sides.items()},
         base_q=slice(0, nq_base),
         base_v=slice(0, 6),
         joint_q=slice(nq_base, plant.num_positions()),
@@ -202,9 +209,9 @@ def make_robot_model(plant: MultibodyPlant, scene_graph: SceneGraph, instance: M
 
 
 def _moves_a_foot(plant: MultibodyPlant, joint_index, instance: ModelInstanceIndex,
-                  feet: dict[str, str]) -> bool:
-    moved = set(plant.GetBodiesKinematicallyAffectedBy([joint_index]))
-    return any(plant.GetBodyByName(name, instance).index() in moved for name in feet.values())
+                  foot: str) -> bool:
+    return (plant.GetBodyByName(foot, instance).index()
+            in plant.GetBodiesKinematicallyAffectedBy([joint_index]))
 
 
 def _sole_corners(plant: MultibodyPlant, scene_graph: SceneGraph, instance: ModelInstanceIndex,

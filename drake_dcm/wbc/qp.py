@@ -253,14 +253,7 @@ class WbcQp:
         d[self._act] += self._w_posture
         self._d = d  # a swinging leg's joints: `_mode`
         # velocity indices of the joints that move each foot (a swinging leg's posture weight)
-        plant = robot.plant
-        feet = {side: robot.foot_body(side).index() for side in SIDES}
-        self._leg_v = {side: np.array([v for v, name in zip(robot.actuated_v, robot.joint_names,
-                                                            strict=True)
-                                       if feet[side] in plant.GetBodiesKinematicallyAffectedBy(
-                                           [plant.GetJointByName(name,
-                                                                 robot.model_instance).index()])])
-                       for side in SIDES}
+        self._leg_v = {side: robot.actuated_v[robot.foot_joints[side]] for side in SIDES}
         # Row weights of the stacked task Jacobians: torso (3), then each swinging foot (6).
         self._task_weights = {1 + k: np.concatenate([np.full(3, config.w_torso),
                                                      np.full(6 * k, config.w_swing_foot)])

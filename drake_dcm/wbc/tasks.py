@@ -112,12 +112,11 @@ def make_command(robot: RobotModel, kin: WbcKinematics, ref: WbcReference,
     for side, target in ref.swing.items():
         if ref.contact[side]:
             continue
-        j = SIDES.index(side)  # the sole's rows of the stacked kinematics
-        X = kin.X_feet[j]
-        acc = target.V - kin.V_feet[6 * j:6 * j + 6]
+        foot = kin.foot(side)
+        acc = target.V - foot.V
         acc *= c.swing_kd
         acc += target.A
-        pose = np.array([*rotation_vector(target.R, X[:, :3]), *(target.p - X[:, 3]).tolist()])
+        pose = np.array([*rotation_vector(target.R, foot.R), *(target.p - foot.p).tolist()])
         pose *= c.swing_kp
         acc += pose
         foot_acc[side] = acc
