@@ -28,7 +28,7 @@ from drake_dcm.omega import OmegaTrajectory
 from drake_dcm.validation import ConfigError, check_finite
 
 FINE_DT = 0.01  # s, grid of the reverse-time integration that gives xi_f
-TAILS_KEPT = 256  # plan tails whose xi_f a `TerminalDcmCache` keeps
+TAILS_KEPT = 256  # plan tails whose xi_f a `WindowReuse` keeps
 
 
 def first_adjustable_step(plan: FootstepPlan, t: float, freeze_time: float) -> int:
