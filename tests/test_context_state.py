@@ -23,21 +23,27 @@ WALL_CLOCK = {"solver_stats": WbcStats.get_fields().index("tick_s"),
               "mpc_stats": STATS.index("solve_ms")}  # rows of timings
 
 
-@pytest.fixture(scope="module", params=["walk_fixed", "fig9_lateral_push"])
+@pytest.fixture(scope="module", params=["walk_fixed", "fig9_lateral_push", "fig9_recovery"])
 def rig(request):
     scenario = load_simulation_scenario(REPO_ROOT / "diagrams" / f"{request.param}.yaml")
     scenario.run.duration = DURATION
     return build_diagram(scenario)
 
 
-def _simulator(diagram, handles, context=None) -> Simulator:
+def _simulator(diagram, handles, context=None, base_velocity: float = 0.0) -> Simulator:
+    """A simulator from the standing pose (moving forward at `base_velocity`, m/s), or from a
+    clone of a running `context`."""
     if context is not None:  # a clone of a running context: its initialization is done
         simulator = Simulator(diagram, context)
         simulator.Initialize(InitializeParams(suppress_initialization_events=True))
         return simulator
     simulator = Simulator(diagram)
     root = simulator.get_mutable_context()
-    handles.plant.SetPositions(handles.plant.GetMyMutableContextFromRoot(root), handles.q0)
+    plant_context = handles.plant.GetMyMutableContextFromRoot(root)
+    handles.plant.SetPositions(plant_context, handles.q0)
+    v = np.zeros(handles.plant.num_velocities())
+    v[3] = base_velocity  # the floating base's translational velocity along x (world)
+    handles.plant.SetVelocities(plant_context, v)
     simulator.Initialize()
     return simulator
 
@@ -78,6 +84,19 @@ def test_two_contexts_advanced_in_turns(rig, alone):
     b.AdvanceTo(DURATION)
     _assert_same(_logs(handles, a), alone)
     _assert_same(_logs(handles, b), alone)
+
+
+def test_a_context_beside_another_run(rig, alone):
+    """The other context starts moving (another DCM, other MPC programs all along): what the
+    systems keep between calls is per call, or in the Context."""
+    diagram, handles = rig
+    a, b = _simulator(diagram, handles), _simulator(diagram, handles, base_velocity=0.05)
+    for t in np.arange(0.05, DURATION + 1e-9, 0.05):
+        b.AdvanceTo(min(t, DURATION))
+        a.AdvanceTo(min(t, DURATION))
+    logs_b = _logs(handles, b)
+    assert np.abs(logs_b["com"] - alone["com"]).max() > 1e-3  # b's run is another one
+    _assert_same(_logs(handles, a), alone)
 
 
 def test_cloned_context_reproduces_the_run(rig, alone):

@@ -117,6 +117,7 @@ class DcmMpcSolver:
         overrides the plan's time to its touchdown.
         """
         t_start = time.perf_counter()
+        self.start_update()
         window = self.window(nominal, current, t0, x0, omega)
         return self.solve_window(window, window_ms=1e3 * (time.perf_counter() - t_start),
                                  swing_foot=swing_foot, swing_time_left=swing_time_left)
@@ -138,9 +139,12 @@ class DcmMpcSolver:
                                   feas.step_cop_margin)
         return cost, cons, vrp
 
-    def new_search(self) -> None:
-        """A timing search begins (`ExactSolver.new_search`: where its probes start)."""
-        self._exact.new_search()
+    def start_update(self) -> None:
+        """An MPC update begins (`solve`, `timing.search_timing`): forget what earlier ones
+        left (`ExactSolver.start_update`, the shared window tails), so that an update
+        depends on its arguments only; two contexts of one diagram can share the solver."""
+        self._exact.start_update()
+        self._reuse = WindowReuse()
 
     def solve_window(self, window: MpcWindow, window_ms: float = 0.0, *,
                      swing_foot: np.ndarray | None = None,

@@ -857,17 +857,21 @@ class ExactSolver:
         self._seed = np.zeros(0, np.int64)  # keys of the rows that bound at the last optimum
         # the start of the next relaxation (`_warm_start`): the row keys and multipliers, step
         # constraints, step cuts, their multipliers, and the relaxation of the highest bound
-        # since `new_search` (before any, the last relaxation's), and that bound
+        # since `start_update`, and that bound
         self._last: tuple | None = None
         self._last_bound = -np.inf
         # per condensed cost (by identity): its rows and relaxation, kept for a later solve
         # of the same window (a timing candidate probed first, solved later)
         self._prepared: dict[int, tuple] = {}
 
-    def new_search(self) -> None:
-        """A timing search begins: the relaxations' starts come from its candidates' (the
-        highest bound so far), the first one's from the last relaxation before it."""
-        self._last_bound = -np.inf
+    def start_update(self) -> None:
+        """An MPC update begins: forget what earlier updates left (the row seeds, the
+        relaxations' starts and the prepared rows), so that an update depends on its own
+        programs only; within it, the timing candidates' relaxations start from the
+        highest bound so far."""
+        self._seed = np.zeros(0, np.int64)
+        self._last, self._last_bound = None, -np.inf
+        self._prepared.clear()
 
     def _warm_start(self, vrp: VrpConstraints, cons: StepConstraints) -> _Start:
         """The last relaxation's point for the rows of `vrp`: its multipliers on the rows with
@@ -1014,7 +1018,7 @@ class ExactSolver:
             self._seed = cuts.binding_keys(rel.v, rel.e)
             return SolveResult(MpcStatus.OPTIMAL, rel.v.reshape(m, 3), rel.value, max(gap, 0.0),
                                _ms(t_start), 1, cuts.accelerations(rel.v, rel.e))
-        # the rows that bound at the last optimum (the previous update or timing candidate)
+        # the rows that bound at the last optimum (an earlier timing candidate of the update)
         # and those of the relaxation start in S: any subset of the rows is a valid start,
         # these save cut rounds
         if self._seed.size and vrp.keys is not None:

@@ -265,6 +265,7 @@ def search_timing(solver: DcmMpcSolver, nominal: FootstepPlan, current: Footstep
     kept with its (failed) solution.
     """
     t_start = time.perf_counter()
+    solver.start_update()
     config = solver.config.timing
     candidates = timing_candidates(nominal, current, t0, config, solver.config.freeze_time,
                                    latest_liftoff)
@@ -330,7 +331,6 @@ def search_timing(solver: DcmMpcSolver, nominal: FootstepPlan, current: Footstep
         # best first over lazily refined lower bounds (module docstring); a queue entry is
         # (bound, order, stage): 0 no window yet, 1 to probe, 2 to solve
         probing = solver.config.solver == "exact" and solver.config.feasibility.cop_constraints
-        solver.new_search()
         queue = [(c.timing_cost, k, 0, c, None) for k, c in enumerate(order)]
         heapq.heapify(queue)
         while queue:

@@ -128,10 +128,11 @@ class WindowReuse:
     trajectory gives it up to rounding, which would make every window's
     operators new), and xi_f depends only on the reference VRP after t_N as a
     function of t - t_N: the segments that end after t_N (times relative to
-    t_N, to 1e-12 s) and their end conditions. Timing candidates shift the plan
-    after the current swing, and successive updates the window, so they share
-    those tails: the first one's xi_f serves the others (up to TAILS_KEPT
-    tails are kept). Equal to the windows without reuse up to rounding.
+    t_N, to 1e-12 s) and their end conditions. The timing candidates of one
+    update shift the plan after the current swing, so they share those tails:
+    the first one's xi_f serves the others (up to TAILS_KEPT tails are kept;
+    `DcmMpcSolver.start_update` starts anew). Equal to the windows without
+    reuse up to rounding.
     """
 
     def __init__(self) -> None:
