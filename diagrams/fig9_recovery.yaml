@@ -11,6 +11,12 @@
 # The step weight T is 20 (Table I: 3.5): the unpushed steps then stay near their nominal width
 # (the paper's weights narrow them by 2 cm, which costs a late lateral push the sole's edge:
 # with T = 3.5 or 8 a +y 450 N push at phase 0.9 falls, with 20 it does not).
+# The timing weight is 20 per s^2 (the solver's default 0.5): with 0.5 the walk at Fig. 7's pace
+# (0.35 m, 1.0 s steps) runs ahead of its plan by 0.05 s a step without any push (the DCM's
+# tracking error makes a shorter phase a little cheaper), so a push at a planned phase finds the
+# robot elsewhere in its cycle (400 N forward at phase 0.9 then falls where fixed steps walk
+# through). With 20 the unpushed walk keeps its timing, and a push still shortens a swing
+# (by 0.28 s after +y 450 N at mid swing).
 # The whole-body controller's angular momentum strategy is on: where no step can catch the CMP
 # (away from the swinging foot, or in double support) it may leave the soles by up to 5 cm
 # through the angular momentum rate (up to 6 N m s and 0.4 rad of torso tilt), the momentum
@@ -45,7 +51,7 @@ mpc:
     enabled: true
     min_single_support: 0.5
     grid: 0.05
-    weight: 0.5
+    weight: 20.0  # per s^2 of timing change (header)
     adapt_next: false
     min_remaining: 0.15
     adapt_double_support: true

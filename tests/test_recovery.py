@@ -224,15 +224,20 @@ def test_paper_experiments_with_the_recovery_mpc(tmp_path, name):
         assert summary["final_yaw_rad"] == pytest.approx(0.9, abs=0.05)
 
 
-def fast_walk_survives_only_with(tmp_path, force: tuple[float, float], switch_off) -> None:
-    """Fig. 7's pace (0.35 m, 1.0 s steps, 0.3 s double support) with fig9_recovery's
-    features and a horizontal push `force` (N, world) at mid swing of step 3: survived, and
-    with `switch_off(scenario)` applied the same push falls."""
-    scenario = load_simulation_scenario(
+def fast_walk(force: tuple[float, float], phase: float = 0.5):
+    """fig9_recovery at Fig. 7's pace (0.35 m, 1.0 s steps, 0.3 s double support) with a
+    horizontal push `force` (N, world) at `phase` of step 3's single support."""
+    return load_simulation_scenario(
         REPO_ROOT / "diagrams" / "fig9_recovery.yaml",
         scenario_text="{plan: {walk: {step_length: 0.35, step_duration: 1.0, "
                       "double_support_duration: 0.3}}, "
-                      f"push: {{force: [{force[0]}, {force[1]}, 0.0]}}, run: {{figures: false}}}}")
+                      f"push: {{force: [{force[0]}, {force[1]}, 0.0], phase: {phase}}}, "
+                      "run: {figures: false}}")
+
+
+def fast_walk_survives_only_with(tmp_path, force: tuple[float, float], switch_off) -> None:
+    """`fast_walk(force)` is survived, and with `switch_off(scenario)` applied it falls."""
+    scenario = fast_walk(force)
     summary = run_scenario(scenario, tmp_path / "on", progress=False)
     assert not summary["fell"], summary["fall_reason"]
     assert summary["steps_taken"] == 6 and summary["mpc_failures"] == 0
@@ -241,11 +246,11 @@ def fast_walk_survives_only_with(tmp_path, force: tuple[float, float], switch_of
 
 
 @pytest.mark.slow
-def test_fast_walk_lateral_push_is_survived_within_the_trailing_reach(tmp_path):
-    """+y 350 N: without the trailing reach (double supports longer than nominal while the CoM
-    is out of the trailing sole's reach) it falls."""
+def test_fast_walk_forward_push_is_survived_within_the_trailing_reach(tmp_path):
+    """450 N forward: without the trailing reach (double supports longer than nominal only
+    while the CoM is within the trailing sole's reach) it falls."""
     fast_walk_survives_only_with(
-        tmp_path, (0.0, 350.0), lambda s: setattr(s.mpc.timing, "trailing_reach", 0.0))
+        tmp_path, (450.0, 0.0), lambda s: setattr(s.mpc.timing, "trailing_reach", 0.0))
 
 
 @pytest.mark.slow
@@ -257,6 +262,44 @@ def test_fast_walk_forward_push_needs_the_swinging_legs_posture_weight(tmp_path)
     the knee bends and the step lands."""
     fast_walk_survives_only_with(
         tmp_path, (300.0, 0.0), lambda s: setattr(s.control.wbc, "w_posture_swing_leg", 0.0))
+
+
+def liftoff_lead(scenario, out) -> np.ndarray:
+    """How much earlier than planned (s) each foot of a run of `scenario` lifted off (the
+    sequencer's contact flags, logged every 0.01 s: a lift-off on time shows 0-0.01 s late)."""
+    run_scenario(scenario, out, progress=False)
+    log = np.load(out / "log.npz")
+    lifted = (log["contact"][:-1] == 1.0) & (log["contact"][1:] == 0.0)
+    observed = log["t"][1:][lifted.any(axis=1)]
+    plan = scenario.plan.build()
+    return np.array([plan.liftoff_time(i) for i in range(len(observed))]) - observed
+
+
+@pytest.mark.slow
+def test_fast_walk_without_a_push_keeps_the_nominal_timing(tmp_path):
+    """With fig9_recovery's timing weight (20 s^-2) the unpushed walk lifts every foot when
+    planned; with the solver's default 0.5 the DCM's tracking error makes shorter phases a
+    little cheaper, and the walk gains 0.05 s on its plan at every step from the second on."""
+    scenario = fast_walk((0.0, 0.0))
+    lead = liftoff_lead(scenario, tmp_path / "tuned")
+    assert len(lead) == 6 and np.all((lead <= 1e-9) & (lead > -0.011)), lead
+    scenario.mpc.timing.weight = 0.5
+    assert liftoff_lead(scenario, tmp_path / "default").max() > 0.04
+
+
+@pytest.mark.slow
+def test_fast_walk_late_forward_push_that_fixed_steps_survive_is_survived(tmp_path):
+    """400 N forward at phase 0.9 of step 3: the fixed steps walk through it, and so does the
+    MPC (with the timing weight 0.5 the walk ran ahead of its plan, the push came at the end
+    of the next double support instead, and the robot fell two steps later)."""
+    scenario = fast_walk((400.0, 0.0), phase=0.9)
+    scenario.mpc.enabled = False
+    fixed = run_scenario(scenario, tmp_path / "fixed", progress=False)
+    assert not fixed["fell"], fixed["fall_reason"]
+    scenario.mpc.enabled = True
+    summary = run_scenario(scenario, tmp_path / "mpc", progress=False)
+    assert not summary["fell"], summary["fall_reason"]
+    assert summary["steps_taken"] == 6 and summary["mpc_failures"] == 0
 
 
 def test_recovery_form_solves_at_the_end_of_the_plan():
