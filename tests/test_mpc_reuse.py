@@ -52,6 +52,27 @@ def test_candidate_windows_and_condensation_equal_the_direct_ones(fig9_gait):
     assert 0 < len(reuse._kept) < sum(1 for _ in pairs)
 
 
+def test_shared_windows_do_not_depend_on_the_windows_before_them(fig9_gait):
+    """A kept tail is what the window computes itself: the candidates' windows at one update
+    are the same bit for bit after other updates' windows (0.1 s before and 0.05 s after,
+    whose tails they share) and with nothing before them. (Tails computed in absolute time
+    differed in their last bits at 5 of these 20 times.)"""
+    plan, ref, _ = fig9_gait
+    flat = OmegaForTiming(lambda _: ref.omega)
+    for offset in np.arange(0.2, 0.22, 0.001):
+        t0 = plan.liftoff_time(2) + offset
+        fresh, used = WindowReuse(), WindowReuse()
+        for dt in (-0.1, 0.05):
+            _windows(plan, ref, t0 + dt, used, flat)
+        kept = len(used._kept)
+        _, alone = _windows(plan, ref, t0, fresh, flat)
+        _, after = _windows(plan, ref, t0, used, flat)
+        assert len(used._kept) < kept + len(fresh._kept)  # the updates share tails
+        for (_, a), (_, b) in zip(alone, after, strict=True):
+            np.testing.assert_array_equal(b.xi_f, a.xi_f)
+            np.testing.assert_array_equal(b.xi_dot_f, a.xi_dot_f)
+
+
 def test_a_varying_omega_is_integrated_for_every_window(fig9_gait):
     plan, ref, _ = fig9_gait
     t = np.linspace(0.0, plan.duration, 200)

@@ -92,7 +92,7 @@ class DcmMpcSolver:
             sole = default_sole()
         self.sole = sole
         self._exact = ExactSolver()
-        self._reuse = WindowReuse()  # what the timing candidates' windows share
+        self._reuse = WindowReuse()  # what the windows of timing candidates and updates share
         if self.config.solver == "exact":
             for box in {False, feas.swing_reach}:
                 self._exact.prepare(self.config.num_steps, self.config.num_segments, box,
@@ -141,10 +141,10 @@ class DcmMpcSolver:
 
     def start_update(self) -> None:
         """An MPC update begins (`solve`, `timing.search_timing`): forget what earlier ones
-        left (`ExactSolver.start_update`, the shared window tails), so that an update
-        depends on its arguments only; two contexts of one diagram can share the solver."""
+        left (`ExactSolver.start_update`), so that an update depends on its arguments only
+        (the window tails of `WindowReuse` are kept: each is a function of its key); two
+        contexts of one diagram can share the solver."""
         self._exact.start_update()
-        self._reuse = WindowReuse()
 
     def solve_window(self, window: MpcWindow, window_ms: float = 0.0, *,
                      swing_foot: np.ndarray | None = None,

@@ -120,19 +120,35 @@ def terminal_dcm(cop: CopReference, omega: OmegaTrajectory,
     return xi_f, bf[0] * (xi_f - vrp_f[0])
 
 
+def _tail_terminal(b: float, nf: int, start: np.ndarray, end: np.ndarray,
+                   ends: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """`terminal_dcm` of a tail of VRP segments for a constant b (1/s): segment times (s)
+    relative to t_N, end conditions `ends` (4S, 2), nf samples of the integration."""
+    S = len(start)
+    tail = CopReference(start, end, np.zeros((4 * S, 1)), np.c_[ends, np.zeros(4 * S)],
+                        np.zeros((1, 3)))
+    tf = np.linspace(0.0, tail.duration, nf + 1)
+    vrp = tail.sample(tf)[:, :2]
+    xi_f = reverse_dcm_initial_value(np.full(nf + 1, b), vrp, vrp[-1], tf[1] - tf[0])
+    return xi_f, b * (xi_f - vrp[0])
+
+
 class WindowReuse:
-    """What the windows of timing candidates share (`build_window`), for a constant omega
-    (flat ground); a varying omega is sampled and integrated for every window.
+    """What the windows of timing candidates and of successive updates share
+    (`build_window`), for a constant omega (flat ground); a varying omega is sampled and
+    integrated for every window.
 
     b is then omega at every sample, exactly (sampling the constant
     trajectory gives it up to rounding, which would make every window's
     operators new), and xi_f depends only on the reference VRP after t_N as a
     function of t - t_N: the segments that end after t_N (times relative to
-    t_N, to 1e-12 s) and their end conditions. The timing candidates of one
-    update shift the plan after the current swing, so they share those tails:
-    the first one's xi_f serves the others (up to TAILS_KEPT tails are kept;
-    `DcmMpcSolver.start_update` starts anew). Equal to the windows without
-    reuse up to rounding.
+    t_N, to 1e-12 s) and their end conditions. Timing candidates shift the
+    plan after the current swing, and successive updates the window, so they
+    share those tails. A tail's xi_f is computed from exactly those relative
+    times and end conditions (`_tail_terminal`), so a kept one is the value the
+    window would compute itself: the windows do not depend on which windows
+    came before (up to TAILS_KEPT tails are kept). Equal to the windows
+    without reuse up to rounding.
     """
 
     def __init__(self) -> None:
@@ -149,19 +165,21 @@ class WindowReuse:
 
     def terminal(self, cop: CopReference, omega: OmegaTrajectory,
                  t_N: float) -> tuple[np.ndarray, np.ndarray]:
-        """`terminal_dcm`, from a tail seen before if there is one."""
-        if t_N >= cop.duration or not self._constant(omega):
+        """`terminal_dcm`, from its tail (class docstring)."""
+        if t_N >= cop.duration - 1e-12 or not self._constant(omega):  # (no tail to 1e-12 s)
             return terminal_dcm(cop, omega, t_N)
         s = int(np.searchsorted(cop.t_end, t_N, side="right"))
         ends = cop.P_s[4 * s:, :2] + cop.F_e[4 * s:] @ cop.feet[:, :2]
-        key = (float(omega.omega[0]), math.ceil((cop.duration - t_N) / FINE_DT),
-               np.round(cop.t_start[s:] - t_N, 12).tobytes(),
-               np.round(cop.t_end[s:] - t_N, 12).tobytes(), ends.tobytes())
+        # (+ 0.0: a rounded -0.0 is the key of 0.0)
+        start = np.round(cop.t_start[s:] - t_N, 12) + 0.0
+        end = np.round(cop.t_end[s:] - t_N, 12) + 0.0
+        b, nf = float(omega.omega[0]), math.ceil((cop.duration - t_N) / FINE_DT)
+        key = (b, nf, start.tobytes(), end.tobytes(), ends.tobytes())
         out = self._kept.get(key)
         if out is None:
             if len(self._kept) >= TAILS_KEPT:
                 self._kept.pop(next(iter(self._kept)))
-            out = self._kept[key] = terminal_dcm(cop, omega, t_N)
+            out = self._kept[key] = _tail_terminal(b, nf, start, end, ends)
         return out
 
 
