@@ -240,8 +240,9 @@ def test_fig9_recovery_survives_its_push_with_the_features_on(tmp_path):
     assert not summary["fell"], summary["fall_reason"]
     assert summary["steps_taken"] == 6 and summary["wbc_failures"] == 0
     assert summary["mpc_failures"] == 0
-    # step 3 lands outward (3.8 cm: the step weight T = 20 moves the steps less than Table I's)
-    assert summary["step_adjustments"][2]["outward"] > 0.03
+    # step 3 lands outward (10 cm, yawed 0.3 rad: with the timing weight 20 the step does
+    # most of the catching)
+    assert summary["step_adjustments"][2]["outward"] > 0.05
 
 
 def test_seeded_rows_and_cutoff_keep_the_optimum():

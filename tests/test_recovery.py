@@ -162,7 +162,7 @@ def test_fig9_recovery_survives_twice_the_paper_push_at_mid_swing(tmp_path):
     summary = run_recovery(tmp_path, [0.0, 400.0, 0.0])
     assert not summary["fell"], summary["fall_reason"]
     assert summary["steps_taken"] == 6 and summary["mpc_failures"] == 0
-    assert summary["step_adjustments"][2]["outward"] > 0.04  # 4.7 cm
+    assert summary["step_adjustments"][2]["outward"] > 0.04  # 5.0 cm
 
 
 def test_stance_side_push_is_caught_by_the_angular_momentum_strategy(tmp_path):
