@@ -431,8 +431,7 @@ def test_a_probe_stopped_at_a_target_resumes_to_the_same_relaxation_and_optimum(
     cost, cons, vrp = programs
 
     def relaxation():
-        return _CopRelaxation(cost, _VrpCuts(cost, vrp, window.x0.T), cons,
-                              np.zeros(vrp.num_rows), config.rel_gap)
+        return _CopRelaxation(cost, _VrpCuts(cost, vrp, window.x0.T), cons, config.rel_gap)
 
     straight = relaxation().solve()
     unconstrained = cost.c + 0.5 * cost.g @ np.linalg.solve(cost.H, -cost.g)

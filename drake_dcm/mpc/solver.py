@@ -419,13 +419,13 @@ class _CopRelaxation:
     """
 
     def __init__(self, cost: CondensedCost, cuts: _VrpCuts, cons: StepConstraints,
-                 mu0: np.ndarray, rel_gap: float, start: _Start | None = None) -> None:
-        """The relaxation of one window from the row multipliers mu0 (R,), or from `start`
-        (with step cuts) (`solve` runs it)."""
+                 rel_gap: float, start: _Start | None = None) -> None:
+        """The relaxation of one window from `start` (row multipliers and step cuts; default
+        none) (`solve` runs it)."""
         n = len(cost.g)
-        start = start or _Start(mu0, np.zeros((0, n)), np.zeros(0), np.zeros(0))
+        start = start or _Start(np.zeros(cuts.num_rows), np.zeros((0, n)), np.zeros(0),
+                                np.zeros(0))
         self.cost, self.cuts, self._cons, self._rel_gap = cost, cuts, cons, rel_gap
-        n = len(cost.g)
         # L^-1 for H = L L' (a singular H raises LinAlgError)
         self.linv = (solve_triangular(np.linalg.cholesky(cost.H), np.eye(n), lower=True,
                                          check_finite=False)
@@ -813,7 +813,8 @@ def _binding_rows_cost(cuts: _VrpCuts, A: np.ndarray, X: np.ndarray):
     the program sees the size of ||e||, not of the multipliers."""
     P = cuts.penalty
     n = cuts.B.shape[1]
-    cx = P * cuts.C[X].sum(axis=0)  # penalty C_X' 1
+    C_X1 = cuts.C[X].sum(axis=0)  # C_X' 1
+    cx = P * C_X1
     if A.size:
         Qc, Rc, piv = qr(cuts.C[A].T, mode="economic", pivoting=True, check_finite=False)
         diag = np.abs(np.diag(Rc))
@@ -821,12 +822,13 @@ def _binding_rows_cost(cuts: _VrpCuts, A: np.ndarray, X: np.ndarray):
         if rank < len(A):
             return A[piv[rank:]]
         Ap = A[piv]
-        q = cuts.h[Ap] + cuts.C[Ap] @ cx
+        C_A, B_A, h_A = cuts.C[Ap], cuts.B[Ap], cuts.h[Ap]
+        q = h_A + C_A @ cx
 
         def rt_solve(w: np.ndarray) -> np.ndarray:  # R^-T w
             return solve_triangular(Rc, w, trans="T", check_finite=False)
 
-        M, e0 = -Qc @ rt_solve(cuts.B[Ap]), Qc @ rt_solve(q) - cx
+        M, e0 = -Qc @ rt_solve(B_A), Qc @ rt_solve(q) - cx
     else:
         M, e0 = np.zeros((cuts.C.shape[1], n)), -cx
 
@@ -834,17 +836,17 @@ def _binding_rows_cost(cuts: _VrpCuts, A: np.ndarray, X: np.ndarray):
         """(mu_A, e) at v, refined so that the rows A bind to rounding."""
         if not A.size:
             return np.zeros(0), -cx
-        y = rt_solve(cuts.B[Ap] @ v - q)
+        y = rt_solve(B_A @ v - q)
         for _ in range(REFINE_ROUNDS):  # iterative refinement of C_A e + B_A v = h_A
-            y += rt_solve(cuts.C[Ap] @ (-(Qc @ y) - cx) + cuts.B[Ap] @ v - cuts.h[Ap])
+            y += rt_solve(C_A @ (-(Qc @ y) - cx) + B_A @ v - h_A)
         mu = np.empty(len(A))
         mu[piv] = solve_triangular(Rc, y, check_finite=False)
         return mu, -(Qc @ y) - cx
 
     Q, R = np.linalg.qr(M)  # thin: ||M v + e0||^2 = ||R v + Q'e0||^2 + ||e0||^2 - ||Q'e0||^2
     d = -(Q.T @ e0)
-    g = P * (M.T @ cuts.C[X].sum(axis=0) + cuts.B[X].sum(axis=0))
-    c = 0.5 * float(e0 @ e0 - d @ d) + P * float(cuts.C[X].sum(axis=0) @ e0 - cuts.h[X].sum())
+    g = P * (M.T @ C_X1 + cuts.B[X].sum(axis=0))
+    c = 0.5 * float(e0 @ e0 - d @ d) + P * float(C_X1 @ e0 - cuts.h[X].sum())
     return R, d, g, c, mu_of
 
 
@@ -988,7 +990,7 @@ class ExactSolver:
             if prepared is None:
                 try:
                     start = self._warm_start(vrp, cons)
-                    relax = _CopRelaxation(cost, cuts, cons, start.mu_rows, rel_gap, start)
+                    relax = _CopRelaxation(cost, cuts, cons, rel_gap, start)
                 except np.linalg.LinAlgError:  # a singular H (T = 0): the cuts alone
                     relax = None
                 if len(self._prepared) >= PREPARED_CACHE:
