@@ -139,10 +139,11 @@ class KinematicsEvaluator:
         # relative to the CoM.
         k, nc = self._k, self._nc
         arms = np.empty((2 * nc, 3))
+        corners = np.empty((nc, 3))
         corners_S[0].dot(X[0, :, :3].T, out=arms[:k])
         corners_S[1].dot(X[1, :, :3].T, out=arms[k:nc])
-        corners = arms[:nc].reshape(2, k, 3) + X[:, None, :, 3]
-        corners = corners.reshape(nc, 3)
+        np.add(arms[:k], X[0, :, 3], out=corners[:k])
+        np.add(arms[k:nc], X[1, :, 3], out=corners[k:])
         np.subtract(corners, com, out=arms[nc:])
         J_torso = plant.CalcJacobianAngularVelocity(ctx, _KV, torso, world, world)
         momentum = plant.CalcSpatialMomentumInWorldAboutPoint(ctx, com).get_coeffs()
