@@ -259,24 +259,32 @@ class FootstepPlan:
 
     def phases(self) -> list[Phase]:
         """The contact schedule as a list of phases covering [0, duration]."""
-        return list(self._phases())
+        return [self._phase(*bounds) for bounds in self._bounds()]
 
-    def _phases(self) -> Iterator[Phase]:
-        first_stance = other_side(self.steps[0].side) if self.steps else None
-        yield Phase(PhaseKind.DOUBLE, 0.0, self.initial_double_support_duration, -1, first_stance,
-                    None)
-        for i, step in enumerate(self.steps):
-            t0, t1, t2 = self.liftoff_time(i), self.touchdown_time(i), self.end_of_double_support(i)
-            yield Phase(PhaseKind.SINGLE, t0, t1, i, other_side(step.side), step.side)
-            next_stance = other_side(self.steps[i + 1].side) if i + 1 < self.num_steps else None
-            yield Phase(PhaseKind.DOUBLE, t1, t2, i, next_stance, None)
+    def _bounds(self) -> Iterator[tuple[PhaseKind, float, float, int]]:
+        """(kind, t_start, t_end, step_index) of every phase in order (s)."""
+        yield PhaseKind.DOUBLE, 0.0, self.initial_double_support_duration, -1
+        for i in range(self.num_steps):
+            t0 = self.liftoff_time(i)
+            t1 = t0 + self.single_support_duration(i)  # touchdown_time(i)
+            yield PhaseKind.SINGLE, t0, t1, i
+            yield PhaseKind.DOUBLE, t1, t0 + self.step_durations[i], i  # end_of_double_support
+
+    def _phase(self, kind: PhaseKind, t_start: float, t_end: float, i: int) -> Phase:
+        """The `Phase` of one entry of `_bounds`."""
+        if kind == PhaseKind.SINGLE:
+            side = self.steps[i].side
+            return Phase(kind, t_start, t_end, i, other_side(side), side)
+        nxt = i + 1 < self.num_steps
+        return Phase(kind, t_start, t_end, i, other_side(self.steps[i + 1].side) if nxt else None,
+                     None)
 
     def phase_at(self, t: float) -> Phase:
         """The phase containing time t; before 0 the first, after the end the last."""
-        for phase in self._phases():
-            if t < phase.t_end:
-                return phase
-        return phase
+        for bounds in self._bounds():
+            if t < bounds[2]:
+                break
+        return self._phase(*bounds)
 
 
 # -- generators -------------------------------------------------------------------

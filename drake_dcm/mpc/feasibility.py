@@ -66,6 +66,7 @@ heading to (the current adjusted step), so the program stays feasible.
 from __future__ import annotations
 
 import dataclasses as dc
+import functools
 
 import numpy as np
 from pydrake.systems.framework import DiagramBuilder
@@ -78,6 +79,7 @@ from drake_dcm.robot.plant import PlantConfig, add_robot_plant
 from drake_dcm.validation import ConfigError
 
 WEIGHT_TOL = 1e-9  # a foot with a smaller CoP weight at a sample is not in support
+HULLS_KEPT = 64  # double-support hulls (feet and sole sizes) kept
 
 
 @dc.dataclass(frozen=True)
@@ -149,6 +151,19 @@ def sole_corners(foot: np.ndarray, half_length: float, half_width: float) -> np.
     return sole_polygon(local, foot)
 
 
+@functools.lru_cache(maxsize=HULLS_KEPT)
+def _hull_halfplanes(feet: bytes, half_length: float, half_width: float
+                     ) -> tuple[np.ndarray, np.ndarray]:
+    """Outward normals (k, 2) and offsets (k,) (m) of the convex hull of the rectangles of half
+    sizes (m) on the feet (float64 bytes of rows [x, y, yaw]), read-only and kept: the placed
+    feet of a double support are those of every timing candidate and of the next updates."""
+    corners = np.vstack([sole_corners(f, half_length, half_width)
+                         for f in np.frombuffer(feet).reshape(-1, 3)])
+    normals, offsets = polygon_halfplanes(convex_hull(corners))
+    normals.flags.writeable = offsets.flags.writeable = False
+    return normals, offsets
+
+
 def vrp_constraints(window: MpcWindow, sole: SoleRectangle, margin: float,
                     yaw_range: float, penalty: float = 1e3,
                     double_support_hull: bool = False,
@@ -164,12 +179,15 @@ def vrp_constraints(window: MpcWindow, sole: SoleRectangle, margin: float,
     W_dec = wts[:, dec]  # (N, m)
     # every (sample, edge normal, bound) of the feet in support, in blocks of samples with one
     # normal; equal normals keep the tightest
-    ks_all, n_all, h_all = [], [], []
+    k_all, nx_all, ny_all, h_all = [], [], [], []
 
-    def add(ks: np.ndarray, nx: float, ny: float, h: np.ndarray | float) -> None:
-        ks_all.append(ks)
-        n_all.append((nx, ny))
-        h_all.append(np.broadcast_to(h, len(ks)))
+    def add(ks: np.ndarray, nx: np.ndarray, ny: np.ndarray, h: np.ndarray) -> None:
+        """The rows of the normals (nx, ny) (k,), each for every sample of `ks` in turn, with
+        the bounds h (k, len(ks)) or (k, 1)."""
+        k_all.append(np.tile(ks, len(nx)))
+        nx_all.append(np.repeat(nx, len(ks)))
+        ny_all.append(np.repeat(ny, len(ks)))
+        h_all.append(np.broadcast_to(h, (len(nx), len(ks))).reshape(-1))
 
     support = wts > WEIGHT_TOL
     hull = np.zeros(N, dtype=bool)
@@ -181,27 +199,24 @@ def vrp_constraints(window: MpcWindow, sole: SoleRectangle, margin: float,
             groups.setdefault(tuple(np.flatnonzero(support[k])), []).append(int(k))
         for feet, ks_list in groups.items():
             ks = np.array(ks_list)
-            corners = np.vstack([sole_corners(window.feet[f], a, b) for f in feet])
-            for (nx, ny), h in zip(*polygon_halfplanes(convex_hull(corners)), strict=True):
-                # rows are stored relative to the fixed feet's weighted centre (see ub below)
-                add(ks, nx, ny, h - nx * support_fixed[ks, 0] - ny * support_fixed[ks, 1])
+            n, h = _hull_halfplanes(window.feet[list(feet)].tobytes(), a, b)
+            # rows are stored relative to the fixed feet's weighted centre (see ub below)
+            add(ks, n[:, 0], n[:, 1], h[:, None] - n[:, :1] * support_fixed[ks, 0]
+                - n[:, 1:] * support_fixed[ks, 1])
     in_support = support & ~hull[:, None]
+    inner_fixed = sole.inner(margin)
+    inner_dec = sole.inner(margin if step_margin is None else step_margin, yaw_range)
     for f in np.flatnonzero(in_support.any(axis=0)):
-        ks = np.flatnonzero(in_support[:, f])
         yaw = float(window.feet[f, 2])
-        if f in dec:
-            a, b = sole.inner(margin if step_margin is None else step_margin, yaw_range)
-        else:
-            a, b = sole.inner(margin)
+        a, b = inner_dec if f in dec else inner_fixed
         c, s = np.cos(yaw), np.sin(yaw)
-        for (nx, ny), h in (((c, s), a), ((-c, -s), a), ((-s, c), b), ((s, -c), b)):
-            add(ks, nx, ny, h)
-    if not ks_all:
+        add(np.flatnonzero(in_support[:, f]), np.array([c, -c, -s, s]),
+            np.array([s, -s, c, -c]), np.array([[a], [a], [b], [b]], dtype=float))
+    if not k_all:
         return VrpConstraints(np.zeros((0, 2 * N)), np.zeros((0, 3 * m)), np.zeros(0),
                               np.zeros(0, int), penalty)
-    counts = [len(ks) for ks in ks_all]
-    k, h = np.concatenate(ks_all), np.concatenate(h_all).astype(float)
-    nx, ny = (np.repeat(np.array(n, dtype=float), counts) for n in zip(*n_all, strict=True))
+    k, h = np.concatenate(k_all), np.concatenate(h_all)
+    nx, ny = np.concatenate(nx_all), np.concatenate(ny_all)
     order = np.lexsort((h, np.round(ny, 12), np.round(nx, 12), k))
     k, nx, ny, h = k[order], nx[order], ny[order], h[order]
     first = np.ones(len(k), dtype=bool)  # the tightest of each (sample, normal) comes first

@@ -13,6 +13,7 @@ w²/8 of it, the error bound tested for sin and cos.
 from __future__ import annotations
 
 import dataclasses as dc
+import functools
 
 import numpy as np
 
@@ -36,13 +37,19 @@ class PiecewiseSinCos:
     def num_segments(self) -> int:
         return len(self.breakpoints) - 1
 
-    @property
+    @functools.cached_property
     def sin_values(self) -> np.ndarray:
-        return np.sin(self.breakpoints)
+        """sin at the breakpoints (read-only, computed once)."""
+        out = np.sin(self.breakpoints)
+        out.flags.writeable = False
+        return out
 
-    @property
+    @functools.cached_property
     def cos_values(self) -> np.ndarray:
-        return np.cos(self.breakpoints)
+        """cos at the breakpoints (read-only, computed once)."""
+        out = np.cos(self.breakpoints)
+        out.flags.writeable = False
+        return out
 
     def slopes_intercepts(self) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
         """(g_sin, h_sin, g_cos, h_cos), each (L,): on segment l, s = g_sin[l] theta + h_sin[l]."""

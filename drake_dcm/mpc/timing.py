@@ -290,12 +290,11 @@ def search_timing(solver: DcmMpcSolver, nominal: FootstepPlan, current: Footstep
         return TimingResult(sol, current, omega, None, sol.objective, 0, 0, 1,
                             1e3 * (time.perf_counter() - t_start), window_ms)
 
-    def is_in_effect(c: TimingCandidate) -> bool:
-        return c.in_effect(current)
+    in_effect = {c: c.in_effect(current) for c in candidates}
 
     # the timing in effect first (it goes first among equal bounds; equal totals go to the
     # candidate solved first)
-    order = sorted(candidates, key=lambda c: not is_in_effect(c))
+    order = sorted(candidates, key=lambda c: not in_effect[c])
     best: tuple[float, TimingCandidate, MpcSolution, FootstepPlan, OmegaTrajectory] | None = None
     fallback = None
     solved = bounded = 0
@@ -312,7 +311,7 @@ def search_timing(solver: DcmMpcSolver, nominal: FootstepPlan, current: Footstep
                                   cutoff=cutoff, target=target)
         solved += sol.status != MpcStatus.CUTOFF or cutoff > -np.inf
         if not sol.ok:
-            if fallback is None and is_in_effect(c) and sol.status != MpcStatus.CUTOFF:
+            if fallback is None and in_effect[c] and sol.status != MpcStatus.CUTOFF:
                 fallback = (sol, w.plan, w.omega)
             return sol
         total = sol.objective + c.timing_cost
