@@ -39,9 +39,11 @@ MAX_STAND_DURATION = 60.0  #: s: the longest initial double support
 MAX_STEPS = 200  #: the most steps of a plan
 VALID_PLANS_KEPT = 4096  #: how many valid plans `FootstepPlan.validate` remembers
 
-#: content keys of plans that passed `FootstepPlan.validate` (the MPC builds windows of the
-#: same plans at every update and timing candidate)
-_valid_plans: set[tuple] = set()
+#: the feet (`FootstepPlan.content_key`'s first entry) and the timings (step count,
+#: durations) of plans that passed `FootstepPlan.validate` (the MPC builds windows of the
+#: same plans at every update, and the timing candidates share the feet)
+_valid_feet: set[tuple] = set()
+_valid_timings: set[tuple] = set()
 
 
 @dc.dataclass
@@ -117,13 +119,19 @@ class FootstepPlan:
     initial_double_support_duration: float = 1.0
 
     def validate(self, name: str = "plan") -> None:
-        key = self.content_key()
-        if key in _valid_plans:
+        """Raise a ConfigError naming the first field out of range. The feet and the timing
+        are checked apart when the other part is known valid (a retimed plan, or a plan with
+        adjusted steps and a known timing), in the same order: the same error is raised."""
+        feet_key, *timing = self.content_key()
+        timing_key = (len(self.steps), *timing)
+        feet_ok, timing_ok = feet_key in _valid_feet, timing_key in _valid_timings
+        if feet_ok and timing_ok:
             return
-        self._validate(name)
-        if len(_valid_plans) >= VALID_PLANS_KEPT:
-            _valid_plans.clear()
-        _valid_plans.add(key)
+        self._validate(name, feet=not feet_ok, timing=not timing_ok)
+        for kept, key in ((_valid_feet, feet_key), (_valid_timings, timing_key)):
+            if len(kept) >= VALID_PLANS_KEPT:
+                kept.clear()
+            kept.add(key)
 
     def content_key(self) -> tuple:
         """Every field of the plan as one hashable tuple (equal plans, equal keys)."""
@@ -131,40 +139,46 @@ class FootstepPlan:
         return (tuple((f.side, f.x, f.y, f.z, f.yaw) for f in feet), tuple(self.step_durations),
                 tuple(self.double_support_durations), self.initial_double_support_duration)
 
-    def _validate(self, name: str) -> None:
-        self.initial_left.validate(f"{name}.initial_left")
-        self.initial_right.validate(f"{name}.initial_right")
-        if self.initial_left.side != Side.LEFT:
-            raise ConfigError(
-                f"{name}.initial_left.side = {self.initial_left.side!r}: must be 'left'"
-            )
-        if self.initial_right.side != Side.RIGHT:
-            raise ConfigError(
-                f"{name}.initial_right.side = {self.initial_right.side!r}: must be 'right'"
-            )
+    def _validate(self, name: str, feet: bool = True, timing: bool = True) -> None:
+        """The checks of `validate`, of the feet and/or of the timing."""
+        if feet:
+            self.initial_left.validate(f"{name}.initial_left")
+            self.initial_right.validate(f"{name}.initial_right")
+            if self.initial_left.side != Side.LEFT:
+                raise ConfigError(
+                    f"{name}.initial_left.side = {self.initial_left.side!r}: must be 'left'"
+                )
+            if self.initial_right.side != Side.RIGHT:
+                raise ConfigError(
+                    f"{name}.initial_right.side = {self.initial_right.side!r}: must be 'right'"
+                )
         n = len(self.steps)
         if n > MAX_STEPS:
             raise ConfigError(f"{name}.steps has {n} entries: must have at most {MAX_STEPS}")
-        for field in ("step_durations", "double_support_durations"):
-            if len(getattr(self, field)) != n:
-                raise ConfigError(
-                    f"{name}.{field} has {len(getattr(self, field))} entries: must have one per "
-                    f"step ({n})"
-                )
-        check_range(f"{name}.initial_double_support_duration",
-                    self.initial_double_support_duration, 0.0, MAX_STAND_DURATION, lo_open=True,
-                    unit="s")
+        if timing:
+            for field in ("step_durations", "double_support_durations"):
+                if len(getattr(self, field)) != n:
+                    raise ConfigError(
+                        f"{name}.{field} has {len(getattr(self, field))} entries: must have one "
+                        f"per step ({n})"
+                    )
+            check_range(f"{name}.initial_double_support_duration",
+                        self.initial_double_support_duration, 0.0, MAX_STAND_DURATION,
+                        lo_open=True, unit="s")
         for i, step in enumerate(self.steps):
-            step.validate(f"{name}.steps[{i}]")
-            if i > 0 and step.side == self.steps[i - 1].side:
-                raise ConfigError(
-                    f"{name}.steps[{i}].side = {step.side!r}: steps must alternate feet "
-                    f"(steps[{i - 1}] is also {step.side!r})"
-                )
-            total = check_range(f"{name}.step_durations[{i}]", self.step_durations[i], 0.0,
-                                MAX_STEP_DURATION, lo_open=True, unit="s")
-            check_range(f"{name}.double_support_durations[{i}]", self.double_support_durations[i],
-                        0.0, total, lo_open=True, hi_open=True, unit="s")
+            if feet:
+                step.validate(f"{name}.steps[{i}]")
+                if i > 0 and step.side == self.steps[i - 1].side:
+                    raise ConfigError(
+                        f"{name}.steps[{i}].side = {step.side!r}: steps must alternate feet "
+                        f"(steps[{i - 1}] is also {step.side!r})"
+                    )
+            if timing:
+                total = check_range(f"{name}.step_durations[{i}]", self.step_durations[i], 0.0,
+                                    MAX_STEP_DURATION, lo_open=True, unit="s")
+                check_range(f"{name}.double_support_durations[{i}]",
+                            self.double_support_durations[i], 0.0, total, lo_open=True,
+                            hi_open=True, unit="s")
 
     # -- geometry -------------------------------------------------------------
 

@@ -122,18 +122,30 @@ class VrpConstraints:
     """Rows A_y y + A_p v_f <= ub of the VRP-in-polygon constraints of one window.
 
     y = [y_x (N), y_y (N)] is the planned VRP at t_1..t_N (eq. 9); v_f = [x, y,
-    yaw] per decision step (yaw columns zero); `sample[r]` is row r's sample.
+    yaw] per decision step (yaw columns zero); `sample[r]` is row r's sample and
+    `normals[r]` its unit edge normal (nx, ny), so that row r of A_y is nx at
+    column sample[r] and ny at N + sample[r] (N = `num_samples`).
     `penalty`: cost per metre of a row's excess (the rows are exact penalties).
     `keys[r]`: row r's sample time (in dt) and edge normal direction as one
     integer, the same for the same row in another window on the same time grid.
     """
 
-    A_y: np.ndarray
+    normals: np.ndarray
     A_p: np.ndarray
     ub: np.ndarray
     sample: np.ndarray
+    num_samples: int
     penalty: float = 1e3
     keys: np.ndarray | None = None
+
+    @functools.cached_property
+    def A_y(self) -> np.ndarray:
+        """(R, 2N): the rows in y (built when asked for)."""
+        R, N = self.num_rows, self.num_samples
+        A_y = np.zeros((R, 2 * N))
+        A_y[np.arange(R), self.sample] = self.normals[:, 0]
+        A_y[np.arange(R), N + self.sample] = self.normals[:, 1]
+        return A_y
 
     @property
     def num_rows(self) -> int:
@@ -178,17 +190,8 @@ def vrp_constraints(window: MpcWindow, sole: SoleRectangle, margin: float,
     support_fixed = wts[:, fixed] @ window.feet[fixed, :2]  # (N, 2)
     W_dec = wts[:, dec]  # (N, m)
     # every (sample, edge normal, bound) of the feet in support, in blocks of samples with one
-    # normal; equal normals keep the tightest
-    k_all, nx_all, ny_all, h_all = [], [], [], []
-
-    def add(ks: np.ndarray, nx: np.ndarray, ny: np.ndarray, h: np.ndarray) -> None:
-        """The rows of the normals (nx, ny) (k,), each for every sample of `ks` in turn, with
-        the bounds h (k, len(ks)) or (k, 1)."""
-        k_all.append(np.tile(ks, len(nx)))
-        nx_all.append(np.repeat(nx, len(ks)))
-        ny_all.append(np.repeat(ny, len(ks)))
-        h_all.append(np.broadcast_to(h, (len(nx), len(ks))).reshape(-1))
-
+    # normal (the hulls' first, then the soles'); equal normals keep the tightest
+    ks_all, n_all, h_hulls, h_soles = [], [], [], []
     support = wts > WEIGHT_TOL
     hull = np.zeros(N, dtype=bool)
     if double_support_hull:
@@ -200,9 +203,11 @@ def vrp_constraints(window: MpcWindow, sole: SoleRectangle, margin: float,
         for feet, ks_list in groups.items():
             ks = np.array(ks_list)
             n, h = _hull_halfplanes(window.feet[list(feet)].tobytes(), a, b)
+            ks_all += [ks] * len(h)
+            n_all.extend(n)
             # rows are stored relative to the fixed feet's weighted centre (see ub below)
-            add(ks, n[:, 0], n[:, 1], h[:, None] - n[:, :1] * support_fixed[ks, 0]
-                - n[:, 1:] * support_fixed[ks, 1])
+            h_hulls.extend(h[:, None] - n[:, :1] * support_fixed[ks, 0]
+                           - n[:, 1:] * support_fixed[ks, 1])
     in_support = support & ~hull[:, None]
     inner_fixed = sole.inner(margin)
     inner_dec = sole.inner(margin if step_margin is None else step_margin, yaw_range)
@@ -210,30 +215,31 @@ def vrp_constraints(window: MpcWindow, sole: SoleRectangle, margin: float,
         yaw = float(window.feet[f, 2])
         a, b = inner_dec if f in dec else inner_fixed
         c, s = np.cos(yaw), np.sin(yaw)
-        add(np.flatnonzero(in_support[:, f]), np.array([c, -c, -s, s]),
-            np.array([s, -s, c, -c]), np.array([[a], [a], [b], [b]], dtype=float))
-    if not k_all:
-        return VrpConstraints(np.zeros((0, 2 * N)), np.zeros((0, 3 * m)), np.zeros(0),
-                              np.zeros(0, int), penalty)
-    k, h = np.concatenate(k_all), np.concatenate(h_all)
-    nx, ny = np.concatenate(nx_all), np.concatenate(ny_all)
+        ks_all += [np.flatnonzero(in_support[:, f])] * 4
+        n_all += [(c, s), (-c, -s), (-s, c), (s, -c)]
+        h_soles += [a, a, b, b]
+    if not ks_all:
+        return VrpConstraints(np.zeros((0, 2)), np.zeros((0, 3 * m)), np.zeros(0),
+                              np.zeros(0, int), N, penalty)
+    counts = [len(ks) for ks in ks_all]
+    k = np.concatenate(ks_all)
+    h = np.concatenate([*h_hulls, np.repeat(np.array(h_soles, dtype=float),
+                                            counts[len(h_hulls):])])
+    nx, ny = np.repeat(np.array(n_all, dtype=float), counts, axis=0).T
     order = np.lexsort((h, np.round(ny, 12), np.round(nx, 12), k))
     k, nx, ny, h = k[order], nx[order], ny[order], h[order]
     first = np.ones(len(k), dtype=bool)  # the tightest of each (sample, normal) comes first
     first[1:] = ((k[1:] != k[:-1]) | (np.abs(nx[1:] - nx[:-1]) > 1e-12)
                  | (np.abs(ny[1:] - ny[:-1]) > 1e-12))
     k, nx, ny, h = k[first], nx[first], ny[first], h[first]
-    R = len(k)
-    A_y = np.zeros((R, 2 * N))
-    A_y[np.arange(R), k] = nx
-    A_y[np.arange(R), N + k] = ny
-    A_p = np.zeros((R, 3 * m))
+    A_p = np.zeros((len(k), 3 * m))
     A_p[:, 0::3] = -nx[:, None] * W_dec[k]
     A_p[:, 1::3] = -ny[:, None] * W_dec[k]
     ub = h + nx * support_fixed[k, 0] + ny * support_fixed[k, 1]
     tick = np.round(window.t[k] / window.dt).astype(np.int64)
     angle = np.round(np.arctan2(ny, nx) * 1e5).astype(np.int64) + 400_000
-    return VrpConstraints(A_y, A_p, ub, k, penalty, tick * 1_000_000 + angle)
+    return VrpConstraints(np.stack([nx, ny], axis=1), A_p, ub, k, N, penalty,
+                          tick * 1_000_000 + angle)
 
 
 def swing_box(window: MpcWindow, foot: np.ndarray | None, max_acc: float,

@@ -278,13 +278,12 @@ class _VrpCuts:
         G = cost.factor.vrp_gain if cost.factor else vrp_gain(cost.R1, ops)  # Yu R1^-1
         c0 = ops.Y0 @ x0 - G @ cost.z  # VRP at e = 0, p = 0 (N, 2)
         Gz = -G @ cost.Z  # its rate in p_a (N, m)
-        rows, k = np.arange(vrp.num_rows), vrp.sample
-        nx, ny = vrp.A_y[rows, k], vrp.A_y[rows, N + k]
+        k, nx, ny = vrp.sample, vrp.normals[:, 0], vrp.normals[:, 1]
         Gk = G[k]
         self.C = np.empty((len(k), 2 * N))
         np.multiply(nx[:, None], Gk, out=self.C[:, :N])
         np.multiply(ny[:, None], Gk, out=self.C[:, N:])
-        self._G, self._normals, self._sample = G, np.stack([nx, ny], axis=1), k
+        self._G, self._normals, self._sample = G, vrp.normals, k
         # G G', once `gram` needs it
         self._GG: np.ndarray | None = cost.factor.vrp_gram if cost.factor else None
         self.B = vrp.A_p.copy()
@@ -577,8 +576,13 @@ class _CopRelaxation:
             self._lin = cuts.h - cuts.B @ self.v_free
         rows, steps = S[S < R], S[S >= R] - R
         BL_r, BL_s = self._BL[:, rows], self.linv @ self.Bs[steps].T
-        cross = BL_r.T @ BL_s
-        Q = np.block([[cuts.gram(rows) + BL_r.T @ BL_r, cross], [cross.T, BL_s.T @ BL_s]])
+        r = len(rows)
+        Q = np.empty((len(S), len(S)))
+        Q[:r, :r] = cuts.gram(rows) + BL_r.T @ BL_r
+        if len(steps):
+            Q[:r, r:] = cross = BL_r.T @ BL_s
+            Q[r:, :r] = cross.T
+            Q[r:, r:] = BL_s.T @ BL_s
         lin = np.concatenate([self._lin[rows], self.hs[steps] - self.Bs[steps] @ self.v_free])
         ub = np.concatenate([np.full(len(rows), cuts.penalty), np.full(len(steps), np.inf)])
         out = np.zeros_like(mu)
