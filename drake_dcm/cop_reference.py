@@ -73,7 +73,7 @@ class CopReference:
     def segment_index(self, t: np.ndarray) -> np.ndarray:
         """Index of the segment containing each t; times outside clamp to the ends."""
         idx = np.searchsorted(self.t_end, np.asarray(t, dtype=float), side="right")
-        return np.clip(idx, 0, self.num_segments - 1)
+        return np.minimum(idx, self.num_segments - 1)  # (searchsorted is never negative)
 
     def M(self, t: np.ndarray, derivative: int = 0) -> np.ndarray:
         """Sampling operator M of eq. 19, shape (len(t), 4S).

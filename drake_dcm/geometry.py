@@ -131,10 +131,11 @@ def min_jerk_basis(s: np.ndarray, duration: float | np.ndarray, derivative: int 
     s = np.asarray(s, dtype=float)
     T = np.asarray(duration, dtype=float)
     if derivative == 0:
-        h0 = 1 - 10 * s**3 + 15 * s**4 - 6 * s**5
-        h1 = s - 6 * s**3 + 8 * s**4 - 3 * s**5
-        h2 = 10 * s**3 - 15 * s**4 + 6 * s**5
-        h3 = -4 * s**3 + 7 * s**4 - 3 * s**5
+        s3, s4, s5 = s**3, s**4, s**5
+        h0 = 1 - 10 * s3 + 15 * s4 - 6 * s5
+        h1 = s - 6 * s3 + 8 * s4 - 3 * s5
+        h2 = 10 * s3 - 15 * s4 + 6 * s5
+        h3 = -4 * s3 + 7 * s4 - 3 * s5
         return np.stack([h0, T * h1, h2, T * h3], axis=-1)
     if derivative == 1:
         d0 = (-30 * s**2 + 60 * s**3 - 30 * s**4) / T

@@ -45,12 +45,20 @@ FACTORS_KEPT = 64  # factors of J kept (one per window length and omega; ~0.6 MB
 
 @dc.dataclass(frozen=True)
 class LeastSquaresBlocks:
-    """Rows of eq. 20 per axis: residual = J u_a + K p_a + k[:, a]."""
+    """Rows of eq. 20 per axis: residual = J u_a + K p_a + k[:, a], with Kk = [K | k]
+    (column-major, LAPACK's layout)."""
 
     J: np.ndarray
-    K: np.ndarray
-    k: np.ndarray
+    Kk: np.ndarray
     ops: ForwardOperators
+
+    @property
+    def K(self) -> np.ndarray:
+        return self.Kk[:, :-2]
+
+    @property
+    def k(self) -> np.ndarray:
+        return self.Kk[:, -2:]
 
 
 @functools.lru_cache(maxsize=64)
@@ -128,15 +136,13 @@ def least_squares_blocks(window: MpcWindow, weights: MpcWeights,
     bN = window.b[-1]
     x0 = window.x0.T  # (2 state, 2 axes)
     J = _acceleration_rows(ops, bN, weights) if J is None else J
-    K = np.vstack([np.zeros((N + 2, m)), -sQ * (window.M @ window.F_dec), np.zeros((N, m))])
-    k = np.vstack([
-        sF * (ops.P0[-1:] @ x0 - window.xi_f),
-        (sF / bN) * (ops.V0[-1:] @ x0 - window.xi_dot_f),
-        np.zeros((N, 2)),
-        sQ * (ops.Y0 @ x0 - window.M @ window.P_fixed),
-        sD * (ops.V0 @ x0),
-    ])
-    return LeastSquaresBlocks(J, K, k, ops)
+    Kk = np.zeros((3 * N + 2, m + 2), order="F")
+    Kk[N + 2:2 * N + 2, :m] = -sQ * (window.M @ window.F_dec)
+    Kk[0, m:] = sF * (ops.P0[-1:] @ x0 - window.xi_f)
+    Kk[1, m:] = (sF / bN) * (ops.V0[-1:] @ x0 - window.xi_dot_f)
+    Kk[N + 2:2 * N + 2, m:] = sQ * (ops.Y0 @ x0 - window.M @ window.P_fixed)
+    Kk[2 * N + 2:, m:] = sD * (ops.V0 @ x0)
+    return LeastSquaresBlocks(J, Kk, ops)
 
 
 @dc.dataclass(frozen=True)
@@ -171,7 +177,7 @@ def condense(window: MpcWindow, weights: MpcWeights) -> CondensedCost:
     """Schur complement of eq. 20 in the steps, by QR (see the module docstring)."""
     blocks = least_squares_blocks(window, weights)
     N = window.num_samples
-    R_aug = np.linalg.qr(np.hstack([blocks.J, blocks.K, blocks.k]), mode="r")
+    R_aug = np.linalg.qr(np.hstack([blocks.J, blocks.Kk]), mode="r")
     return _condensed(window, weights, blocks, R_aug[:N, :N], R_aug[:N, N:], R_aug[N:, N:])
 
 
@@ -182,7 +188,7 @@ def condense_reusing(window: MpcWindow, weights: MpcWeights) -> CondensedCost:
     factor = _acceleration_factor(np.asarray(window.b, dtype=float).tobytes(), float(window.dt),
                                   tuple(float(getattr(weights, w)) for w in ("F", "R", "Q", "D")))
     blocks = least_squares_blocks(window, weights, factor.J)
-    W, _, info = dormqr("L", "T", factor.house, factor.tau, np.hstack([blocks.K, blocks.k]),
+    W, _, info = dormqr("L", "T", factor.house, factor.tau, blocks.Kk,
                         lwork=max(1, 64 * (window.num_steps + 2)))
     if info != 0:
         raise np.linalg.LinAlgError(f"dormqr: info {info}")
@@ -205,13 +211,11 @@ def _condensed(window: MpcWindow, weights: MpcWeights, blocks: LeastSquaresBlock
     T, V = weights.T, weights.V
     H = np.zeros((3 * m, 3 * m))
     g = np.zeros(3 * m)
-    for a in (0, 1):
-        idx = 3 * np.arange(m) + a
-        H[np.ix_(idx, idx)] = H_axis + T * np.eye(m)
-        g[idx] = g_axis[:, a] - T * window.nominal[:, a]
-    th = 3 * np.arange(m) + 2
-    H[th, th] = V
-    g[th] = -V * window.nominal[:, 2]
+    for a in (0, 1):  # (every third row and column: axis a of each step)
+        H[a::3, a::3] = H_axis + T * np.eye(m)
+        g[a::3] = g_axis[:, a] - T * window.nominal[:, a]
+    np.fill_diagonal(H[2::3, 2::3], V)
+    g[2::3] = -V * window.nominal[:, 2]
     c += 0.5 * T * float(np.sum(window.nominal[:, :2] ** 2)) + 0.5 * V * float(
         np.sum(window.nominal[:, 2] ** 2))
     return CondensedCost(H, g, c, R1, Z, z, blocks, factor)

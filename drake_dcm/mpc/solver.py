@@ -71,8 +71,8 @@ import time
 
 import numpy as np
 from pydrake.solvers import ClarabelSolver, MathematicalProgram, SolutionResult, SolverOptions
-from scipy.linalg import qr, solve_triangular
-from scipy.linalg.lapack import dposv
+from scipy.linalg import qr
+from scipy.linalg.lapack import dposv, dtrtrs
 
 from drake_dcm.mpc.condense import CondensedCost, vrp_gain
 from drake_dcm.mpc.feasibility import VrpConstraints
@@ -349,7 +349,7 @@ class _VrpCuts:
         """DCM accelerations (N, 2) of steps v and e: u_a = R1^-1 (e_a - Z p_a - z_a)."""
         p = v.reshape(-1, 3)[:, :2]
         rhs = e.reshape(2, self.N).T - self.cost.z - (self.cost.Z @ p if p.size else 0.0)
-        return solve_triangular(self.cost.R1, rhs, check_finite=False)
+        return _solve_triangular(self.cost.R1, rhs)
 
 
 @dc.dataclass
@@ -426,8 +426,7 @@ class _CopRelaxation:
                                 np.zeros(0))
         self.cost, self.cuts, self._cons, self._rel_gap = cost, cuts, cons, rel_gap
         # L^-1 for H = L L' (a singular H raises LinAlgError)
-        self.linv = (solve_triangular(np.linalg.cholesky(cost.H), np.eye(n), lower=True,
-                                         check_finite=False)
+        self.linv = (_solve_triangular(np.linalg.cholesky(cost.H), np.eye(n), lower=True)
                      if n else np.zeros((0, 0)))
         self.v_free = self._hinv(-cost.g)
         self.Bs, self.hs = start.Bs, start.hs  # step cuts Bs v <= hs
@@ -830,7 +829,7 @@ def _binding_rows_cost(cuts: _VrpCuts, A: np.ndarray, X: np.ndarray):
         q = h_A + C_A @ cx
 
         def rt_solve(w: np.ndarray) -> np.ndarray:  # R^-T w
-            return solve_triangular(Rc, w, trans="T", check_finite=False)
+            return _solve_triangular(Rc, w, trans=True)
 
         M, e0 = -Qc @ rt_solve(B_A), Qc @ rt_solve(q) - cx
     else:
@@ -844,7 +843,7 @@ def _binding_rows_cost(cuts: _VrpCuts, A: np.ndarray, X: np.ndarray):
         for _ in range(REFINE_ROUNDS):  # iterative refinement of C_A e + B_A v = h_A
             y += rt_solve(C_A @ (-(Qc @ y) - cx) + B_A @ v - h_A)
         mu = np.empty(len(A))
-        mu[piv] = solve_triangular(Rc, y, check_finite=False)
+        mu[piv] = _solve_triangular(Rc, y)
         return mu, -(Qc @ y) - cx
 
     Q, R = np.linalg.qr(M)  # thin: ||M v + e0||^2 = ||R v + Q'e0||^2 + ||e0||^2 - ||Q'e0||^2
@@ -1133,6 +1132,24 @@ def _branch_and_bound_x(node: _NodeProgram, cons: StepConstraints, rel_gap: floa
     status = MpcStatus.OPTIMAL if gap <= rel_gap else MpcStatus.TIME_LIMIT
     return (SolveResult(status, best_v[:3 * m].reshape(m, 3), best_val, gap, _ms(t_start),
                         solved), best_v)
+
+
+def _solve_triangular(a: np.ndarray, b: np.ndarray, trans: bool = False,
+                      lower: bool = False) -> np.ndarray:
+    """x with a x = b (a' x = b with `trans`) for a triangular float64 `a` (upper, or lower
+    with `lower`) and finite inputs: the LAPACK call of `scipy.linalg.solve_triangular`
+    without its argument checks (the same arithmetic, a tenth of the overhead)."""
+    if not b.size:
+        return np.empty_like(b)
+    if a.flags.f_contiguous:
+        x, info = dtrtrs(a, b, lower=lower, trans=trans)
+    else:  # (trtrs expects Fortran order: the transposed system, as scipy solves it)
+        x, info = dtrtrs(a.T, b, lower=not lower, trans=not trans)
+    if info > 0:
+        raise np.linalg.LinAlgError(f"singular matrix: resolution failed at diagonal {info - 1}")
+    if info < 0:
+        raise ValueError(f"illegal value in {-info}-th argument of trtrs")
+    return x
 
 
 def _ms(t_start: float) -> float:

@@ -22,7 +22,7 @@ from drake_dcm.cop_reference import (
     foot_index,
 )
 from drake_dcm.dcm_reverse import reverse_dcm_initial_value
-from drake_dcm.footsteps import Footstep, FootstepPlan, PhaseKind
+from drake_dcm.footsteps import Footstep, FootstepPlan, Phase, PhaseKind
 from drake_dcm.geometry import Side, wrap_angle
 from drake_dcm.omega import OmegaTrajectory
 from drake_dcm.validation import ConfigError, check_finite
@@ -31,9 +31,11 @@ FINE_DT = 0.01  # s, grid of the reverse-time integration that gives xi_f
 TAILS_KEPT = 256  # plan tails whose xi_f a `WindowReuse` keeps
 
 
-def first_adjustable_step(plan: FootstepPlan, t: float, freeze_time: float) -> int:
-    """Index of the first step that may still move at time t (num_steps if none)."""
-    phase = plan.phase_at(t)
+def first_adjustable_step(plan: FootstepPlan, t: float, freeze_time: float,
+                          phase: Phase | None = None) -> int:
+    """Index of the first step that may still move at time t (num_steps if none); `phase`:
+    `plan.phase_at(t)` if known."""
+    phase = plan.phase_at(t) if phase is None else phase
     if phase.kind == PhaseKind.SINGLE:
         frozen = t >= plan.touchdown_time(phase.step_index) - freeze_time - 1e-9
         return phase.step_index + 1 if frozen else phase.step_index
@@ -211,7 +213,8 @@ def build_window(
         raise ConfigError(f"current plan has {current.num_steps} steps: must match the "
                           f"nominal plan ({nominal.num_steps})")
     n = nominal.num_steps
-    first = first_adjustable_step(nominal, t0, freeze_time)
+    phase = nominal.phase_at(t0)
+    first = first_adjustable_step(nominal, t0, freeze_time, phase)
     decision = tuple(range(first, min(first + num_steps, n)))
     plan = nominal.with_steps([*current.steps[:first], *nominal.steps[first:]])
     after = (decision[-1] + 1) if decision else first
@@ -237,7 +240,6 @@ def build_window(
         row[2] = previous + wrap_angle(row[2] - previous)
         previous = row[2]
     all_feet = [plan.initial_left, plan.initial_right, *plan.steps]
-    phase = nominal.phase_at(t0)
     swinging = bool(decision) and phase.kind == PhaseKind.SINGLE and phase.step_index == decision[0]
     M = cop.M(t)
     return MpcWindow(
