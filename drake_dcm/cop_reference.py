@@ -115,7 +115,7 @@ def build_cop_reference(
     """CoP segments and the operators F_e, P_s of eq. 19 for a whole plan (read-only arrays,
     kept for the next call with an equal plan and config)."""
     config = config or CopReferenceConfig()
-    key = (plan.content_key(), dc.astuple(config))
+    key = (plan.content_key(), tuple(getattr(config, f.name) for f in dc.fields(config)))
     cop = _references.get(key)  # (a kept reference's plan and config were validated)
     if cop is None:
         config.validate()
@@ -136,12 +136,8 @@ def _cop_reference(plan: FootstepPlan, config: CopReferenceConfig) -> CopReferen
     F = len(all_feet)
     feet = np.array([f.position for f in all_feet])
 
-    def foot_col(step: int, side: str) -> int:
-        """Column of the foot `side` stands on just before step `step`."""
-        for j in range(min(step, plan.num_steps) - 1, -1, -1):
-            if plan.steps[j].side == side:
-                return foot_index(j)
-        return SIDES.index(side)
+    # the column of the foot each side stands on just before the step at hand (step i below)
+    col_of = {side: SIDES.index(side) for side in SIDES}
 
     def stance_anchor(col: int) -> tuple[np.ndarray, np.ndarray]:
         w = np.zeros(F)
@@ -168,15 +164,16 @@ def _cop_reference(plan: FootstepPlan, config: CopReferenceConfig) -> CopReferen
 
     for i, step in enumerate(plan.steps):
         stance_side = other_side(step.side)
-        anchors.append(stance_anchor(foot_col(i, stance_side)))
+        anchors.append(stance_anchor(col_of[stance_side]))
         prev, cur = len(anchors) - 2, len(anchors) - 1
         t_lift = plan.liftoff_time(i)
         # Transfer onto the stance foot: the initial DS, or the DS after step i-1.
         add(t_lift - (plan.initial_double_support_duration if i == 0
                       else plan.double_support_durations[i - 1]), t_lift, prev, cur)
         add(t_lift, plan.touchdown_time(i), cur, cur)  # hold during single support
+        col_of[step.side] = foot_index(i)
     n = plan.num_steps
-    anchors.append(midpoint_anchor(*(foot_col(n, side) for side in SIDES)))
+    anchors.append(midpoint_anchor(*(col_of[side] for side in SIDES)))
     add(plan.touchdown_time(n - 1), plan.duration, len(anchors) - 2, len(anchors) - 1)
 
     S = len(t_start)

@@ -120,6 +120,14 @@ class Quintic:
         return basis @ self.coeffs
 
 
+def _columns(*cols: np.ndarray) -> np.ndarray:
+    """The arrays (of one shape) stacked along a new last axis (`np.stack(cols, axis=-1)`)."""
+    out = np.empty((*np.shape(cols[0]), len(cols)))
+    for i, col in enumerate(cols):
+        out[..., i] = col
+    return out
+
+
 def min_jerk_basis(s: np.ndarray, duration: float | np.ndarray, derivative: int = 0) -> np.ndarray:
     """The quintic of `Quintic.fit` with zero end accelerations, as a linear map of its end
     values: shape (len(s), 4), columns multiplying (p0, p0dot, pf, pfdot).
@@ -136,17 +144,17 @@ def min_jerk_basis(s: np.ndarray, duration: float | np.ndarray, derivative: int 
         h1 = s - 6 * s3 + 8 * s4 - 3 * s5
         h2 = 10 * s3 - 15 * s4 + 6 * s5
         h3 = -4 * s3 + 7 * s4 - 3 * s5
-        return np.stack([h0, T * h1, h2, T * h3], axis=-1)
+        return _columns(h0, T * h1, h2, T * h3)
     if derivative == 1:
         d0 = (-30 * s**2 + 60 * s**3 - 30 * s**4) / T
         d1 = 1 - 18 * s**2 + 32 * s**3 - 15 * s**4
         d3 = -12 * s**2 + 28 * s**3 - 15 * s**4
-        return np.stack([d0, d1, -d0, d3], axis=-1)
+        return _columns(d0, d1, -d0, d3)
     if derivative == 2:
         a0 = (-60 * s + 180 * s**2 - 120 * s**3) / T**2
         a1 = (-36 * s + 96 * s**2 - 60 * s**3) / T
         a3 = (-24 * s + 84 * s**2 - 60 * s**3) / T
-        return np.stack([a0, a1, -a0, a3], axis=-1)
+        return _columns(a0, a1, -a0, a3)
     raise ValueError(f"derivative = {derivative}: must be 0, 1 or 2")
 
 

@@ -61,8 +61,9 @@ class StepConstraints:
                 s, c = self.pwl[j - 1].evaluate(steps[j - 1, 2])
                 rot = np.array([[c, -s], [s, c]])
                 centers = steps[j - 1, :2] + self.offsets[j] @ rot.T
-            dist = np.linalg.norm(steps[j, :2] - centers, axis=1)
-            worst = max(worst, float(np.max(dist)) - self.radius)
+            d = steps[j, :2] - centers
+            dist = np.sqrt(np.add.reduce(d * d, axis=1))  # (np.linalg.norm(d, axis=1))
+            worst = max(worst, float(dist.max()) - self.radius)
             dyaw = steps[j, 2] - (self.stance_yaw if j == 0 else steps[j - 1, 2])
             worst = max(worst, self.yaw_lo[j] - dyaw, dyaw - self.yaw_hi[j],
                         self.yaw_domain[j, 0] - steps[j, 2], steps[j, 2] - self.yaw_domain[j, 1])

@@ -28,10 +28,14 @@ class PiecewiseSinCos:
 
     @staticmethod
     def uniform(lo: float, hi: float, num_segments: int) -> PiecewiseSinCos:
+        """L = `num_segments` equal segments over [lo, hi] (rad) (kept: the windows of one
+        update and of the next ones share their yaw ranges)."""
         if not hi > lo or num_segments < 1:
             raise ConfigError(f"yaw interval [{lo}, {hi}] with {num_segments} segments: "
                               "must have hi > lo and at least one segment")
-        return PiecewiseSinCos(np.linspace(lo, hi, num_segments + 1))
+        if lo == 0.0 or hi == 0.0:  # (the cache would not tell -0.0 from 0.0)
+            return PiecewiseSinCos(np.linspace(lo, hi, num_segments + 1))
+        return _uniform(float(lo), float(hi), int(num_segments))
 
     @property
     def num_segments(self) -> int:
@@ -73,3 +77,11 @@ class PiecewiseSinCos:
     def error_bound(self) -> float:
         """max |chord - f| for f = sin or cos: w²/8 with w the widest segment."""
         return float(np.max(np.diff(self.breakpoints)) ** 2 / 8.0)
+
+
+@functools.lru_cache(maxsize=256)
+def _uniform(lo: float, hi: float, num_segments: int) -> PiecewiseSinCos:
+    """`PiecewiseSinCos.uniform` of nonzero ends, read-only and kept."""
+    breakpoints = np.linspace(lo, hi, num_segments + 1)
+    breakpoints.flags.writeable = False
+    return PiecewiseSinCos(breakpoints)

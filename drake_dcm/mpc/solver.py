@@ -279,10 +279,8 @@ class _VrpCuts:
         c0 = ops.Y0 @ x0 - G @ cost.z  # VRP at e = 0, p = 0 (N, 2)
         Gz = -G @ cost.Z  # its rate in p_a (N, m)
         k, nx, ny = vrp.sample, vrp.normals[:, 0], vrp.normals[:, 1]
-        Gk = G[k]
-        self.C = np.empty((len(k), 2 * N))
-        np.multiply(nx[:, None], Gk, out=self.C[:, :N])
-        np.multiply(ny[:, None], Gk, out=self.C[:, N:])
+        # row r: [nx_r G[k_r], ny_r G[k_r]]
+        self.C = (vrp.normals[:, :, None] * G.take(k, axis=0)[:, None, :]).reshape(len(k), 2 * N)
         self._G, self._normals, self._sample = G, vrp.normals, k
         # G G', once `gram` needs it
         self._GG: np.ndarray | None = cost.factor.vrp_gram if cost.factor else None
@@ -296,10 +294,10 @@ class _VrpCuts:
         self._in_active = np.zeros(self.num_rows, dtype=bool)  # S as a mask
         self._basis, self._basis_rows = np.zeros((2 * N, 0)), 0
 
-    def add(self, v: np.ndarray, e: np.ndarray) -> bool:
-        """Add the rows that (v, e) violates to S; whether there were any."""
-        viol = self.C @ e + self.B @ v - self.h > VRP_TOL
-        return self.include(np.flatnonzero(viol & ~self._in_active))
+    def add(self, v: np.ndarray, e: np.ndarray | None = None) -> bool:
+        """Add the rows that (v, e) violates to S (e None: zero); whether there were any."""
+        res = self.B @ v - self.h if e is None else self.C @ e + self.B @ v - self.h
+        return self.include(np.flatnonzero((res > VRP_TOL) & ~self._in_active))
 
     def include(self, rows: np.ndarray) -> bool:
         """Add `rows` (indices) to S; whether any was not in it yet."""
@@ -479,6 +477,12 @@ class _CopRelaxation:
         mu = np.zeros(len(self.hs))
         mu[:len(self._best_steps)] = self._best_steps
         return self.Bs, self.hs, mu
+
+    @property
+    def done(self) -> bool:
+        """Whether `solve` has finished (a later call returns the same, and `offer` is
+        ignored)."""
+        return self._done
 
     def offer(self, start: _Start) -> None:
         """Go on from `start`, another relaxation's point (its step cuts join this one's, the
@@ -959,7 +963,7 @@ class ExactSolver:
         if prepared is None:
             # 1. the unconstrained minimiser, if feasible, is optimal
             v_paper = np.linalg.solve(cost.H, -cost.g) if m else np.zeros(0)
-            rows_ok = cuts is None or not cuts.add(v_paper, np.zeros(2 * cost.R1.shape[0]))
+            rows_ok = cuts is None or not cuts.add(v_paper)
             if rows_ok and cons.violation(v_paper) <= FEAS_TOL:
                 return SolveResult(MpcStatus.OPTIMAL, v_paper.reshape(m, 3),
                                    cost.cost(v_paper), 0.0, _ms(t_start), 0)
@@ -969,7 +973,7 @@ class ExactSolver:
                 res = _branch_and_bound(node, cons, rel_gap, time_limit, t_start,
                                         cutoff=full_cutoff)
                 if cuts is None or res.status != MpcStatus.OPTIMAL or not cuts.add(
-                        res.steps.reshape(-1), np.zeros(2 * cost.R1.shape[0])):
+                        res.steps.reshape(-1)):
                     return res
                 paper_bound = res.objective
         return self._solve_rows(cost, cons, vrp, cuts, prepared, rel_gap, time_limit, t_start,
@@ -999,7 +1003,8 @@ class ExactSolver:
                 if len(self._prepared) >= PREPARED_CACHE:
                     self._prepared.pop(next(iter(self._prepared)))
                 self._prepared[id(cost)] = prepared = (cost, cuts, relax, paper_bound)
-            elif prepared[2] is not None and self._last and self._last[-1] is not prepared[2]:
+            elif (prepared[2] is not None and not prepared[2].done and self._last
+                  and self._last[-1] is not prepared[2]):
                 # resumed (a timing candidate probed again): the relaxation that ran last,
                 # another candidate's, may be ahead of this one
                 prepared[2].offer(self._warm_start(vrp, cons))

@@ -155,10 +155,15 @@ class WindowReuse:
 
     def __init__(self) -> None:
         self._kept: dict[tuple, tuple[np.ndarray, np.ndarray]] = {}
+        self._last: tuple[OmegaTrajectory, bool] | None = None  # the last omega, if constant
 
-    @staticmethod
-    def _constant(omega: OmegaTrajectory) -> bool:
-        return bool(np.all(omega.omega == omega.omega[0]) and not np.any(omega.omega_dot))
+    def _constant(self, omega: OmegaTrajectory) -> bool:
+        """Whether omega is constant (kept for the last omega: a window asks twice, the
+        timing candidates share it, and an `OmegaTrajectory` is immutable)."""
+        if self._last is None or self._last[0] is not omega:
+            self._last = (omega, bool(np.all(omega.omega == omega.omega[0])
+                                      and not np.any(omega.omega_dot)))
+        return self._last[1]
 
     def b(self, omega: OmegaTrajectory, t: np.ndarray) -> np.ndarray:
         """b(t) (1/s) at the samples t (s)."""
