@@ -198,8 +198,8 @@ def vrp_constraints(window: MpcWindow, sole: SoleRectangle, margin: float,
         hull = (support.sum(axis=1) > 1) & ~support[:, dec].any(axis=1)
         a, b = sole.inner(margin)
         groups: dict[tuple[int, ...], list[int]] = {}
-        for k in np.flatnonzero(hull):
-            groups.setdefault(tuple(np.flatnonzero(support[k])), []).append(int(k))
+        for k in hull.nonzero()[0]:
+            groups.setdefault(tuple(support[k].nonzero()[0]), []).append(int(k))
         for feet, ks_list in groups.items():
             ks = np.array(ks_list)
             n, h = _hull_halfplanes(window.feet[list(feet)].tobytes(), a, b)
@@ -211,11 +211,11 @@ def vrp_constraints(window: MpcWindow, sole: SoleRectangle, margin: float,
     in_support = support & ~hull[:, None]
     inner_fixed = sole.inner(margin)
     inner_dec = sole.inner(margin if step_margin is None else step_margin, yaw_range)
-    for f in np.flatnonzero(in_support.any(axis=0)):
+    for f in in_support.any(axis=0).nonzero()[0]:
         yaw = float(window.feet[f, 2])
         a, b = inner_dec if f in dec else inner_fixed
         c, s = np.cos(yaw), np.sin(yaw)
-        ks_all += [np.flatnonzero(in_support[:, f])] * 4
+        ks_all += [in_support[:, f].nonzero()[0]] * 4
         n_all += [(c, s), (-c, -s), (-s, c), (s, -c)]
         h_soles += [a, a, b, b]
     if not ks_all:
@@ -225,21 +225,22 @@ def vrp_constraints(window: MpcWindow, sole: SoleRectangle, margin: float,
     k = np.concatenate(ks_all)
     h = np.concatenate([*h_hulls, np.repeat(np.array(h_soles, dtype=float),
                                             counts[len(h_hulls):])])
-    nx, ny = np.repeat(np.array(n_all, dtype=float), counts, axis=0).T
-    order = np.lexsort((h, np.round(ny, 12), np.round(nx, 12), k))
-    k, nx, ny, h = k[order], nx[order], ny[order], h[order]
+    normals = np.repeat(np.array(n_all, dtype=float), counts, axis=0)
+    order = np.lexsort((h, np.round(normals[:, 1], 12), np.round(normals[:, 0], 12), k))
+    k, normals, h = k[order], normals[order], h[order]
+    nx, ny = normals[:, 0], normals[:, 1]
     first = np.ones(len(k), dtype=bool)  # the tightest of each (sample, normal) comes first
     first[1:] = ((k[1:] != k[:-1]) | (np.abs(nx[1:] - nx[:-1]) > 1e-12)
                  | (np.abs(ny[1:] - ny[:-1]) > 1e-12))
-    k, nx, ny, h = k[first], nx[first], ny[first], h[first]
+    k, normals, h = k[first], normals[first], h[first]
+    nx, ny = normals[:, 0], normals[:, 1]
     A_p = np.zeros((len(k), 3 * m))
     A_p[:, 0::3] = -nx[:, None] * W_dec[k]
     A_p[:, 1::3] = -ny[:, None] * W_dec[k]
     ub = h + nx * support_fixed[k, 0] + ny * support_fixed[k, 1]
-    tick = np.round(window.t[k] / window.dt).astype(np.int64)
+    tick = np.round(window.t / window.dt).astype(np.int64)[k]
     angle = np.round(np.arctan2(ny, nx) * 1e5).astype(np.int64) + 400_000
-    return VrpConstraints(np.stack([nx, ny], axis=1), A_p, ub, k, N, penalty,
-                          tick * 1_000_000 + angle)
+    return VrpConstraints(normals, A_p, ub, k, N, penalty, tick * 1_000_000 + angle)
 
 
 def swing_box(window: MpcWindow, foot: np.ndarray | None, max_acc: float,

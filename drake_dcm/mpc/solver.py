@@ -297,7 +297,7 @@ class _VrpCuts:
     def add(self, v: np.ndarray, e: np.ndarray | None = None) -> bool:
         """Add the rows that (v, e) violates to S (e None: zero); whether there were any."""
         res = self.B @ v - self.h if e is None else self.C @ e + self.B @ v - self.h
-        return self.include(np.flatnonzero((res > VRP_TOL) & ~self._in_active))
+        return self.include(((res > VRP_TOL) & ~self._in_active).nonzero()[0])
 
     def include(self, rows: np.ndarray) -> bool:
         """Add `rows` (indices) to S; whether any was not in it yet."""
@@ -323,7 +323,7 @@ class _VrpCuts:
         if self._GG is None:
             self._GG = self._G @ self._G.T
         n, k = self._normals[rows], self._sample[rows]
-        return (n @ n.T) * self._GG[k[:, None], k]
+        return (n @ n.T) * self._GG.take(k, 0).take(k, 1)
 
     def rows(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """(C_S U, B_S, h_S): the rows of S over t, with e = U t."""
@@ -455,7 +455,7 @@ class _CopRelaxation:
     def minimiser(self, mu: np.ndarray) -> tuple[float, np.ndarray, np.ndarray]:
         """(D(mu), v, e) for mu = [row multipliers (R,) in the box, step cut multipliers >= 0]."""
         cuts, R = self.cuts, self.cuts.num_rows
-        nz = np.flatnonzero(mu[:R])
+        nz = mu[:R].nonzero()[0]
         Bmu = cuts.B[nz].T @ mu[nz] + self.Bs.T @ mu[R:]
         v = self.v_free - self._hinv(Bmu)
         e = -(cuts.C[nz].T @ mu[nz])
@@ -528,7 +528,7 @@ class _CopRelaxation:
             if feasible and value - D <= self._rel_gap * max(1.0, abs(value)):
                 self._done = True
                 break
-            new = np.flatnonzero((res > VRP_TOL) & ~self._in_S[:R])
+            new = ((res > VRP_TOL) & ~self._in_S[:R]).nonzero()[0]
             if not new.size and self._solved:
                 stalled = self._step_rounds and D - self._D_cut <= 1e-9 * max(1.0, abs(D))
                 if feasible or self._step_rounds >= STEP_CUT_ROUNDS or stalled:
@@ -551,7 +551,7 @@ class _CopRelaxation:
                 self._mu = np.concatenate([self._mu, np.zeros(len(b))])
                 self._in_S = np.concatenate([self._in_S, np.zeros(len(b), dtype=bool)])
             self._in_S[new] = True
-            self._mu = self._dual_qp(np.flatnonzero(self._in_S), self._mu)
+            self._mu = self._dual_qp(self._in_S.nonzero()[0], self._mu)
             self._solved = True
             self._point = None
         D, v, e, mu, value = self._best
@@ -599,27 +599,30 @@ def _box_qp(Q: np.ndarray, lin: np.ndarray, x0: np.ndarray, ub: np.ndarray) -> n
     inf), from x0 (a warm start): a primal active-set method on the bounds (Newton steps on
     the free variables with a ratio test; bounds whose multiplier has the wrong sign are
     released). Any point it returns is in the box, which is all that the bounds need."""
-    x = np.clip(x0, 0.0, ub)
+    x = x0.clip(0.0, ub)
     n = len(x)
     if not n:
         return x
-    reg = 1e-12 * max(1.0, float(np.max(np.diag(Q))))
-    scale = max(1.0, float(np.max(np.where(np.isfinite(ub), ub, 0.0))))
+    reg = 1e-12 * max(1.0, float(Q.diagonal().max()))
+    scale = max(1.0, float(np.where(np.isfinite(ub), ub, 0.0).max()))
     tol = 1e-12 * scale
     grad = Q @ x + lin
     fixed = ((x <= 0.0) & (grad >= 0)) | ((x >= ub) & (grad <= 0))
+    QT = Q.T
     for _ in range(RELAX_ITERATIONS):
-        free = np.flatnonzero(~fixed)
+        free = (~fixed).nonzero()[0]
         if free.size:
-            Qf = Q[free[:, None], free]
+            # Q[free][:, free], column-major for LAPACK (no copy in dposv)
+            Qf = QT.take(free, 0).take(free, 1).T
             Qf.flat[::free.size + 1] += reg
             _, step, info = dposv(Qf, grad[free], overwrite_a=True)
             d = -(grad[free] if info else step)  # not positive definite: a gradient step
             xf, uf = x[free], ub[free]
-            with np.errstate(divide="ignore", invalid="ignore"):
-                ratio = np.where(d < 0, -xf / d, np.where(d > 0, (uf - xf) / d, np.inf))
-            alpha = min(1.0, float(np.min(ratio)))
-            x[free] = np.clip(xf + alpha * d, 0.0, uf)
+            ratio = np.full(free.size, np.inf)  # the step to each bound it moves toward
+            np.divide(-xf, d, out=ratio, where=d < 0)
+            np.divide(uf - xf, d, out=ratio, where=d > 0)
+            alpha = min(1.0, float(ratio.min()))
+            x[free] = (xf + alpha * d).clip(0.0, uf)
             if alpha < 1.0:  # the blocking bounds join the working set, exactly on the bound
                 hit = ratio <= alpha + 1e-15
                 x[free[hit]] = np.where(d[hit] < 0, 0.0, uf[hit])
@@ -733,7 +736,7 @@ class _CutNode:
         # the split of the rows of S (by row index): 0 inactive, 1 binding, 2 exceeded;
         # rows not in it start binding
         self._split: dict[int, int] = ({} if mu is None else dict.fromkeys(
-            np.flatnonzero(mu >= cuts.penalty * (1.0 - MU_TOL)).tolist(), 2))
+            (mu >= cuts.penalty * (1.0 - MU_TOL)).nonzero()[0].tolist(), 2))
 
     def solve(self, ranges: list[tuple[int, int]]) -> tuple[bool, float, np.ndarray, np.ndarray]:
         """The node relaxation (as `_NodeProgram.solve`) with every violated row added."""
@@ -1019,9 +1022,9 @@ class ExactSolver:
                 self._last_bound = rel.bound
         if rel.bound >= cutoff:  # the optimum is not below the cutoff (or a probe's bound)
             return SolveResult(MpcStatus.CUTOFF, nan_steps, rel.bound, np.inf, _ms(t_start), 1)
-        rows_rel = np.flatnonzero(rel.mu > 0)
+        rows_rel = (rel.mu > 0).nonzero()[0]
         if relax is not None:
-            rows_rel = np.flatnonzero((rel.mu > 0) | (relax.primal(rel.v, rel.e)[1] > -BIND_TOL))
+            rows_rel = ((rel.mu > 0) | (relax.primal(rel.v, rel.e)[1] > -BIND_TOL)).nonzero()[0]
         gap = (rel.value - rel.bound) / max(1.0, abs(rel.value))
         if gap <= rel_gap:  # the relaxation's minimiser keeps the step constraints: optimal
             cuts.include(rows_rel)
@@ -1032,7 +1035,7 @@ class ExactSolver:
         # and those of the relaxation start in S: any subset of the rows is a valid start,
         # these save cut rounds
         if self._seed.size and vrp.keys is not None:
-            cuts.include(np.flatnonzero(np.isin(vrp.keys, self._seed)))
+            cuts.include(np.isin(vrp.keys, self._seed).nonzero()[0])
         cuts.include(rows_rel)
         node = _CutNode(self, m, L if m > 1 else 0, box, cost, cons, cuts, rel.mu)
         try:
