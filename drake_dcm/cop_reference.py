@@ -29,8 +29,10 @@ from drake_dcm.validation import ConfigError, check_range
 COP_REFERENCES_KEPT = 512  #: how many references `build_cop_reference` keeps
 
 #: references by plan and config (the MPC builds the references of the same plans, the
-#: timing candidates', at every update)
+#: timing candidates', at every update), and their end conditions by feet and config (the
+#: timing candidates share their feet, and so do the updates of one single support)
 _references: dict[tuple, CopReference] = {}
+_ends: dict[tuple, tuple[np.ndarray, np.ndarray, np.ndarray]] = {}
 
 
 @dc.dataclass
@@ -120,18 +122,45 @@ def build_cop_reference(
     if cop is None:
         config.validate()
         plan.validate()
-        cop = _cop_reference(plan, config)
-        for field in dc.fields(cop):
-            getattr(cop, field.name).flags.writeable = False
+        if plan.num_steps == 0:
+            raise ConfigError("plan.steps is empty: a reference needs at least one step")
+        feet_key = (key[0][0], key[1])
+        ends = _ends.get(feet_key)
+        if ends is None:
+            ends = _end_conditions(plan, config)
+            for a in ends:
+                a.flags.writeable = False
+            if len(_ends) >= COP_REFERENCES_KEPT:
+                _ends.pop(next(iter(_ends), None), None)
+            _ends[feet_key] = ends
+        t_start, t_end = _segment_times(plan)
+        t_start.flags.writeable = t_end.flags.writeable = False
+        cop = CopReference(t_start, t_end, *ends)
         if len(_references) >= COP_REFERENCES_KEPT:
             _references.pop(next(iter(_references), None), None)
         _references[key] = cop
     return cop
 
 
-def _cop_reference(plan: FootstepPlan, config: CopReferenceConfig) -> CopReference:
-    if plan.num_steps == 0:
-        raise ConfigError("plan.steps is empty: a reference needs at least one step")
+def _segment_times(plan: FootstepPlan) -> tuple[np.ndarray, np.ndarray]:
+    """(t_start, t_end) (s) of the segments: per step the transfer onto its stance foot (the
+    initial double support, or the one after the previous step) and the hold in its single
+    support, then the final transfer."""
+    t_start, t_end = [], []
+    for i in range(plan.num_steps):
+        t_lift = plan.liftoff_time(i)
+        t_start += [t_lift - (plan.initial_double_support_duration if i == 0
+                              else plan.double_support_durations[i - 1]), t_lift]
+        t_end += [t_lift, plan.touchdown_time(i)]
+    t_start.append(plan.touchdown_time(plan.num_steps - 1))
+    t_end.append(plan.duration)
+    return np.array(t_start), np.array(t_end)
+
+
+def _end_conditions(plan: FootstepPlan,
+                    config: CopReferenceConfig) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """(F_e, P_s, feet) of the segments of `_segment_times`: they depend on the feet alone (and
+    the config), not on the timing."""
     all_feet = [plan.initial_left, plan.initial_right, *plan.steps]
     F = len(all_feet)
     feet = np.array([f.position for f in all_feet])
@@ -155,28 +184,16 @@ def _cop_reference(plan: FootstepPlan, config: CopReferenceConfig) -> CopReferen
         return w, np.zeros(3)
 
     anchors = [midpoint_anchor(0, 1)]
-    t_start, t_end, ends = [], [], []  # ends: (from anchor, to anchor) per segment
-
-    def add(t0: float, t1: float, a: int, b: int) -> None:
-        t_start.append(t0)
-        t_end.append(t1)
-        ends.append((a, b))
-
+    ends = []  # (from anchor, to anchor) per segment
     for i, step in enumerate(plan.steps):
-        stance_side = other_side(step.side)
-        anchors.append(stance_anchor(col_of[stance_side]))
+        anchors.append(stance_anchor(col_of[other_side(step.side)]))
         prev, cur = len(anchors) - 2, len(anchors) - 1
-        t_lift = plan.liftoff_time(i)
-        # Transfer onto the stance foot: the initial DS, or the DS after step i-1.
-        add(t_lift - (plan.initial_double_support_duration if i == 0
-                      else plan.double_support_durations[i - 1]), t_lift, prev, cur)
-        add(t_lift, plan.touchdown_time(i), cur, cur)  # hold during single support
+        ends += [(prev, cur), (cur, cur)]  # the transfer onto the stance foot, the hold
         col_of[step.side] = foot_index(i)
-    n = plan.num_steps
     anchors.append(midpoint_anchor(*(col_of[side] for side in SIDES)))
-    add(plan.touchdown_time(n - 1), plan.duration, len(anchors) - 2, len(anchors) - 1)
+    ends.append((len(anchors) - 2, len(anchors) - 1))
 
-    S = len(t_start)
+    S = len(ends)
     F_e = np.zeros((4 * S, F))
     P_s = np.zeros((4 * S, 3))
     for s, (a, b) in enumerate(ends):
@@ -185,4 +202,4 @@ def _cop_reference(plan: FootstepPlan, config: CopReferenceConfig) -> CopReferen
         F_e[4 * s + 2] = anchors[b][0]
         P_s[4 * s + 2] = anchors[b][1]
         # rows 4s+1 and 4s+3 (end velocities) stay zero: the CoP rests at anchors
-    return CopReference(np.array(t_start), np.array(t_end), F_e, P_s, feet)
+    return F_e, P_s, feet
