@@ -22,15 +22,16 @@ def hermite_interpolate(
     s = np.clip((tq - t_grid[k]) / h, 0.0, 1.0)
     if y.ndim == 2:
         s, h = s[:, None], h[:, None]
-    h00 = 2 * s**3 - 3 * s**2 + 1
-    h10 = s**3 - 2 * s**2 + s
-    h01 = -2 * s**3 + 3 * s**2
-    h11 = s**3 - s**2
+    s2, s3 = s**2, s**3
+    h00 = 2 * s3 - 3 * s2 + 1
+    h10 = s3 - 2 * s2 + s
+    h01 = -2 * s3 + 3 * s2
+    h11 = s3 - s2
     value = h00 * y[k] + h10 * h * ydot[k] + h01 * y[k + 1] + h11 * h * ydot[k + 1]
-    d00 = (6 * s**2 - 6 * s) / h
-    d10 = 3 * s**2 - 4 * s + 1
+    d00 = (6 * s2 - 6 * s) / h
+    d10 = 3 * s2 - 4 * s + 1
     d01 = -d00
-    d11 = 3 * s**2 - 2 * s
+    d11 = 3 * s2 - 2 * s
     deriv = d00 * y[k] + d10 * ydot[k] + d01 * y[k + 1] + d11 * ydot[k + 1]
     outside = (tq < t_grid[0]) | (tq > t_grid[-1])
     deriv[outside] = 0.0
