@@ -67,6 +67,7 @@ from __future__ import annotations
 
 import dataclasses as dc
 import heapq
+import math
 import time
 
 import numpy as np
@@ -490,11 +491,11 @@ class _CopRelaxation:
         point of the box is valid."""
         if self._done or self._best is None or not (start.mu_rows.any() or start.mu_steps.any()):
             return
-        index = {np.r_[b, h].tobytes(): i for i, (b, h) in enumerate(zip(self.Bs, self.hs,
-                                                                          strict=True))}
+        index = {b.tobytes() + h.tobytes(): i
+                 for i, (b, h) in enumerate(zip(self.Bs, self.hs, strict=True))}
         mu_own, new = np.zeros(len(self.hs)), []
         for k, (b, h) in enumerate(zip(start.Bs, start.hs, strict=True)):
-            i = index.get(np.r_[b, h].tobytes())
+            i = index.get(b.tobytes() + h.tobytes())
             if i is None:
                 new.append(k)
             else:
@@ -664,7 +665,7 @@ def _step_cuts(cons: StepConstraints, v: np.ndarray) -> tuple[np.ndarray, np.nda
         if j == 0:
             for c in cons.stance_centers:
                 d = st[0, :2] - c
-                dist = float(np.linalg.norm(d))
+                dist = math.sqrt(d.dot(d))  # (np.linalg.norm(d))
                 if dist - cons.radius > FEAS_TOL:
                     n = d / dist
                     row({0: n[0], 1: n[1]}, float(n @ c) + cons.radius)
@@ -672,14 +673,13 @@ def _step_cuts(cons: StepConstraints, v: np.ndarray) -> tuple[np.ndarray, np.nda
             pwl = cons.pwl[j - 1]
             s_, c_ = pwl.evaluate(st[j - 1, 2])
             rot = np.array([[c_, -s_], [s_, c_]])
-            phi = pwl.breakpoints
             for o in cons.offsets[j]:
                 d = st[j, :2] - st[j - 1, :2] - rot @ o
-                dist = float(np.linalg.norm(d))
+                dist = math.sqrt(d.dot(d))  # (np.linalg.norm(d))
                 if dist - cons.radius > FEAS_TOL:
                     n = d / dist
-                    ro = np.stack([np.cos(phi) * o[0] - np.sin(phi) * o[1],
-                                   np.sin(phi) * o[0] + np.cos(phi) * o[1]], axis=1)
+                    cos, sin = pwl.cos_values, pwl.sin_values  # at the breakpoints
+                    ro = np.stack([cos * o[0] - sin * o[1], sin * o[0] + cos * o[1]], axis=1)
                     row({3 * j: n[0], 3 * j + 1: n[1], 3 * j - 3: -n[0], 3 * j - 2: -n[1]},
                         cons.radius + float(np.max(ro @ n)))
         th, th_prev = 3 * j + 2, 3 * j - 1
@@ -872,6 +872,7 @@ class ExactSolver:
         # since `start_update`, and that bound
         self._last: tuple | None = None
         self._last_bound = -np.inf
+        self._last_order: np.ndarray | None = None  # argsort of its row keys, once needed
         # per condensed cost (by identity): its rows and relaxation, kept for a later solve
         # of the same window (a timing candidate probed first, solved later)
         self._prepared: dict[int, tuple] = {}
@@ -882,7 +883,7 @@ class ExactSolver:
         programs only; within it, the timing candidates' relaxations start from the
         highest bound so far."""
         self._seed = np.zeros(0, np.int64)
-        self._last, self._last_bound = None, -np.inf
+        self._last, self._last_bound, self._last_order = None, -np.inf, None
         self._prepared.clear()
 
     def _warm_start(self, vrp: VrpConstraints, cons: StepConstraints) -> _Start:
@@ -895,7 +896,9 @@ class ExactSolver:
             return start
         keys, mu, last_cons, Bs, hs, mu_s, _ = self._last
         if mu.any():  # (a window's row keys are unique)
-            order = np.argsort(keys)
+            if self._last_order is None:
+                self._last_order = np.argsort(keys)
+            order = self._last_order
             at = np.minimum(np.searchsorted(keys, vrp.keys, sorter=order), len(keys) - 1)
             same = keys[order[at]] == vrp.keys
             start.mu_rows[same] = mu[order[at[same]]]
@@ -1019,6 +1022,7 @@ class ExactSolver:
             rel.bound = max(rel.bound, paper_bound)
             if vrp.keys is not None and relax is not None and rel.bound >= self._last_bound:
                 self._last = (vrp.keys, rel.mu, cons, *relax.step_cuts(), relax)
+                self._last_order = None
                 self._last_bound = rel.bound
         if rel.bound >= cutoff:  # the optimum is not below the cutoff (or a probe's bound)
             return SolveResult(MpcStatus.CUTOFF, nan_steps, rel.bound, np.inf, _ms(t_start), 1)
