@@ -206,18 +206,19 @@ def _condensed(window: MpcWindow, weights: MpcWeights, blocks: LeastSquaresBlock
     R22, r, rho = R_low[:m, :m], R_low[:m, m:], R_low[m:m + 2, m:]
     H_axis = R22.T @ R22
     g_axis = R22.T @ r  # (m, 2)
-    c = 0.5 * float(np.sum(r**2) + np.sum(np.triu(rho) ** 2))
+    c = 0.5 * float((r**2).sum() + (np.triu(rho) ** 2).sum())
 
     T, V = weights.T, weights.V
     H = np.zeros((3 * m, 3 * m))
     g = np.zeros(3 * m)
+    H_T = H_axis + T * np.eye(m)
     for a in (0, 1):  # (every third row and column: axis a of each step)
-        H[a::3, a::3] = H_axis + T * np.eye(m)
+        H[a::3, a::3] = H_T
         g[a::3] = g_axis[:, a] - T * window.nominal[:, a]
     np.fill_diagonal(H[2::3, 2::3], V)
     g[2::3] = -V * window.nominal[:, 2]
-    c += 0.5 * T * float(np.sum(window.nominal[:, :2] ** 2)) + 0.5 * V * float(
-        np.sum(window.nominal[:, 2] ** 2))
+    c += 0.5 * T * float((window.nominal[:, :2] ** 2).sum()) + 0.5 * V * float(
+        (window.nominal[:, 2] ** 2).sum())
     return CondensedCost(H, g, c, R1, Z, z, blocks, factor)
 
 

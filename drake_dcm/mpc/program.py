@@ -53,20 +53,21 @@ class StepConstraints:
     def violation(self, steps: np.ndarray) -> float:
         """Largest violation (m or rad) of any constraint by steps (m, 3) = [x, y, yaw]."""
         steps = np.asarray(steps, dtype=float).reshape(-1, 3)
+        yaws = steps[:, 2].tolist()
         worst = 0.0
         for j in range(self.num_steps):
             if j == 0:
                 centers = self.stance_centers
             else:
-                s, c = self.pwl[j - 1].evaluate(steps[j - 1, 2])
+                s, c = self.pwl[j - 1].evaluate(yaws[j - 1])
                 rot = np.array([[c, -s], [s, c]])
                 centers = steps[j - 1, :2] + self.offsets[j] @ rot.T
             d = steps[j, :2] - centers
             dist = np.sqrt(np.add.reduce(d * d, axis=1))  # (np.linalg.norm(d, axis=1))
             worst = max(worst, float(dist.max()) - self.radius)
-            dyaw = steps[j, 2] - (self.stance_yaw if j == 0 else steps[j - 1, 2])
+            dyaw = yaws[j] - (self.stance_yaw if j == 0 else yaws[j - 1])
             worst = max(worst, self.yaw_lo[j] - dyaw, dyaw - self.yaw_hi[j],
-                        self.yaw_domain[j, 0] - steps[j, 2], steps[j, 2] - self.yaw_domain[j, 1])
+                        self.yaw_domain[j, 0] - yaws[j], yaws[j] - self.yaw_domain[j, 1])
         if self.swing_box is not None and self.num_steps:
             worst = max(worst, float(np.max(self.swing_box[0] - steps[0, :2])),
                         float(np.max(steps[0, :2] - self.swing_box[1])))

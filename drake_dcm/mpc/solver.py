@@ -301,8 +301,8 @@ class _VrpCuts:
         return self.include(((res > VRP_TOL) & ~self._in_active).nonzero()[0])
 
     def include(self, rows: np.ndarray) -> bool:
-        """Add `rows` (indices) to S; whether any was not in it yet."""
-        rows = np.unique(rows)
+        """Add `rows` (increasing indices, e.g. from `nonzero`) to S; whether any was not in
+        it yet."""
         new = rows[~self._in_active[rows]]
         if not new.size:
             return False

@@ -212,7 +212,7 @@ def build_window(
     """
     check_finite("t0", t0)
     x0 = np.asarray(x0, dtype=float).reshape(2, 2)
-    if not np.all(np.isfinite(x0)):
+    if not np.isfinite(x0).all():
         raise ConfigError("DCM state x0 contains NaN or inf: must be finite (m, m/s)")
     if current.num_steps != nominal.num_steps:
         raise ConfigError(f"current plan has {current.num_steps} steps: must match the "
