@@ -73,7 +73,7 @@ def check_range(
     The interval is [lo, hi], with either end open when `lo_open`/`hi_open`.
     Infinite ends are always open. NaN and non-numbers are always rejected.
     """
-    value = _as_float(name, value)
+    value = value if type(value) is float else _as_float(name, value)
     lo_open = lo_open or math.isinf(lo)
     hi_open = hi_open or math.isinf(hi)
     below = value <= lo if lo_open else value < lo

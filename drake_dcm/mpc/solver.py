@@ -457,12 +457,13 @@ class _CopRelaxation:
         """(D(mu), v, e) for mu = [row multipliers (R,) in the box, step cut multipliers >= 0]."""
         cuts, R = self.cuts, self.cuts.num_rows
         nz = mu[:R].nonzero()[0]
-        Bmu = cuts.B[nz].T @ mu[nz] + self.Bs.T @ mu[R:]
+        mu_nz = mu[nz]
+        Bmu = cuts.B.take(nz, 0).T @ mu_nz + self.Bs.T @ mu[R:]
         v = self.v_free - self._hinv(Bmu)
-        e = -(cuts.C[nz].T @ mu[nz])
+        e = -(cuts.C.take(nz, 0).T @ mu_nz)
         q = self.cost.g + Bmu  # D = c - 1/2 q'H^-1 q - 1/2 e'e - mu'h with H^-1 q = -v
         D = (self.cost.c + 0.5 * float(q @ v) - 0.5 * float(e @ e)
-             - float(mu[nz] @ cuts.h[nz]) - float(mu[R:] @ self.hs))
+             - float(mu_nz @ cuts.h[nz]) - float(mu[R:] @ self.hs))
         return D, v, e
 
     def primal(self, v: np.ndarray, e: np.ndarray) -> tuple[float, np.ndarray]:
@@ -579,11 +580,12 @@ class _CopRelaxation:
             self._BL = self.linv @ cuts.B.T
             self._lin = cuts.h - cuts.B @ self.v_free
         rows, steps = S[S < R], S[S >= R] - R
-        BL_r, BL_s = self._BL[:, rows], self.linv @ self.Bs[steps].T
+        BL_r = self._BL.take(rows, 1)
         r = len(rows)
         Q = np.empty((len(S), len(S)))
         Q[:r, :r] = cuts.gram(rows) + BL_r.T @ BL_r
         if len(steps):
+            BL_s = self.linv @ self.Bs[steps].T
             Q[:r, r:] = cross = BL_r.T @ BL_s
             Q[r:, :r] = cross.T
             Q[r:, r:] = BL_s.T @ BL_s
