@@ -19,6 +19,7 @@ In x-y the VRP equals the CoP (zero angular momentum); z is the CoP height.
 from __future__ import annotations
 
 import dataclasses as dc
+import functools
 
 import numpy as np
 
@@ -68,6 +69,11 @@ class CopReference:
     def num_segments(self) -> int:
         return len(self.t_start)
 
+    @functools.cached_property
+    def segment_durations(self) -> np.ndarray:
+        """t_end - t_start (s), (S,)."""
+        return self.t_end - self.t_start
+
     @property
     def duration(self) -> float:
         return float(self.t_end[-1])
@@ -84,7 +90,7 @@ class CopReference:
         """
         t = np.atleast_1d(np.asarray(t, dtype=float))
         seg = self.segment_index(t)
-        T = (self.t_end - self.t_start)[seg]
+        T = self.segment_durations[seg]
         s = np.clip((t - self.t_start[seg]) / T, 0.0, 1.0)
         basis = min_jerk_basis(s, T, derivative)
         if derivative > 0:

@@ -77,9 +77,9 @@ class TimingCandidate:
         return plan.retimed(self.step_index, self.single_support, self.next_single_support,
                             self.double_support)
 
-    def in_effect(self, plan: FootstepPlan) -> bool:
-        """Whether `plan` already has this timing."""
-        new = self.apply(plan)
+    def in_effect(self, plan: FootstepPlan, retimed: FootstepPlan | None = None) -> bool:
+        """Whether `plan` already has this timing (`retimed`: `self.apply(plan)` if built)."""
+        new = self.apply(plan) if retimed is None else retimed
         return all(abs(a - b) < 1e-9 for a, b in zip(new.step_durations, plan.step_durations,
                                                      strict=True))
 
@@ -290,7 +290,8 @@ def search_timing(solver: DcmMpcSolver, nominal: FootstepPlan, current: Footstep
         return TimingResult(sol, current, omega, None, sol.objective, 0, 0, 1,
                             1e3 * (time.perf_counter() - t_start), window_ms)
 
-    in_effect = {c: c.in_effect(current) for c in candidates}
+    retimed = {c: c.apply(current) for c in candidates}
+    in_effect = {c: c.in_effect(current, retimed[c]) for c in candidates}
 
     # the timing in effect first (it goes first among equal bounds; equal totals go to the
     # candidate solved first)
@@ -321,7 +322,7 @@ def search_timing(solver: DcmMpcSolver, nominal: FootstepPlan, current: Footstep
 
     if exhaustive:
         for c in order:
-            plan = c.apply(current)
+            plan = retimed[c]
             w = _Candidate(plan, *window_of(plan))
             w.cost = condense_reusing(w.window, solver.weights)
             solve(c, w)
@@ -337,7 +338,7 @@ def search_timing(solver: DcmMpcSolver, nominal: FootstepPlan, current: Footstep
             if best is not None and bound >= best[0]:
                 break  # the lowest bound: no candidate left can win
             if stage == 0:  # its window and the unconstrained bound
-                plan = c.apply(current)
+                plan = retimed[c]
                 window, omega, w_ms = window_of(plan)
                 bounded += k > 0
                 cost = condense_reusing(window, solver.weights)
