@@ -37,7 +37,7 @@ MAX_YAW = 4 * math.pi  #: rad: the largest yaw of a foot (two turns either way)
 MAX_STEP_DURATION = 10.0  #: s: the longest step (single plus double support)
 MAX_STAND_DURATION = 60.0  #: s: the longest initial double support
 MAX_STEPS = 200  #: the most steps of a plan
-VALID_PLANS_KEPT = 4096  #: how many valid plans `FootstepPlan.validate` remembers
+VALID_PLANS_KEPT = 4096  #: how many valid feet and timings `FootstepPlan.validate` remembers
 
 #: the feet (`FootstepPlan.content_key`'s first entry) and the timings (step count,
 #: durations) of plans that passed `FootstepPlan.validate` (the MPC builds windows of the
