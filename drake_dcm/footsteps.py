@@ -18,6 +18,7 @@ is single support plus the double support that follows it):
 from __future__ import annotations
 
 import dataclasses as dc
+import functools
 import math
 from collections.abc import Iterator
 
@@ -37,6 +38,7 @@ MAX_YAW = 4 * math.pi  #: rad: the largest yaw of a foot (two turns either way)
 MAX_STEP_DURATION = 10.0  #: s: the longest step (single plus double support)
 MAX_STAND_DURATION = 60.0  #: s: the longest initial double support
 MAX_STEPS = 200  #: the most steps of a plan
+LIFTOFF_TIMINGS_KEPT = 1024  #: plan timings whose liftoff times are kept
 VALID_PLANS_KEPT = 4096  #: how many valid feet and timings `FootstepPlan.validate` remembers
 
 #: the feet (`FootstepPlan.content_key`'s first entry) and the timings (step count,
@@ -256,7 +258,14 @@ class FootstepPlan:
 
     def liftoff_time(self, i: int) -> float:
         """Start of step i's single support (s)."""
+        lifts = self._liftoff_times()
+        if 0 <= i < len(lifts):
+            return lifts[i]
         return self.initial_double_support_duration + math.fsum(self.step_durations[:i])
+
+    def _liftoff_times(self) -> tuple[float, ...]:
+        """`liftoff_time(i)` for i = 0..num_steps (the last: the end of the plan)."""
+        return _liftoff_times(self.initial_double_support_duration, tuple(self.step_durations))
 
     def touchdown_time(self, i: int) -> float:
         """End of step i's single support (s)."""
@@ -269,7 +278,7 @@ class FootstepPlan:
     @property
     def duration(self) -> float:
         """Time at which the last double support ends (s)."""
-        return self.initial_double_support_duration + math.fsum(self.step_durations)
+        return self._liftoff_times()[-1]  # (initial + fsum of every step's duration)
 
     def phases(self) -> list[Phase]:
         """The contact schedule as a list of phases covering [0, duration]."""
@@ -278,8 +287,9 @@ class FootstepPlan:
     def _bounds(self) -> Iterator[tuple[PhaseKind, float, float, int]]:
         """(kind, t_start, t_end, step_index) of every phase in order (s)."""
         yield PhaseKind.DOUBLE, 0.0, self.initial_double_support_duration, -1
+        lifts = self._liftoff_times()
         for i in range(self.num_steps):
-            t0 = self.liftoff_time(i)
+            t0 = lifts[i]  # liftoff_time(i)
             t1 = t0 + self.single_support_duration(i)  # touchdown_time(i)
             yield PhaseKind.SINGLE, t0, t1, i
             yield PhaseKind.DOUBLE, t1, t0 + self.step_durations[i], i  # end_of_double_support
@@ -299,6 +309,13 @@ class FootstepPlan:
             if t < bounds[2]:
                 break
         return self._phase(*bounds)
+
+
+@functools.lru_cache(maxsize=LIFTOFF_TIMINGS_KEPT)
+def _liftoff_times(initial: float, durations: tuple[float, ...]) -> tuple[float, ...]:
+    """initial + the sum (math.fsum) of the first i durations (s), for i = 0..len(durations),
+    kept by timing (a plan's phases, windows and CoP segments ask for them many times)."""
+    return tuple(initial + math.fsum(durations[:i]) for i in range(len(durations) + 1))
 
 
 # -- generators -------------------------------------------------------------------
