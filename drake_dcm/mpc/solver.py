@@ -72,8 +72,7 @@ import time
 
 import numpy as np
 from pydrake.solvers import ClarabelSolver, MathematicalProgram, SolutionResult, SolverOptions
-from scipy.linalg import qr
-from scipy.linalg.lapack import dposv, dtrtrs
+from scipy.linalg.lapack import dgeqp3, dorgqr, dposv, dtrtrs
 
 from drake_dcm.mpc.condense import CondensedCost, vrp_gain
 from drake_dcm.mpc.feasibility import VrpConstraints
@@ -828,7 +827,7 @@ def _binding_rows_cost(cuts: _VrpCuts, A: np.ndarray, X: np.ndarray):
     C_X1 = cuts.C[X].sum(axis=0)  # C_X' 1
     cx = P * C_X1
     if A.size:
-        Qc, Rc, piv = qr(cuts.C[A].T, mode="economic", pivoting=True, check_finite=False)
+        Qc, Rc, piv = _pivoted_qr(cuts.C[A].T)
         diag = np.abs(np.diag(Rc))
         rank = int(np.sum(diag > RANK_TOL * diag[0]))
         if rank < len(A):
@@ -878,6 +877,9 @@ class ExactSolver:
         # per condensed cost (by identity): its rows and relaxation, kept for a later solve
         # of the same window (a timing candidate probed first, solved later)
         self._prepared: dict[int, tuple] = {}
+        # `_same_constraints` of two step constraints of the update, by identity (they are
+        # immutable; the entries hold them)
+        self._same: dict[tuple[int, int], tuple] = {}
 
     def start_update(self) -> None:
         """An MPC update begins: forget what earlier updates left (the row seeds, the
@@ -887,6 +889,7 @@ class ExactSolver:
         self._seed = np.zeros(0, np.int64)
         self._last, self._last_bound, self._last_order = None, -np.inf, None
         self._prepared.clear()
+        self._same.clear()
 
     def _warm_start(self, vrp: VrpConstraints, cons: StepConstraints) -> _Start:
         """The last relaxation's point for the rows of `vrp`: its multipliers on the rows with
@@ -904,9 +907,17 @@ class ExactSolver:
             at = np.minimum(np.searchsorted(keys, vrp.keys, sorter=order), len(keys) - 1)
             same = keys[order[at]] == vrp.keys
             start.mu_rows[same] = mu[order[at[same]]]
-        if len(hs) and _same_constraints(cons, last_cons):
+        if len(hs) and self._same_constraints(cons, last_cons):
             start = dc.replace(start, Bs=Bs, hs=hs, mu_steps=mu_s)
         return start
+
+    def _same_constraints(self, a: StepConstraints, b: StepConstraints) -> bool:
+        """`_same_constraints(a, b)`, kept for the update (a window is resumed many times)."""
+        key = (id(a), id(b))
+        kept = self._same.get(key)
+        if kept is None:
+            kept = self._same[key] = (a, b, _same_constraints(a, b))
+        return kept[2]
 
     def prepare(self, max_steps: int, num_segments: int, box: bool = False,
                 cuts: bool = False) -> None:
@@ -1164,6 +1175,30 @@ def _solve_triangular(a: np.ndarray, b: np.ndarray, trans: bool = False,
     if info < 0:
         raise ValueError(f"illegal value in {-info}-th argument of trtrs")
     return x
+
+
+_QR_WORK: dict[tuple[int, int], tuple[int, int]] = {}  # LAPACK workspace sizes by shape
+
+
+def _pivoted_qr(a: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """(Q, R, pivots) of `scipy.linalg.qr(a, mode="economic", pivoting=True)` for a finite
+    float64 `a`: the same LAPACK calls (geqp3, orgqr, each with its queried workspace, kept
+    by shape) without scipy's argument handling."""
+    M, N = a.shape
+    work = _QR_WORK.get((M, N))
+    if work is None:
+        lw_qp3 = int(dgeqp3(a, lwork=-1)[-2][0].real)
+        qr_a, _, tau, _, _ = dgeqp3(a, lwork=lw_qp3)
+        lw_org = int(dorgqr(qr_a[:, :M] if M < N else qr_a, tau, lwork=-1)[-2][0].real)
+        work = _QR_WORK[(M, N)] = (lw_qp3, lw_org)
+    qr_a, jpvt, tau, _, info = dgeqp3(a, lwork=work[0])
+    if info < 0:
+        raise ValueError(f"illegal value in {-info}th argument of internal geqp3")
+    R = np.triu(qr_a if M < N else qr_a[:N, :])
+    Q, _, info = dorgqr(qr_a[:, :M] if M < N else qr_a, tau, lwork=work[1], overwrite_a=1)
+    if info < 0:
+        raise ValueError(f"illegal value in {-info}th argument of internal orgqr")
+    return Q, R, jpvt - 1
 
 
 def _ms(t_start: float) -> float:
