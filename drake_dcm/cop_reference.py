@@ -19,6 +19,7 @@ In x-y the VRP equals the CoP (zero angular momentum); z is the CoP height.
 from __future__ import annotations
 
 import dataclasses as dc
+import functools
 
 import numpy as np
 
@@ -29,8 +30,10 @@ from drake_dcm.validation import ConfigError, check_range
 COP_REFERENCES_KEPT = 512  #: how many references `build_cop_reference` keeps
 
 #: references by plan and config (the MPC builds the references of the same plans, the
-#: timing candidates', at every update)
+#: timing candidates', at every update), and their end conditions by feet and config (the
+#: timing candidates share their feet, and so do the updates of one single support)
 _references: dict[tuple, CopReference] = {}
+_ends: dict[tuple, tuple[np.ndarray, np.ndarray, np.ndarray]] = {}
 
 
 @dc.dataclass
@@ -66,6 +69,11 @@ class CopReference:
     def num_segments(self) -> int:
         return len(self.t_start)
 
+    @functools.cached_property
+    def segment_durations(self) -> np.ndarray:
+        """t_end - t_start (s), (S,)."""
+        return self.t_end - self.t_start
+
     @property
     def duration(self) -> float:
         return float(self.t_end[-1])
@@ -73,7 +81,7 @@ class CopReference:
     def segment_index(self, t: np.ndarray) -> np.ndarray:
         """Index of the segment containing each t; times outside clamp to the ends."""
         idx = np.searchsorted(self.t_end, np.asarray(t, dtype=float), side="right")
-        return np.clip(idx, 0, self.num_segments - 1)
+        return np.minimum(idx, self.num_segments - 1)  # (searchsorted is never negative)
 
     def M(self, t: np.ndarray, derivative: int = 0) -> np.ndarray:
         """Sampling operator M of eq. 19, shape (len(t), 4S).
@@ -82,7 +90,7 @@ class CopReference:
         """
         t = np.atleast_1d(np.asarray(t, dtype=float))
         seg = self.segment_index(t)
-        T = (self.t_end - self.t_start)[seg]
+        T = self.segment_durations[seg]
         s = np.clip((t - self.t_start[seg]) / T, 0.0, 1.0)
         basis = min_jerk_basis(s, T, derivative)
         if derivative > 0:
@@ -115,33 +123,56 @@ def build_cop_reference(
     """CoP segments and the operators F_e, P_s of eq. 19 for a whole plan (read-only arrays,
     kept for the next call with an equal plan and config)."""
     config = config or CopReferenceConfig()
-    key = (plan.content_key(), dc.astuple(config))
+    key = (plan.content_key(), tuple(getattr(config, f.name) for f in dc.fields(config)))
     cop = _references.get(key)  # (a kept reference's plan and config were validated)
     if cop is None:
         config.validate()
         plan.validate()
-        cop = _cop_reference(plan, config)
-        for field in dc.fields(cop):
-            getattr(cop, field.name).flags.writeable = False
+        if plan.num_steps == 0:
+            raise ConfigError("plan.steps is empty: a reference needs at least one step")
+        feet_key = (key[0][0], key[1])
+        ends = _ends.get(feet_key)
+        if ends is None:
+            ends = _end_conditions(plan, config)
+            for a in ends:
+                a.flags.writeable = False
+            if len(_ends) >= COP_REFERENCES_KEPT:
+                _ends.pop(next(iter(_ends), None), None)
+            _ends[feet_key] = ends
+        t_start, t_end = _segment_times(plan)
+        t_start.flags.writeable = t_end.flags.writeable = False
+        cop = CopReference(t_start, t_end, *ends)
         if len(_references) >= COP_REFERENCES_KEPT:
             _references.pop(next(iter(_references), None), None)
         _references[key] = cop
     return cop
 
 
-def _cop_reference(plan: FootstepPlan, config: CopReferenceConfig) -> CopReference:
-    if plan.num_steps == 0:
-        raise ConfigError("plan.steps is empty: a reference needs at least one step")
+def _segment_times(plan: FootstepPlan) -> tuple[np.ndarray, np.ndarray]:
+    """(t_start, t_end) (s) of the segments: per step the transfer onto its stance foot (the
+    initial double support, or the one after the previous step) and the hold in its single
+    support, then the final transfer."""
+    t_start, t_end = [], []
+    for i in range(plan.num_steps):
+        t_lift = plan.liftoff_time(i)
+        t_start += [t_lift - (plan.initial_double_support_duration if i == 0
+                              else plan.double_support_durations[i - 1]), t_lift]
+        t_end += [t_lift, plan.touchdown_time(i)]
+    t_start.append(plan.touchdown_time(plan.num_steps - 1))
+    t_end.append(plan.duration)
+    return np.array(t_start), np.array(t_end)
+
+
+def _end_conditions(plan: FootstepPlan,
+                    config: CopReferenceConfig) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """(F_e, P_s, feet) of the segments of `_segment_times`: they depend on the feet alone (and
+    the config), not on the timing."""
     all_feet = [plan.initial_left, plan.initial_right, *plan.steps]
     F = len(all_feet)
     feet = np.array([f.position for f in all_feet])
 
-    def foot_col(step: int, side: str) -> int:
-        """Column of the foot `side` stands on just before step `step`."""
-        for j in range(min(step, plan.num_steps) - 1, -1, -1):
-            if plan.steps[j].side == side:
-                return foot_index(j)
-        return SIDES.index(side)
+    # the column of the foot each side stands on just before the step at hand (step i below)
+    col_of = {side: SIDES.index(side) for side in SIDES}
 
     def stance_anchor(col: int) -> tuple[np.ndarray, np.ndarray]:
         w = np.zeros(F)
@@ -159,27 +190,16 @@ def _cop_reference(plan: FootstepPlan, config: CopReferenceConfig) -> CopReferen
         return w, np.zeros(3)
 
     anchors = [midpoint_anchor(0, 1)]
-    t_start, t_end, ends = [], [], []  # ends: (from anchor, to anchor) per segment
-
-    def add(t0: float, t1: float, a: int, b: int) -> None:
-        t_start.append(t0)
-        t_end.append(t1)
-        ends.append((a, b))
-
+    ends = []  # (from anchor, to anchor) per segment
     for i, step in enumerate(plan.steps):
-        stance_side = other_side(step.side)
-        anchors.append(stance_anchor(foot_col(i, stance_side)))
+        anchors.append(stance_anchor(col_of[other_side(step.side)]))
         prev, cur = len(anchors) - 2, len(anchors) - 1
-        t_lift = plan.liftoff_time(i)
-        # Transfer onto the stance foot: the initial DS, or the DS after step i-1.
-        add(t_lift - (plan.initial_double_support_duration if i == 0
-                      else plan.double_support_durations[i - 1]), t_lift, prev, cur)
-        add(t_lift, plan.touchdown_time(i), cur, cur)  # hold during single support
-    n = plan.num_steps
-    anchors.append(midpoint_anchor(*(foot_col(n, side) for side in SIDES)))
-    add(plan.touchdown_time(n - 1), plan.duration, len(anchors) - 2, len(anchors) - 1)
+        ends += [(prev, cur), (cur, cur)]  # the transfer onto the stance foot, the hold
+        col_of[step.side] = foot_index(i)
+    anchors.append(midpoint_anchor(*(col_of[side] for side in SIDES)))
+    ends.append((len(anchors) - 2, len(anchors) - 1))
 
-    S = len(t_start)
+    S = len(ends)
     F_e = np.zeros((4 * S, F))
     P_s = np.zeros((4 * S, 3))
     for s, (a, b) in enumerate(ends):
@@ -188,4 +208,4 @@ def _cop_reference(plan: FootstepPlan, config: CopReferenceConfig) -> CopReferen
         F_e[4 * s + 2] = anchors[b][0]
         P_s[4 * s + 2] = anchors[b][1]
         # rows 4s+1 and 4s+3 (end velocities) stay zero: the CoP rests at anchors
-    return CopReference(np.array(t_start), np.array(t_end), F_e, P_s, feet)
+    return F_e, P_s, feet

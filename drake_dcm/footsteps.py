@@ -18,6 +18,7 @@ is single support plus the double support that follows it):
 from __future__ import annotations
 
 import dataclasses as dc
+import functools
 import math
 from collections.abc import Iterator
 
@@ -37,11 +38,14 @@ MAX_YAW = 4 * math.pi  #: rad: the largest yaw of a foot (two turns either way)
 MAX_STEP_DURATION = 10.0  #: s: the longest step (single plus double support)
 MAX_STAND_DURATION = 60.0  #: s: the longest initial double support
 MAX_STEPS = 200  #: the most steps of a plan
-VALID_PLANS_KEPT = 4096  #: how many valid plans `FootstepPlan.validate` remembers
+LIFTOFF_TIMINGS_KEPT = 1024  #: plan timings whose liftoff times are kept
+VALID_PLANS_KEPT = 4096  #: how many valid feet and timings `FootstepPlan.validate` remembers
 
-#: content keys of plans that passed `FootstepPlan.validate` (the MPC builds windows of the
-#: same plans at every update and timing candidate)
-_valid_plans: set[tuple] = set()
+#: the feet (`FootstepPlan.content_key`'s first entry) and the timings (step count,
+#: durations) of plans that passed `FootstepPlan.validate` (the MPC builds windows of the
+#: same plans at every update, and the timing candidates share the feet)
+_valid_feet: set[tuple] = set()
+_valid_timings: set[tuple] = set()
 
 
 @dc.dataclass
@@ -117,13 +121,19 @@ class FootstepPlan:
     initial_double_support_duration: float = 1.0
 
     def validate(self, name: str = "plan") -> None:
-        key = self.content_key()
-        if key in _valid_plans:
+        """Raise a ConfigError naming the first field out of range. The feet and the timing
+        are checked apart when the other part is known valid (a retimed plan, or a plan with
+        adjusted steps and a known timing), in the same order: the same error is raised."""
+        feet_key, *timing = self.content_key()
+        timing_key = (len(self.steps), *timing)
+        feet_ok, timing_ok = feet_key in _valid_feet, timing_key in _valid_timings
+        if feet_ok and timing_ok:
             return
-        self._validate(name)
-        if len(_valid_plans) >= VALID_PLANS_KEPT:
-            _valid_plans.clear()
-        _valid_plans.add(key)
+        self._validate(name, feet=not feet_ok, timing=not timing_ok)
+        for kept, key in ((_valid_feet, feet_key), (_valid_timings, timing_key)):
+            if len(kept) >= VALID_PLANS_KEPT:
+                kept.clear()
+            kept.add(key)
 
     def content_key(self) -> tuple:
         """Every field of the plan as one hashable tuple (equal plans, equal keys)."""
@@ -131,40 +141,46 @@ class FootstepPlan:
         return (tuple((f.side, f.x, f.y, f.z, f.yaw) for f in feet), tuple(self.step_durations),
                 tuple(self.double_support_durations), self.initial_double_support_duration)
 
-    def _validate(self, name: str) -> None:
-        self.initial_left.validate(f"{name}.initial_left")
-        self.initial_right.validate(f"{name}.initial_right")
-        if self.initial_left.side != Side.LEFT:
-            raise ConfigError(
-                f"{name}.initial_left.side = {self.initial_left.side!r}: must be 'left'"
-            )
-        if self.initial_right.side != Side.RIGHT:
-            raise ConfigError(
-                f"{name}.initial_right.side = {self.initial_right.side!r}: must be 'right'"
-            )
+    def _validate(self, name: str, feet: bool = True, timing: bool = True) -> None:
+        """The checks of `validate`, of the feet and/or of the timing."""
+        if feet:
+            self.initial_left.validate(f"{name}.initial_left")
+            self.initial_right.validate(f"{name}.initial_right")
+            if self.initial_left.side != Side.LEFT:
+                raise ConfigError(
+                    f"{name}.initial_left.side = {self.initial_left.side!r}: must be 'left'"
+                )
+            if self.initial_right.side != Side.RIGHT:
+                raise ConfigError(
+                    f"{name}.initial_right.side = {self.initial_right.side!r}: must be 'right'"
+                )
         n = len(self.steps)
         if n > MAX_STEPS:
             raise ConfigError(f"{name}.steps has {n} entries: must have at most {MAX_STEPS}")
-        for field in ("step_durations", "double_support_durations"):
-            if len(getattr(self, field)) != n:
-                raise ConfigError(
-                    f"{name}.{field} has {len(getattr(self, field))} entries: must have one per "
-                    f"step ({n})"
-                )
-        check_range(f"{name}.initial_double_support_duration",
-                    self.initial_double_support_duration, 0.0, MAX_STAND_DURATION, lo_open=True,
-                    unit="s")
+        if timing:
+            for field in ("step_durations", "double_support_durations"):
+                if len(getattr(self, field)) != n:
+                    raise ConfigError(
+                        f"{name}.{field} has {len(getattr(self, field))} entries: must have one "
+                        f"per step ({n})"
+                    )
+            check_range(f"{name}.initial_double_support_duration",
+                        self.initial_double_support_duration, 0.0, MAX_STAND_DURATION,
+                        lo_open=True, unit="s")
         for i, step in enumerate(self.steps):
-            step.validate(f"{name}.steps[{i}]")
-            if i > 0 and step.side == self.steps[i - 1].side:
-                raise ConfigError(
-                    f"{name}.steps[{i}].side = {step.side!r}: steps must alternate feet "
-                    f"(steps[{i - 1}] is also {step.side!r})"
-                )
-            total = check_range(f"{name}.step_durations[{i}]", self.step_durations[i], 0.0,
-                                MAX_STEP_DURATION, lo_open=True, unit="s")
-            check_range(f"{name}.double_support_durations[{i}]", self.double_support_durations[i],
-                        0.0, total, lo_open=True, hi_open=True, unit="s")
+            if feet:
+                step.validate(f"{name}.steps[{i}]")
+                if i > 0 and step.side == self.steps[i - 1].side:
+                    raise ConfigError(
+                        f"{name}.steps[{i}].side = {step.side!r}: steps must alternate feet "
+                        f"(steps[{i - 1}] is also {step.side!r})"
+                    )
+            if timing:
+                total = check_range(f"{name}.step_durations[{i}]", self.step_durations[i], 0.0,
+                                    MAX_STEP_DURATION, lo_open=True, unit="s")
+                check_range(f"{name}.double_support_durations[{i}]",
+                            self.double_support_durations[i], 0.0, total, lo_open=True,
+                            hi_open=True, unit="s")
 
     # -- geometry -------------------------------------------------------------
 
@@ -242,7 +258,14 @@ class FootstepPlan:
 
     def liftoff_time(self, i: int) -> float:
         """Start of step i's single support (s)."""
+        lifts = self._liftoff_times()
+        if 0 <= i < len(lifts):
+            return lifts[i]
         return self.initial_double_support_duration + math.fsum(self.step_durations[:i])
+
+    def _liftoff_times(self) -> tuple[float, ...]:
+        """`liftoff_time(i)` for i = 0..num_steps (the last: the end of the plan)."""
+        return _liftoff_times(self.initial_double_support_duration, tuple(self.step_durations))
 
     def touchdown_time(self, i: int) -> float:
         """End of step i's single support (s)."""
@@ -255,28 +278,44 @@ class FootstepPlan:
     @property
     def duration(self) -> float:
         """Time at which the last double support ends (s)."""
-        return self.initial_double_support_duration + math.fsum(self.step_durations)
+        return self._liftoff_times()[-1]  # (initial + fsum of every step's duration)
 
     def phases(self) -> list[Phase]:
         """The contact schedule as a list of phases covering [0, duration]."""
-        return list(self._phases())
+        return [self._phase(*bounds) for bounds in self._bounds()]
 
-    def _phases(self) -> Iterator[Phase]:
-        first_stance = other_side(self.steps[0].side) if self.steps else None
-        yield Phase(PhaseKind.DOUBLE, 0.0, self.initial_double_support_duration, -1, first_stance,
-                    None)
-        for i, step in enumerate(self.steps):
-            t0, t1, t2 = self.liftoff_time(i), self.touchdown_time(i), self.end_of_double_support(i)
-            yield Phase(PhaseKind.SINGLE, t0, t1, i, other_side(step.side), step.side)
-            next_stance = other_side(self.steps[i + 1].side) if i + 1 < self.num_steps else None
-            yield Phase(PhaseKind.DOUBLE, t1, t2, i, next_stance, None)
+    def _bounds(self) -> Iterator[tuple[PhaseKind, float, float, int]]:
+        """(kind, t_start, t_end, step_index) of every phase in order (s)."""
+        yield PhaseKind.DOUBLE, 0.0, self.initial_double_support_duration, -1
+        lifts = self._liftoff_times()
+        for i in range(self.num_steps):
+            t0 = lifts[i]  # liftoff_time(i)
+            t1 = t0 + self.single_support_duration(i)  # touchdown_time(i)
+            yield PhaseKind.SINGLE, t0, t1, i
+            yield PhaseKind.DOUBLE, t1, t0 + self.step_durations[i], i  # end_of_double_support
+
+    def _phase(self, kind: PhaseKind, t_start: float, t_end: float, i: int) -> Phase:
+        """The `Phase` of one entry of `_bounds`."""
+        if kind == PhaseKind.SINGLE:
+            side = self.steps[i].side
+            return Phase(kind, t_start, t_end, i, other_side(side), side)
+        nxt = i + 1 < self.num_steps
+        return Phase(kind, t_start, t_end, i, other_side(self.steps[i + 1].side) if nxt else None,
+                     None)
 
     def phase_at(self, t: float) -> Phase:
         """The phase containing time t; before 0 the first, after the end the last."""
-        for phase in self._phases():
-            if t < phase.t_end:
-                return phase
-        return phase
+        for bounds in self._bounds():
+            if t < bounds[2]:
+                break
+        return self._phase(*bounds)
+
+
+@functools.lru_cache(maxsize=LIFTOFF_TIMINGS_KEPT)
+def _liftoff_times(initial: float, durations: tuple[float, ...]) -> tuple[float, ...]:
+    """initial + the sum (math.fsum) of the first i durations (s), for i = 0..len(durations),
+    kept by timing (a plan's phases, windows and CoP segments ask for them many times)."""
+    return tuple(initial + math.fsum(durations[:i]) for i in range(len(durations) + 1))
 
 
 # -- generators -------------------------------------------------------------------

@@ -66,6 +66,7 @@ heading to (the current adjusted step), so the program stays feasible.
 from __future__ import annotations
 
 import dataclasses as dc
+import functools
 
 import numpy as np
 from pydrake.systems.framework import DiagramBuilder
@@ -78,6 +79,7 @@ from drake_dcm.robot.plant import PlantConfig, add_robot_plant
 from drake_dcm.validation import ConfigError
 
 WEIGHT_TOL = 1e-9  # a foot with a smaller CoP weight at a sample is not in support
+HULLS_KEPT = 64  # double-support hulls (feet and sole sizes) kept
 
 
 @dc.dataclass(frozen=True)
@@ -120,18 +122,30 @@ class VrpConstraints:
     """Rows A_y y + A_p v_f <= ub of the VRP-in-polygon constraints of one window.
 
     y = [y_x (N), y_y (N)] is the planned VRP at t_1..t_N (eq. 9); v_f = [x, y,
-    yaw] per decision step (yaw columns zero); `sample[r]` is row r's sample.
+    yaw] per decision step (yaw columns zero); `sample[r]` is row r's sample and
+    `normals[r]` its unit edge normal (nx, ny), so that row r of A_y is nx at
+    column sample[r] and ny at N + sample[r] (N = `num_samples`).
     `penalty`: cost per metre of a row's excess (the rows are exact penalties).
     `keys[r]`: row r's sample time (in dt) and edge normal direction as one
     integer, the same for the same row in another window on the same time grid.
     """
 
-    A_y: np.ndarray
+    normals: np.ndarray
     A_p: np.ndarray
     ub: np.ndarray
     sample: np.ndarray
+    num_samples: int
     penalty: float = 1e3
     keys: np.ndarray | None = None
+
+    @functools.cached_property
+    def A_y(self) -> np.ndarray:
+        """(R, 2N): the rows in y (built when asked for)."""
+        R, N = self.num_rows, self.num_samples
+        A_y = np.zeros((R, 2 * N))
+        A_y[np.arange(R), self.sample] = self.normals[:, 0]
+        A_y[np.arange(R), N + self.sample] = self.normals[:, 1]
+        return A_y
 
     @property
     def num_rows(self) -> int:
@@ -149,6 +163,19 @@ def sole_corners(foot: np.ndarray, half_length: float, half_width: float) -> np.
     return sole_polygon(local, foot)
 
 
+@functools.lru_cache(maxsize=HULLS_KEPT)
+def _hull_halfplanes(feet: bytes, half_length: float, half_width: float
+                     ) -> tuple[np.ndarray, np.ndarray]:
+    """Outward normals (k, 2) and offsets (k,) (m) of the convex hull of the rectangles of half
+    sizes (m) on the feet (float64 bytes of rows [x, y, yaw]), read-only and kept: the placed
+    feet of a double support are those of every timing candidate and of the next updates."""
+    corners = np.vstack([sole_corners(f, half_length, half_width)
+                         for f in np.frombuffer(feet).reshape(-1, 3)])
+    normals, offsets = polygon_halfplanes(convex_hull(corners))
+    normals.flags.writeable = offsets.flags.writeable = False
+    return normals, offsets
+
+
 def vrp_constraints(window: MpcWindow, sole: SoleRectangle, margin: float,
                     yaw_range: float, penalty: float = 1e3,
                     double_support_hull: bool = False,
@@ -163,62 +190,57 @@ def vrp_constraints(window: MpcWindow, sole: SoleRectangle, margin: float,
     support_fixed = wts[:, fixed] @ window.feet[fixed, :2]  # (N, 2)
     W_dec = wts[:, dec]  # (N, m)
     # every (sample, edge normal, bound) of the feet in support, in blocks of samples with one
-    # normal; equal normals keep the tightest
-    ks_all, n_all, h_all = [], [], []
-
-    def add(ks: np.ndarray, nx: float, ny: float, h: np.ndarray | float) -> None:
-        ks_all.append(ks)
-        n_all.append((nx, ny))
-        h_all.append(np.broadcast_to(h, len(ks)))
-
+    # normal (the hulls' first, then the soles'); equal normals keep the tightest
+    ks_all, n_all, h_hulls, h_soles = [], [], [], []
     support = wts > WEIGHT_TOL
     hull = np.zeros(N, dtype=bool)
     if double_support_hull:
         hull = (support.sum(axis=1) > 1) & ~support[:, dec].any(axis=1)
         a, b = sole.inner(margin)
         groups: dict[tuple[int, ...], list[int]] = {}
-        for k in np.flatnonzero(hull):
-            groups.setdefault(tuple(np.flatnonzero(support[k])), []).append(int(k))
+        for k in hull.nonzero()[0]:
+            groups.setdefault(tuple(support[k].nonzero()[0]), []).append(int(k))
         for feet, ks_list in groups.items():
             ks = np.array(ks_list)
-            corners = np.vstack([sole_corners(window.feet[f], a, b) for f in feet])
-            for (nx, ny), h in zip(*polygon_halfplanes(convex_hull(corners)), strict=True):
-                # rows are stored relative to the fixed feet's weighted centre (see ub below)
-                add(ks, nx, ny, h - nx * support_fixed[ks, 0] - ny * support_fixed[ks, 1])
+            n, h = _hull_halfplanes(window.feet[list(feet)].tobytes(), a, b)
+            ks_all += [ks] * len(h)
+            n_all.extend(n)
+            # rows are stored relative to the fixed feet's weighted centre (see ub below)
+            h_hulls.extend(h[:, None] - n[:, :1] * support_fixed[ks, 0]
+                           - n[:, 1:] * support_fixed[ks, 1])
     in_support = support & ~hull[:, None]
-    for f in np.flatnonzero(in_support.any(axis=0)):
-        ks = np.flatnonzero(in_support[:, f])
+    inner_fixed = sole.inner(margin)
+    inner_dec = sole.inner(margin if step_margin is None else step_margin, yaw_range)
+    for f in in_support.any(axis=0).nonzero()[0]:
         yaw = float(window.feet[f, 2])
-        if f in dec:
-            a, b = sole.inner(margin if step_margin is None else step_margin, yaw_range)
-        else:
-            a, b = sole.inner(margin)
+        a, b = inner_dec if f in dec else inner_fixed
         c, s = np.cos(yaw), np.sin(yaw)
-        for (nx, ny), h in (((c, s), a), ((-c, -s), a), ((-s, c), b), ((s, -c), b)):
-            add(ks, nx, ny, h)
+        ks_all += [in_support[:, f].nonzero()[0]] * 4
+        n_all += [(c, s), (-c, -s), (-s, c), (s, -c)]
+        h_soles += [a, a, b, b]
     if not ks_all:
-        return VrpConstraints(np.zeros((0, 2 * N)), np.zeros((0, 3 * m)), np.zeros(0),
-                              np.zeros(0, int), penalty)
+        return VrpConstraints(np.zeros((0, 2)), np.zeros((0, 3 * m)), np.zeros(0),
+                              np.zeros(0, int), N, penalty)
     counts = [len(ks) for ks in ks_all]
-    k, h = np.concatenate(ks_all), np.concatenate(h_all).astype(float)
-    nx, ny = (np.repeat(np.array(n, dtype=float), counts) for n in zip(*n_all, strict=True))
-    order = np.lexsort((h, np.round(ny, 12), np.round(nx, 12), k))
-    k, nx, ny, h = k[order], nx[order], ny[order], h[order]
+    k = np.concatenate(ks_all)
+    h = np.concatenate([*h_hulls, np.repeat(np.array(h_soles, dtype=float),
+                                            counts[len(h_hulls):])])
+    normals = np.repeat(np.array(n_all, dtype=float), counts, axis=0)
+    order = np.lexsort((h, np.round(normals[:, 1], 12), np.round(normals[:, 0], 12), k))
+    k, normals, h = k[order], normals[order], h[order]
+    nx, ny = normals[:, 0], normals[:, 1]
     first = np.ones(len(k), dtype=bool)  # the tightest of each (sample, normal) comes first
     first[1:] = ((k[1:] != k[:-1]) | (np.abs(nx[1:] - nx[:-1]) > 1e-12)
                  | (np.abs(ny[1:] - ny[:-1]) > 1e-12))
-    k, nx, ny, h = k[first], nx[first], ny[first], h[first]
-    R = len(k)
-    A_y = np.zeros((R, 2 * N))
-    A_y[np.arange(R), k] = nx
-    A_y[np.arange(R), N + k] = ny
-    A_p = np.zeros((R, 3 * m))
+    k, normals, h = k[first], normals[first], h[first]
+    nx, ny = normals[:, 0], normals[:, 1]
+    A_p = np.zeros((len(k), 3 * m))
     A_p[:, 0::3] = -nx[:, None] * W_dec[k]
     A_p[:, 1::3] = -ny[:, None] * W_dec[k]
     ub = h + nx * support_fixed[k, 0] + ny * support_fixed[k, 1]
-    tick = np.round(window.t[k] / window.dt).astype(np.int64)
+    tick = np.round(window.t / window.dt).astype(np.int64)[k]
     angle = np.round(np.arctan2(ny, nx) * 1e5).astype(np.int64) + 400_000
-    return VrpConstraints(A_y, A_p, ub, k, penalty, tick * 1_000_000 + angle)
+    return VrpConstraints(normals, A_p, ub, k, N, penalty, tick * 1_000_000 + angle)
 
 
 def swing_box(window: MpcWindow, foot: np.ndarray | None, max_acc: float,

@@ -67,12 +67,12 @@ from __future__ import annotations
 
 import dataclasses as dc
 import heapq
+import math
 import time
 
 import numpy as np
 from pydrake.solvers import ClarabelSolver, MathematicalProgram, SolutionResult, SolverOptions
-from scipy.linalg import qr, solve_triangular
-from scipy.linalg.lapack import dposv
+from scipy.linalg.lapack import dgeqp3, dorgqr, dposv, dtrtrs
 
 from drake_dcm.mpc.condense import CondensedCost, vrp_gain
 from drake_dcm.mpc.feasibility import VrpConstraints
@@ -278,13 +278,10 @@ class _VrpCuts:
         G = cost.factor.vrp_gain if cost.factor else vrp_gain(cost.R1, ops)  # Yu R1^-1
         c0 = ops.Y0 @ x0 - G @ cost.z  # VRP at e = 0, p = 0 (N, 2)
         Gz = -G @ cost.Z  # its rate in p_a (N, m)
-        rows, k = np.arange(vrp.num_rows), vrp.sample
-        nx, ny = vrp.A_y[rows, k], vrp.A_y[rows, N + k]
-        Gk = G[k]
-        self.C = np.empty((len(k), 2 * N))
-        np.multiply(nx[:, None], Gk, out=self.C[:, :N])
-        np.multiply(ny[:, None], Gk, out=self.C[:, N:])
-        self._G, self._normals, self._sample = G, np.stack([nx, ny], axis=1), k
+        k, nx, ny = vrp.sample, vrp.normals[:, 0], vrp.normals[:, 1]
+        # row r: [nx_r G[k_r], ny_r G[k_r]]
+        self.C = (vrp.normals[:, :, None] * G.take(k, axis=0)[:, None, :]).reshape(len(k), 2 * N)
+        self._G, self._normals, self._sample = G, vrp.normals, k
         # G G', once `gram` needs it
         self._GG: np.ndarray | None = cost.factor.vrp_gram if cost.factor else None
         self.B = vrp.A_p.copy()
@@ -297,14 +294,14 @@ class _VrpCuts:
         self._in_active = np.zeros(self.num_rows, dtype=bool)  # S as a mask
         self._basis, self._basis_rows = np.zeros((2 * N, 0)), 0
 
-    def add(self, v: np.ndarray, e: np.ndarray) -> bool:
-        """Add the rows that (v, e) violates to S; whether there were any."""
-        viol = self.C @ e + self.B @ v - self.h > VRP_TOL
-        return self.include(np.flatnonzero(viol & ~self._in_active))
+    def add(self, v: np.ndarray, e: np.ndarray | None = None) -> bool:
+        """Add the rows that (v, e) violates to S (e None: zero); whether there were any."""
+        res = self.B @ v - self.h if e is None else self.C @ e + self.B @ v - self.h
+        return self.include(((res > VRP_TOL) & ~self._in_active).nonzero()[0])
 
     def include(self, rows: np.ndarray) -> bool:
-        """Add `rows` (indices) to S; whether any was not in it yet."""
-        rows = np.unique(rows)
+        """Add `rows` (increasing indices, e.g. from `nonzero`) to S; whether any was not in
+        it yet."""
         new = rows[~self._in_active[rows]]
         if not new.size:
             return False
@@ -326,7 +323,7 @@ class _VrpCuts:
         if self._GG is None:
             self._GG = self._G @ self._G.T
         n, k = self._normals[rows], self._sample[rows]
-        return (n @ n.T) * self._GG[k[:, None], k]
+        return (n @ n.T) * self._GG.take(k, 0).take(k, 1)
 
     def rows(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """(C_S U, B_S, h_S): the rows of S over t, with e = U t."""
@@ -350,7 +347,7 @@ class _VrpCuts:
         """DCM accelerations (N, 2) of steps v and e: u_a = R1^-1 (e_a - Z p_a - z_a)."""
         p = v.reshape(-1, 3)[:, :2]
         rhs = e.reshape(2, self.N).T - self.cost.z - (self.cost.Z @ p if p.size else 0.0)
-        return solve_triangular(self.cost.R1, rhs, check_finite=False)
+        return _solve_triangular(self.cost.R1, rhs)
 
 
 @dc.dataclass
@@ -427,8 +424,7 @@ class _CopRelaxation:
                                 np.zeros(0))
         self.cost, self.cuts, self._cons, self._rel_gap = cost, cuts, cons, rel_gap
         # L^-1 for H = L L' (a singular H raises LinAlgError)
-        self.linv = (solve_triangular(np.linalg.cholesky(cost.H), np.eye(n), lower=True,
-                                         check_finite=False)
+        self.linv = (_solve_triangular(np.linalg.cholesky(cost.H), np.eye(n), lower=True)
                      if n else np.zeros((0, 0)))
         self.v_free = self._hinv(-cost.g)
         self.Bs, self.hs = start.Bs, start.hs  # step cuts Bs v <= hs
@@ -459,13 +455,14 @@ class _CopRelaxation:
     def minimiser(self, mu: np.ndarray) -> tuple[float, np.ndarray, np.ndarray]:
         """(D(mu), v, e) for mu = [row multipliers (R,) in the box, step cut multipliers >= 0]."""
         cuts, R = self.cuts, self.cuts.num_rows
-        nz = np.flatnonzero(mu[:R])
-        Bmu = cuts.B[nz].T @ mu[nz] + self.Bs.T @ mu[R:]
+        nz = mu[:R].nonzero()[0]
+        mu_nz = mu[nz]
+        Bmu = cuts.B.take(nz, 0).T @ mu_nz + self.Bs.T @ mu[R:]
         v = self.v_free - self._hinv(Bmu)
-        e = -(cuts.C[nz].T @ mu[nz])
+        e = -(cuts.C.take(nz, 0).T @ mu_nz)
         q = self.cost.g + Bmu  # D = c - 1/2 q'H^-1 q - 1/2 e'e - mu'h with H^-1 q = -v
         D = (self.cost.c + 0.5 * float(q @ v) - 0.5 * float(e @ e)
-             - float(mu[nz] @ cuts.h[nz]) - float(mu[R:] @ self.hs))
+             - float(mu_nz @ cuts.h[nz]) - float(mu[R:] @ self.hs))
         return D, v, e
 
     def primal(self, v: np.ndarray, e: np.ndarray) -> tuple[float, np.ndarray]:
@@ -482,17 +479,23 @@ class _CopRelaxation:
         mu[:len(self._best_steps)] = self._best_steps
         return self.Bs, self.hs, mu
 
+    @property
+    def done(self) -> bool:
+        """Whether `solve` has finished (a later call returns the same, and `offer` is
+        ignored)."""
+        return self._done
+
     def offer(self, start: _Start) -> None:
         """Go on from `start`, another relaxation's point (its step cuts join this one's, the
         cuts of this one's alone at 0), if it gives a higher D than the best so far: any
         point of the box is valid."""
         if self._done or self._best is None or not (start.mu_rows.any() or start.mu_steps.any()):
             return
-        index = {np.r_[b, h].tobytes(): i for i, (b, h) in enumerate(zip(self.Bs, self.hs,
-                                                                          strict=True))}
+        index = {b.tobytes() + h.tobytes(): i
+                 for i, (b, h) in enumerate(zip(self.Bs, self.hs, strict=True))}
         mu_own, new = np.zeros(len(self.hs)), []
         for k, (b, h) in enumerate(zip(start.Bs, start.hs, strict=True)):
-            i = index.get(np.r_[b, h].tobytes())
+            i = index.get(b.tobytes() + h.tobytes())
             if i is None:
                 new.append(k)
             else:
@@ -526,7 +529,7 @@ class _CopRelaxation:
             if feasible and value - D <= self._rel_gap * max(1.0, abs(value)):
                 self._done = True
                 break
-            new = np.flatnonzero((res > VRP_TOL) & ~self._in_S[:R])
+            new = ((res > VRP_TOL) & ~self._in_S[:R]).nonzero()[0]
             if not new.size and self._solved:
                 stalled = self._step_rounds and D - self._D_cut <= 1e-9 * max(1.0, abs(D))
                 if feasible or self._step_rounds >= STEP_CUT_ROUNDS or stalled:
@@ -549,7 +552,7 @@ class _CopRelaxation:
                 self._mu = np.concatenate([self._mu, np.zeros(len(b))])
                 self._in_S = np.concatenate([self._in_S, np.zeros(len(b), dtype=bool)])
             self._in_S[new] = True
-            self._mu = self._dual_qp(np.flatnonzero(self._in_S), self._mu)
+            self._mu = self._dual_qp(self._in_S.nonzero()[0], self._mu)
             self._solved = True
             self._point = None
         D, v, e, mu, value = self._best
@@ -576,9 +579,15 @@ class _CopRelaxation:
             self._BL = self.linv @ cuts.B.T
             self._lin = cuts.h - cuts.B @ self.v_free
         rows, steps = S[S < R], S[S >= R] - R
-        BL_r, BL_s = self._BL[:, rows], self.linv @ self.Bs[steps].T
-        cross = BL_r.T @ BL_s
-        Q = np.block([[cuts.gram(rows) + BL_r.T @ BL_r, cross], [cross.T, BL_s.T @ BL_s]])
+        BL_r = self._BL.take(rows, 1)
+        r = len(rows)
+        Q = np.empty((len(S), len(S)))
+        Q[:r, :r] = cuts.gram(rows) + BL_r.T @ BL_r
+        if len(steps):
+            BL_s = self.linv @ self.Bs[steps].T
+            Q[:r, r:] = cross = BL_r.T @ BL_s
+            Q[r:, :r] = cross.T
+            Q[r:, r:] = BL_s.T @ BL_s
         lin = np.concatenate([self._lin[rows], self.hs[steps] - self.Bs[steps] @ self.v_free])
         ub = np.concatenate([np.full(len(rows), cuts.penalty), np.full(len(steps), np.inf)])
         out = np.zeros_like(mu)
@@ -592,27 +601,30 @@ def _box_qp(Q: np.ndarray, lin: np.ndarray, x0: np.ndarray, ub: np.ndarray) -> n
     inf), from x0 (a warm start): a primal active-set method on the bounds (Newton steps on
     the free variables with a ratio test; bounds whose multiplier has the wrong sign are
     released). Any point it returns is in the box, which is all that the bounds need."""
-    x = np.clip(x0, 0.0, ub)
+    x = x0.clip(0.0, ub)
     n = len(x)
     if not n:
         return x
-    reg = 1e-12 * max(1.0, float(np.max(np.diag(Q))))
-    scale = max(1.0, float(np.max(np.where(np.isfinite(ub), ub, 0.0))))
+    reg = 1e-12 * max(1.0, float(Q.diagonal().max()))
+    scale = max(1.0, float(np.where(np.isfinite(ub), ub, 0.0).max()))
     tol = 1e-12 * scale
     grad = Q @ x + lin
     fixed = ((x <= 0.0) & (grad >= 0)) | ((x >= ub) & (grad <= 0))
+    QT = Q.T
     for _ in range(RELAX_ITERATIONS):
-        free = np.flatnonzero(~fixed)
+        free = (~fixed).nonzero()[0]
         if free.size:
-            Qf = Q[free[:, None], free]
+            # Q[free][:, free], column-major for LAPACK (no copy in dposv)
+            Qf = QT.take(free, 0).take(free, 1).T
             Qf.flat[::free.size + 1] += reg
             _, step, info = dposv(Qf, grad[free], overwrite_a=True)
             d = -(grad[free] if info else step)  # not positive definite: a gradient step
             xf, uf = x[free], ub[free]
-            with np.errstate(divide="ignore", invalid="ignore"):
-                ratio = np.where(d < 0, -xf / d, np.where(d > 0, (uf - xf) / d, np.inf))
-            alpha = min(1.0, float(np.min(ratio)))
-            x[free] = np.clip(xf + alpha * d, 0.0, uf)
+            ratio = np.full(free.size, np.inf)  # the step to each bound it moves toward
+            np.divide(-xf, d, out=ratio, where=d < 0)
+            np.divide(uf - xf, d, out=ratio, where=d > 0)
+            alpha = min(1.0, float(ratio.min()))
+            x[free] = (xf + alpha * d).clip(0.0, uf)
             if alpha < 1.0:  # the blocking bounds join the working set, exactly on the bound
                 hit = ratio <= alpha + 1e-15
                 x[free[hit]] = np.where(d[hit] < 0, 0.0, uf[hit])
@@ -654,7 +666,7 @@ def _step_cuts(cons: StepConstraints, v: np.ndarray) -> tuple[np.ndarray, np.nda
         if j == 0:
             for c in cons.stance_centers:
                 d = st[0, :2] - c
-                dist = float(np.linalg.norm(d))
+                dist = math.sqrt(d.dot(d))  # (np.linalg.norm(d))
                 if dist - cons.radius > FEAS_TOL:
                     n = d / dist
                     row({0: n[0], 1: n[1]}, float(n @ c) + cons.radius)
@@ -662,14 +674,13 @@ def _step_cuts(cons: StepConstraints, v: np.ndarray) -> tuple[np.ndarray, np.nda
             pwl = cons.pwl[j - 1]
             s_, c_ = pwl.evaluate(st[j - 1, 2])
             rot = np.array([[c_, -s_], [s_, c_]])
-            phi = pwl.breakpoints
             for o in cons.offsets[j]:
                 d = st[j, :2] - st[j - 1, :2] - rot @ o
-                dist = float(np.linalg.norm(d))
+                dist = math.sqrt(d.dot(d))  # (np.linalg.norm(d))
                 if dist - cons.radius > FEAS_TOL:
                     n = d / dist
-                    ro = np.stack([np.cos(phi) * o[0] - np.sin(phi) * o[1],
-                                   np.sin(phi) * o[0] + np.cos(phi) * o[1]], axis=1)
+                    cos, sin = pwl.cos_values, pwl.sin_values  # at the breakpoints
+                    ro = np.stack([cos * o[0] - sin * o[1], sin * o[0] + cos * o[1]], axis=1)
                     row({3 * j: n[0], 3 * j + 1: n[1], 3 * j - 3: -n[0], 3 * j - 2: -n[1]},
                         cons.radius + float(np.max(ro @ n)))
         th, th_prev = 3 * j + 2, 3 * j - 1
@@ -726,7 +737,7 @@ class _CutNode:
         # the split of the rows of S (by row index): 0 inactive, 1 binding, 2 exceeded;
         # rows not in it start binding
         self._split: dict[int, int] = ({} if mu is None else dict.fromkeys(
-            np.flatnonzero(mu >= cuts.penalty * (1.0 - MU_TOL)).tolist(), 2))
+            (mu >= cuts.penalty * (1.0 - MU_TOL)).nonzero()[0].tolist(), 2))
 
     def solve(self, ranges: list[tuple[int, int]]) -> tuple[bool, float, np.ndarray, np.ndarray]:
         """The node relaxation (as `_NodeProgram.solve`) with every violated row added."""
@@ -816,7 +827,7 @@ def _binding_rows_cost(cuts: _VrpCuts, A: np.ndarray, X: np.ndarray):
     C_X1 = cuts.C[X].sum(axis=0)  # C_X' 1
     cx = P * C_X1
     if A.size:
-        Qc, Rc, piv = qr(cuts.C[A].T, mode="economic", pivoting=True, check_finite=False)
+        Qc, Rc, piv = _pivoted_qr(cuts.C[A].T)
         diag = np.abs(np.diag(Rc))
         rank = int(np.sum(diag > RANK_TOL * diag[0]))
         if rank < len(A):
@@ -826,7 +837,7 @@ def _binding_rows_cost(cuts: _VrpCuts, A: np.ndarray, X: np.ndarray):
         q = h_A + C_A @ cx
 
         def rt_solve(w: np.ndarray) -> np.ndarray:  # R^-T w
-            return solve_triangular(Rc, w, trans="T", check_finite=False)
+            return _solve_triangular(Rc, w, trans=True)
 
         M, e0 = -Qc @ rt_solve(B_A), Qc @ rt_solve(q) - cx
     else:
@@ -840,7 +851,7 @@ def _binding_rows_cost(cuts: _VrpCuts, A: np.ndarray, X: np.ndarray):
         for _ in range(REFINE_ROUNDS):  # iterative refinement of C_A e + B_A v = h_A
             y += rt_solve(C_A @ (-(Qc @ y) - cx) + B_A @ v - h_A)
         mu = np.empty(len(A))
-        mu[piv] = solve_triangular(Rc, y, check_finite=False)
+        mu[piv] = _solve_triangular(Rc, y)
         return mu, -(Qc @ y) - cx
 
     Q, R = np.linalg.qr(M)  # thin: ||M v + e0||^2 = ||R v + Q'e0||^2 + ||e0||^2 - ||Q'e0||^2
@@ -862,9 +873,13 @@ class ExactSolver:
         # since `start_update`, and that bound
         self._last: tuple | None = None
         self._last_bound = -np.inf
+        self._last_order: np.ndarray | None = None  # argsort of its row keys, once needed
         # per condensed cost (by identity): its rows and relaxation, kept for a later solve
         # of the same window (a timing candidate probed first, solved later)
         self._prepared: dict[int, tuple] = {}
+        # `_same_constraints` of two step constraints of the update, by identity (they are
+        # immutable; the entries hold them)
+        self._same: dict[tuple[int, int], tuple] = {}
 
     def start_update(self) -> None:
         """An MPC update begins: forget what earlier updates left (the row seeds, the
@@ -872,8 +887,9 @@ class ExactSolver:
         programs only; within it, the timing candidates' relaxations start from the
         highest bound so far."""
         self._seed = np.zeros(0, np.int64)
-        self._last, self._last_bound = None, -np.inf
+        self._last, self._last_bound, self._last_order = None, -np.inf, None
         self._prepared.clear()
+        self._same.clear()
 
     def _warm_start(self, vrp: VrpConstraints, cons: StepConstraints) -> _Start:
         """The last relaxation's point for the rows of `vrp`: its multipliers on the rows with
@@ -885,13 +901,23 @@ class ExactSolver:
             return start
         keys, mu, last_cons, Bs, hs, mu_s, _ = self._last
         if mu.any():  # (a window's row keys are unique)
-            order = np.argsort(keys)
+            if self._last_order is None:
+                self._last_order = np.argsort(keys)
+            order = self._last_order
             at = np.minimum(np.searchsorted(keys, vrp.keys, sorter=order), len(keys) - 1)
             same = keys[order[at]] == vrp.keys
             start.mu_rows[same] = mu[order[at[same]]]
-        if len(hs) and _same_constraints(cons, last_cons):
+        if len(hs) and self._same_constraints(cons, last_cons):
             start = dc.replace(start, Bs=Bs, hs=hs, mu_steps=mu_s)
         return start
+
+    def _same_constraints(self, a: StepConstraints, b: StepConstraints) -> bool:
+        """`_same_constraints(a, b)`, kept for the update (a window is resumed many times)."""
+        key = (id(a), id(b))
+        kept = self._same.get(key)
+        if kept is None:
+            kept = self._same[key] = (a, b, _same_constraints(a, b))
+        return kept[2]
 
     def prepare(self, max_steps: int, num_segments: int, box: bool = False,
                 cuts: bool = False) -> None:
@@ -956,7 +982,7 @@ class ExactSolver:
         if prepared is None:
             # 1. the unconstrained minimiser, if feasible, is optimal
             v_paper = np.linalg.solve(cost.H, -cost.g) if m else np.zeros(0)
-            rows_ok = cuts is None or not cuts.add(v_paper, np.zeros(2 * cost.R1.shape[0]))
+            rows_ok = cuts is None or not cuts.add(v_paper)
             if rows_ok and cons.violation(v_paper) <= FEAS_TOL:
                 return SolveResult(MpcStatus.OPTIMAL, v_paper.reshape(m, 3),
                                    cost.cost(v_paper), 0.0, _ms(t_start), 0)
@@ -966,7 +992,7 @@ class ExactSolver:
                 res = _branch_and_bound(node, cons, rel_gap, time_limit, t_start,
                                         cutoff=full_cutoff)
                 if cuts is None or res.status != MpcStatus.OPTIMAL or not cuts.add(
-                        res.steps.reshape(-1), np.zeros(2 * cost.R1.shape[0])):
+                        res.steps.reshape(-1)):
                     return res
                 paper_bound = res.objective
         return self._solve_rows(cost, cons, vrp, cuts, prepared, rel_gap, time_limit, t_start,
@@ -996,7 +1022,8 @@ class ExactSolver:
                 if len(self._prepared) >= PREPARED_CACHE:
                     self._prepared.pop(next(iter(self._prepared)))
                 self._prepared[id(cost)] = prepared = (cost, cuts, relax, paper_bound)
-            elif prepared[2] is not None and self._last and self._last[-1] is not prepared[2]:
+            elif (prepared[2] is not None and not prepared[2].done and self._last
+                  and self._last[-1] is not prepared[2]):
                 # resumed (a timing candidate probed again): the relaxation that ran last,
                 # another candidate's, may be ahead of this one
                 prepared[2].offer(self._warm_start(vrp, cons))
@@ -1008,12 +1035,13 @@ class ExactSolver:
             rel.bound = max(rel.bound, paper_bound)
             if vrp.keys is not None and relax is not None and rel.bound >= self._last_bound:
                 self._last = (vrp.keys, rel.mu, cons, *relax.step_cuts(), relax)
+                self._last_order = None
                 self._last_bound = rel.bound
         if rel.bound >= cutoff:  # the optimum is not below the cutoff (or a probe's bound)
             return SolveResult(MpcStatus.CUTOFF, nan_steps, rel.bound, np.inf, _ms(t_start), 1)
-        rows_rel = np.flatnonzero(rel.mu > 0)
+        rows_rel = (rel.mu > 0).nonzero()[0]
         if relax is not None:
-            rows_rel = np.flatnonzero((rel.mu > 0) | (relax.primal(rel.v, rel.e)[1] > -BIND_TOL))
+            rows_rel = ((rel.mu > 0) | (relax.primal(rel.v, rel.e)[1] > -BIND_TOL)).nonzero()[0]
         gap = (rel.value - rel.bound) / max(1.0, abs(rel.value))
         if gap <= rel_gap:  # the relaxation's minimiser keeps the step constraints: optimal
             cuts.include(rows_rel)
@@ -1024,7 +1052,7 @@ class ExactSolver:
         # and those of the relaxation start in S: any subset of the rows is a valid start,
         # these save cut rounds
         if self._seed.size and vrp.keys is not None:
-            cuts.include(np.flatnonzero(np.isin(vrp.keys, self._seed)))
+            cuts.include(np.isin(vrp.keys, self._seed).nonzero()[0])
         cuts.include(rows_rel)
         node = _CutNode(self, m, L if m > 1 else 0, box, cost, cons, cuts, rel.mu)
         try:
@@ -1129,6 +1157,48 @@ def _branch_and_bound_x(node: _NodeProgram, cons: StepConstraints, rel_gap: floa
     status = MpcStatus.OPTIMAL if gap <= rel_gap else MpcStatus.TIME_LIMIT
     return (SolveResult(status, best_v[:3 * m].reshape(m, 3), best_val, gap, _ms(t_start),
                         solved), best_v)
+
+
+def _solve_triangular(a: np.ndarray, b: np.ndarray, trans: bool = False,
+                      lower: bool = False) -> np.ndarray:
+    """x with a x = b (a' x = b with `trans`) for a triangular float64 `a` (upper, or lower
+    with `lower`) and finite inputs: the LAPACK call of `scipy.linalg.solve_triangular`
+    without its argument checks (the same arithmetic, a tenth of the overhead)."""
+    if not b.size:
+        return np.empty_like(b)
+    if a.flags.f_contiguous:
+        x, info = dtrtrs(a, b, lower=lower, trans=trans)
+    else:  # (trtrs expects Fortran order: the transposed system, as scipy solves it)
+        x, info = dtrtrs(a.T, b, lower=not lower, trans=not trans)
+    if info > 0:
+        raise np.linalg.LinAlgError(f"singular matrix: resolution failed at diagonal {info - 1}")
+    if info < 0:
+        raise ValueError(f"illegal value in {-info}-th argument of trtrs")
+    return x
+
+
+_QR_WORK: dict[tuple[int, int], tuple[int, int]] = {}  # LAPACK workspace sizes by shape
+
+
+def _pivoted_qr(a: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """(Q, R, pivots) of `scipy.linalg.qr(a, mode="economic", pivoting=True)` for a finite
+    float64 `a`: the same LAPACK calls (geqp3, orgqr, each with its queried workspace, kept
+    by shape) without scipy's argument handling."""
+    M, N = a.shape
+    work = _QR_WORK.get((M, N))
+    if work is None:
+        lw_qp3 = int(dgeqp3(a, lwork=-1)[-2][0].real)
+        qr_a, _, tau, _, _ = dgeqp3(a, lwork=lw_qp3)
+        lw_org = int(dorgqr(qr_a[:, :M] if M < N else qr_a, tau, lwork=-1)[-2][0].real)
+        work = _QR_WORK[(M, N)] = (lw_qp3, lw_org)
+    qr_a, jpvt, tau, _, info = dgeqp3(a, lwork=work[0])
+    if info < 0:
+        raise ValueError(f"illegal value in {-info}th argument of internal geqp3")
+    R = np.triu(qr_a if M < N else qr_a[:N, :])
+    Q, _, info = dorgqr(qr_a[:, :M] if M < N else qr_a, tau, lwork=work[1], overwrite_a=1)
+    if info < 0:
+        raise ValueError(f"illegal value in {-info}th argument of internal orgqr")
+    return Q, R, jpvt - 1
 
 
 def _ms(t_start: float) -> float:
