@@ -666,7 +666,7 @@ def _step_cuts(cons: StepConstraints, v: np.ndarray) -> tuple[np.ndarray, np.nda
         if j == 0:
             for c in cons.stance_centers:
                 d = st[0, :2] - c
-                dist = math.sqrt(d.dot(d))  # (np.linalg.norm(d))
+                dist = math.sqrt(d.dot(d))  # |d|, as np.linalg.norm computes it
                 if dist - cons.radius > FEAS_TOL:
                     n = d / dist
                     row({0: n[0], 1: n[1]}, float(n @ c) + cons.radius)
@@ -676,7 +676,7 @@ def _step_cuts(cons: StepConstraints, v: np.ndarray) -> tuple[np.ndarray, np.nda
             rot = np.array([[c_, -s_], [s_, c_]])
             for o in cons.offsets[j]:
                 d = st[j, :2] - st[j - 1, :2] - rot @ o
-                dist = math.sqrt(d.dot(d))  # (np.linalg.norm(d))
+                dist = math.sqrt(d.dot(d))  # |d|, as np.linalg.norm computes it
                 if dist - cons.radius > FEAS_TOL:
                     n = d / dist
                     cos, sin = pwl.cos_values, pwl.sin_values  # at the breakpoints
