@@ -236,6 +236,16 @@ def cmd_render(args: argparse.Namespace) -> int:
     return 0
 
 
+def cmd_compare(args: argparse.Namespace) -> int:
+    """Whether two runs' log.npz hold the same arrays to the bit (wall-clock fields left
+    out); exit code 1 when they differ."""
+    from drake_dcm.log_compare import compare_logs, comparison_report, load_log
+
+    result = compare_logs(load_log(args.run_a), load_log(args.run_b))
+    print(json_text(comparison_report(result), indent=None))
+    return 0 if result.identical else 1
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = _Parser(
         prog="drake-dcm",
@@ -297,6 +307,11 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--speed", type=float, default=1.0,
                    help="playback speed, simulated seconds per video second (default 1)")
     p.set_defaults(func=cmd_render)
+    p = sub.add_parser("compare", help="whether two runs logged the same arrays, bit for bit "
+                                       "(wall-clock fields left out)")
+    p.add_argument("run_a", help="output directory of `drake-dcm simulate` (or its log.npz)")
+    p.add_argument("run_b", help="the other run")
+    p.set_defaults(func=cmd_compare)
     p = sub.add_parser("envelope", help="largest push survived per direction, phase and "
                        "controller: envelope.json, .csv, .png")
     p.add_argument("file", help="scenario YAML file with a push")
