@@ -9,6 +9,7 @@ out: set to zero in both before comparing.
 from __future__ import annotations
 
 import dataclasses as dc
+import zipfile
 from pathlib import Path
 
 import numpy as np
@@ -54,8 +55,11 @@ def load_log(run: str | Path) -> dict[str, np.ndarray]:
     if not path.is_file():
         raise ConfigError(f"{run}: no log.npz there (the output directory of "
                           "`drake-dcm simulate`, or its log.npz)")
-    with np.load(path, allow_pickle=False) as data:
-        return {name: data[name] for name in data.files}
+    try:
+        with np.load(path, allow_pickle=False) as data:
+            return {name: data[name] for name in data.files}
+    except (ValueError, zipfile.BadZipFile, EOFError) as err:
+        raise ConfigError(f"{path}: not a readable log.npz ({err})") from None
 
 
 def _without_wall_clock(name: str, a: np.ndarray) -> np.ndarray:

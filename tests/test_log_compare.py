@@ -102,10 +102,14 @@ def test_the_command_exits_0_when_identical_and_1_when_not(tmp_path, capsys):
     assert set(load_log(a)) == set(log)
 
 
-def test_a_missing_run_is_a_one_line_error_naming_it(tmp_path, capsys):
+def test_a_missing_or_unreadable_run_is_a_one_line_error_naming_it(tmp_path, capsys):
     assert main(["compare", str(tmp_path / "nowhere"), str(tmp_path)]) == 2
     err = capsys.readouterr().err
     assert err.count("\n") == 1 and "nowhere: no log.npz there" in err
+    (tmp_path / "log.npz").write_text("not a zip")
+    assert main(["compare", str(tmp_path), str(tmp_path)]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "log.npz: not a readable log.npz" in err
 
 
 def test_two_runs_of_a_scenario_compare_identical(tmp_path):
