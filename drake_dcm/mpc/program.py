@@ -63,7 +63,7 @@ class StepConstraints:
                 rot = np.array([[c, -s], [s, c]])
                 centers = steps[j - 1, :2] + self.offsets[j] @ rot.T
             d = steps[j, :2] - centers
-            dist = np.sqrt(np.add.reduce(d * d, axis=1))  # (np.linalg.norm(d, axis=1))
+            dist = np.sqrt(np.add.reduce(d * d, axis=1))  # |d| per row, as np.linalg.norm
             worst = max(worst, float(dist.max()) - self.radius)
             dyaw = yaws[j] - (self.stance_yaw if j == 0 else yaws[j - 1])
             worst = max(worst, self.yaw_lo[j] - dyaw, dyaw - self.yaw_hi[j],
