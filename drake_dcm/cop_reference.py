@@ -33,7 +33,7 @@ COP_REFERENCES_KEPT = 512  #: how many references `build_cop_reference` keeps
 #: timing candidates', at every update), and their end conditions by feet and config (the
 #: timing candidates share their feet, and so do the updates of one single support)
 _references: dict[tuple, CopReference] = {}
-_ends: dict[tuple, tuple[np.ndarray, np.ndarray, np.ndarray]] = {}
+_ends: dict[tuple, tuple[np.ndarray, np.ndarray, np.ndarray, dict]] = {}
 
 
 @dc.dataclass
@@ -57,6 +57,8 @@ class CopReference:
         F_e: (4S, F) map from foot coordinates (one axis) to end conditions.
         P_s: (4S, 3) constant end conditions per axis (x, y, z).
         feet: (F, 3) nominal foot positions [initial_left, initial_right, steps...].
+        derived: what `split_feet` and `tail_end_conditions` computed from F_e, P_s and
+            feet (shared by the references of equal feet).
     """
 
     t_start: np.ndarray
@@ -64,6 +66,7 @@ class CopReference:
     F_e: np.ndarray
     P_s: np.ndarray
     feet: np.ndarray
+    derived: dict = dc.field(default_factory=dict, compare=False, repr=False)
 
     @property
     def num_segments(self) -> int:
@@ -73,6 +76,11 @@ class CopReference:
     def segment_durations(self) -> np.ndarray:
         """t_end - t_start (s), (S,)."""
         return self.t_end - self.t_start
+
+    @functools.cached_property
+    def bounds(self) -> np.ndarray:
+        """Rows t_start and t_end (s), (2, S)."""
+        return np.stack([self.t_start, self.t_end])
 
     @property
     def duration(self) -> float:
@@ -91,13 +99,37 @@ class CopReference:
         t = np.atleast_1d(np.asarray(t, dtype=float))
         seg = self.segment_index(t)
         T = self.segment_durations[seg]
-        s = np.clip((t - self.t_start[seg]) / T, 0.0, 1.0)
-        basis = min_jerk_basis(s, T, derivative)
+        s = (t - self.t_start[seg]) / T
+        basis = min_jerk_basis(np.minimum(np.maximum(s, 0.0, out=s), 1.0, out=s), T, derivative)
         if derivative > 0:
             basis[t > self.t_end[-1]] = 0.0
-        out = np.zeros((len(t), 4 * self.num_segments))
-        rows = np.arange(len(t))[:, None]
-        out[rows, 4 * seg[:, None] + np.arange(4)] = basis
+        out = np.zeros((len(t), self.num_segments, 4))  # (sample, segment, end condition)
+        out[np.arange(len(t)), seg] = basis
+        return out.reshape(len(t), -1)
+
+    def split_feet(self, cols: tuple[int, ...]) -> tuple[np.ndarray, np.ndarray]:
+        """(F_dec, P_fixed) for the feet in columns `cols` as variables: F_e[:, cols]
+        (4S, len(cols)), and P_s plus the other (nominal) feet in x and y (4S, 2), m;
+        read-only, kept."""
+        key = ("split", cols)
+        out = self.derived.get(key)
+        if out is None:
+            fixed = [c for c in range(self.F_e.shape[1]) if c not in cols]
+            P_fixed = self.P_s[:, :2] + self.F_e[:, fixed] @ self.feet[fixed, :2]
+            out = self.F_e[:, list(cols)], P_fixed
+            for a in out:
+                a.flags.writeable = False
+            self.derived[key] = out
+        return out
+
+    def tail_end_conditions(self, s: int) -> np.ndarray:
+        """End conditions (4(S - s), 2) in x and y of the segments s.. for the nominal feet,
+        m; read-only, kept."""
+        key = ("tail", s)
+        out = self.derived.get(key)
+        if out is None:
+            out = self.derived[key] = self.P_s[4 * s:, :2] + self.F_e[4 * s:] @ self.feet[:, :2]
+            out.flags.writeable = False
         return out
 
     def end_conditions(self, feet: np.ndarray | None = None) -> np.ndarray:
@@ -136,6 +168,7 @@ def build_cop_reference(
             ends = _end_conditions(plan, config)
             for a in ends:
                 a.flags.writeable = False
+            ends = (*ends, {})
             if len(_ends) >= COP_REFERENCES_KEPT:
                 _ends.pop(next(iter(_ends), None), None)
             _ends[feet_key] = ends

@@ -128,6 +128,12 @@ def _columns(*cols: np.ndarray) -> np.ndarray:
     return out
 
 
+#: the coefficients of s^3, s^4 and s^5 in the columns of `min_jerk_basis` (derivative 0)
+_MIN_JERK_S3 = np.array([-10.0, -6.0, 10.0, -4.0])
+_MIN_JERK_S4 = np.array([15.0, 8.0, -15.0, 7.0])
+_MIN_JERK_S5 = np.array([-6.0, -3.0, 6.0, -3.0])
+
+
 def min_jerk_basis(s: np.ndarray, duration: float | np.ndarray, derivative: int = 0) -> np.ndarray:
     """The quintic of `Quintic.fit` with zero end accelerations, as a linear map of its end
     values: shape (len(s), 4), columns multiplying (p0, p0dot, pf, pfdot).
@@ -139,12 +145,16 @@ def min_jerk_basis(s: np.ndarray, duration: float | np.ndarray, derivative: int 
     s = np.asarray(s, dtype=float)
     T = np.asarray(duration, dtype=float)
     if derivative == 0:
-        s3, s4, s5 = s**3, s**4, s**5
-        h0 = 1 - 10 * s3 + 15 * s4 - 6 * s5
-        h1 = s - 6 * s3 + 8 * s4 - 3 * s5
-        h2 = 10 * s3 - 15 * s4 + 6 * s5
-        h3 = -4 * s3 + 7 * s4 - 3 * s5
-        return _columns(h0, T * h1, h2, T * h3)
+        # all four columns at once, term by term in the order of the polynomials:
+        # h0 = 1 - 10 s^3 + 15 s^4 - 6 s^5, h1 = s - 6 s^3 + 8 s^4 - 3 s^5,
+        # h2 = 10 s^3 - 15 s^4 + 6 s^5, h3 = -4 s^3 + 7 s^4 - 3 s^5; columns (h0, T h1, h2, T h3)
+        basis = (s**3)[..., None] * _MIN_JERK_S3
+        basis[..., 0] += 1.0
+        basis[..., 1] += s
+        basis += (s**4)[..., None] * _MIN_JERK_S4
+        basis += (s**5)[..., None] * _MIN_JERK_S5
+        basis[..., 1::2] *= T[..., None]
+        return basis
     if derivative == 1:
         d0 = (-30 * s**2 + 60 * s**3 - 30 * s**4) / T
         d1 = 1 - 18 * s**2 + 32 * s**3 - 15 * s**4

@@ -176,17 +176,17 @@ class WindowReuse:
         if t_N >= cop.duration - 1e-12 or not self._constant(omega):  # (no tail to 1e-12 s)
             return terminal_dcm(cop, omega, t_N)
         s = int(np.searchsorted(cop.t_end, t_N, side="right"))
-        ends = cop.P_s[4 * s:, :2] + cop.F_e[4 * s:] @ cop.feet[:, :2]
-        # (+ 0.0: a rounded -0.0 is the key of 0.0)
-        start = np.round(cop.t_start[s:] - t_N, 12) + 0.0
-        end = np.round(cop.t_end[s:] - t_N, 12) + 0.0
+        ends = cop.tail_end_conditions(s)
+        times = cop.bounds[:, s:] - t_N  # rows (start, end)
+        times.round(12, out=times)
+        times += 0.0  # (a rounded -0.0 is the key of 0.0)
         b, nf = float(omega.omega[0]), math.ceil((cop.duration - t_N) / FINE_DT)
-        key = (b, nf, start.tobytes(), end.tobytes(), ends.tobytes())
+        key = (b, nf, times.tobytes(), ends.tobytes())
         out = self._kept.get(key)
         if out is None:
             if len(self._kept) >= TAILS_KEPT:
                 self._kept.pop(next(iter(self._kept)))
-            out = self._kept[key] = _tail_terminal(b, nf, start, end, ends)
+            out = self._kept[key] = _tail_terminal(b, nf, times[0], times[1], ends)
         return out
 
 
@@ -228,9 +228,8 @@ def build_window(
     t = t0 + dt * np.arange(1, N + 1)
 
     cop = build_cop_reference(plan, cop_config)
-    cols = [foot_index(j) for j in decision]
-    fixed = [c for c in range(cop.F_e.shape[1]) if c not in cols]
-    P_fixed = cop.P_s[:, :2] + cop.F_e[:, fixed] @ cop.feet[fixed, :2]
+    cols = tuple(foot_index(j) for j in decision)
+    F_dec, P_fixed = cop.split_feet(cols)
 
     t_N = float(t[-1])
     xi_f, xi_dot_f = (terminal_dcm(cop, omega, t_N) if reuse is None
@@ -254,8 +253,8 @@ def build_window(
         nominal=nominal_steps,
         current=np.array([[current.steps[j].x, current.steps[j].y, current.steps[j].yaw]
                           for j in decision]).reshape(-1, 3),
-        stance=stance, M=M, F_dec=cop.F_e[:, cols], P_fixed=P_fixed, plan=plan,
+        stance=stance, M=M, F_dec=F_dec, P_fixed=P_fixed, plan=plan,
         feet_weights=M @ cop.F_e, feet=np.array([[f.x, f.y, f.yaw] for f in all_feet]),
-        feet_sides=tuple(f.side for f in all_feet), decision_cols=tuple(cols),
+        feet_sides=tuple(f.side for f in all_feet), decision_cols=cols,
         swing_time_left=plan.touchdown_time(decision[0]) - float(t0) if swinging else None,
     )
