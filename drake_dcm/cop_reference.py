@@ -20,12 +20,16 @@ from __future__ import annotations
 
 import dataclasses as dc
 import functools
+from collections.abc import Callable, Hashable
+from typing import TypeVar
 
 import numpy as np
 
 from drake_dcm.footsteps import FootstepPlan
 from drake_dcm.geometry import SIDES, min_jerk_basis, other_side, rot2, side_sign
 from drake_dcm.validation import ConfigError, check_range
+
+_T = TypeVar("_T")
 
 COP_REFERENCES_KEPT = 512  #: how many references `build_cop_reference` keeps
 
@@ -57,8 +61,7 @@ class CopReference:
         F_e: (4S, F) map from foot coordinates (one axis) to end conditions.
         P_s: (4S, 3) constant end conditions per axis (x, y, z).
         feet: (F, 3) nominal foot positions [initial_left, initial_right, steps...].
-        derived: what `split_feet` and `tail_end_conditions` computed from F_e, P_s and
-            feet (shared by the references of equal feet).
+        derived: values of the feet alone (`kept`), shared by the references of equal feet.
     """
 
     t_start: np.ndarray
@@ -88,7 +91,7 @@ class CopReference:
 
     def segment_index(self, t: np.ndarray) -> np.ndarray:
         """Index of the segment containing each t; times outside clamp to the ends."""
-        idx = np.searchsorted(self.t_end, np.asarray(t, dtype=float), side="right")
+        idx = self.t_end.searchsorted(np.asarray(t, dtype=float), side="right")
         return np.minimum(idx, self.num_segments - 1)  # (searchsorted is never negative)
 
     def M(self, t: np.ndarray, derivative: int = 0) -> np.ndarray:
@@ -107,30 +110,32 @@ class CopReference:
         out[np.arange(len(t)), seg] = basis
         return out.reshape(len(t), -1)
 
+    def kept(self, key: Hashable, compute: Callable[[], _T]) -> _T:
+        """`compute()`, a value of the plan's feet alone (and the config), kept under `key` for
+        the references of equal feet (`derived`); its arrays are made read-only."""
+        out = self.derived.get(key)
+        if out is None:
+            out = self.derived[key] = compute()
+            for a in out if isinstance(out, tuple) else (out,):
+                if isinstance(a, np.ndarray):
+                    a.flags.writeable = False
+        return out
+
     def split_feet(self, cols: tuple[int, ...]) -> tuple[np.ndarray, np.ndarray]:
         """(F_dec, P_fixed) for the feet in columns `cols` as variables: F_e[:, cols]
         (4S, len(cols)), and P_s plus the other (nominal) feet in x and y (4S, 2), m;
         read-only, kept."""
-        key = ("split", cols)
-        out = self.derived.get(key)
-        if out is None:
+        def compute() -> tuple[np.ndarray, np.ndarray]:
             fixed = [c for c in range(self.F_e.shape[1]) if c not in cols]
-            P_fixed = self.P_s[:, :2] + self.F_e[:, fixed] @ self.feet[fixed, :2]
-            out = self.F_e[:, list(cols)], P_fixed
-            for a in out:
-                a.flags.writeable = False
-            self.derived[key] = out
-        return out
+            return (self.F_e[:, list(cols)],
+                    self.P_s[:, :2] + self.F_e[:, fixed] @ self.feet[fixed, :2])
+        return self.kept(("split", cols), compute)
 
     def tail_end_conditions(self, s: int) -> np.ndarray:
         """End conditions (4(S - s), 2) in x and y of the segments s.. for the nominal feet,
         m; read-only, kept."""
-        key = ("tail", s)
-        out = self.derived.get(key)
-        if out is None:
-            out = self.derived[key] = self.P_s[4 * s:, :2] + self.F_e[4 * s:] @ self.feet[:, :2]
-            out.flags.writeable = False
-        return out
+        return self.kept(("tail", s),
+                         lambda: self.P_s[4 * s:, :2] + self.F_e[4 * s:] @ self.feet[:, :2])
 
     def end_conditions(self, feet: np.ndarray | None = None) -> np.ndarray:
         """E = P_s + F_e f for all three axes, shape (4S, 3); defaults to the nominal feet."""
@@ -155,7 +160,7 @@ def build_cop_reference(
     """CoP segments and the operators F_e, P_s of eq. 19 for a whole plan (read-only arrays,
     kept for the next call with an equal plan and config)."""
     config = config or CopReferenceConfig()
-    key = (plan.content_key(), tuple(getattr(config, f.name) for f in dc.fields(config)))
+    key = (plan.content_key(), tuple(vars(config).items()))  # (the fields by name)
     cop = _references.get(key)  # (a kept reference's plan and config were validated)
     if cop is None:
         config.validate()

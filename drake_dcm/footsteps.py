@@ -20,7 +20,7 @@ from __future__ import annotations
 import dataclasses as dc
 import functools
 import math
-from collections.abc import Iterator
+import operator
 
 import numpy as np
 
@@ -40,6 +40,8 @@ MAX_STAND_DURATION = 60.0  #: s: the longest initial double support
 MAX_STEPS = 200  #: the most steps of a plan
 LIFTOFF_TIMINGS_KEPT = 1024  #: plan timings whose liftoff times are kept
 VALID_PLANS_KEPT = 4096  #: how many valid feet and timings `FootstepPlan.validate` remembers
+
+_FOOT_CONTENT = operator.attrgetter("side", "x", "y", "z", "yaw")  #: a `Footstep`'s fields
 
 #: the feet (`FootstepPlan.content_key`'s first entry) and the timings (step count,
 #: durations) of plans that passed `FootstepPlan.validate` (the MPC builds windows of the
@@ -138,7 +140,7 @@ class FootstepPlan:
     def content_key(self) -> tuple:
         """Every field of the plan as one hashable tuple (equal plans, equal keys)."""
         feet = (self.initial_left, self.initial_right, *self.steps)
-        return (tuple((f.side, f.x, f.y, f.z, f.yaw) for f in feet), tuple(self.step_durations),
+        return (tuple(map(_FOOT_CONTENT, feet)), tuple(self.step_durations),
                 tuple(self.double_support_durations), self.initial_double_support_duration)
 
     def _validate(self, name: str, feet: bool = True, timing: bool = True) -> None:
@@ -284,15 +286,10 @@ class FootstepPlan:
         """The contact schedule as a list of phases covering [0, duration]."""
         return [self._phase(*bounds) for bounds in self._bounds()]
 
-    def _bounds(self) -> Iterator[tuple[PhaseKind, float, float, int]]:
+    def _bounds(self) -> tuple[tuple[PhaseKind, float, float, int], ...]:
         """(kind, t_start, t_end, step_index) of every phase in order (s)."""
-        yield PhaseKind.DOUBLE, 0.0, self.initial_double_support_duration, -1
-        lifts = self._liftoff_times()
-        for i in range(self.num_steps):
-            t0 = lifts[i]  # liftoff_time(i)
-            t1 = t0 + self.single_support_duration(i)  # touchdown_time(i)
-            yield PhaseKind.SINGLE, t0, t1, i
-            yield PhaseKind.DOUBLE, t1, t0 + self.step_durations[i], i  # end_of_double_support
+        return _phase_bounds(self.num_steps, self.initial_double_support_duration,
+                             tuple(self.step_durations), tuple(self.double_support_durations))
 
     def _phase(self, kind: PhaseKind, t_start: float, t_end: float, i: int) -> Phase:
         """The `Phase` of one entry of `_bounds`."""
@@ -316,6 +313,20 @@ def _liftoff_times(initial: float, durations: tuple[float, ...]) -> tuple[float,
     """initial + the sum (math.fsum) of the first i durations (s), for i = 0..len(durations),
     kept by timing (a plan's phases, windows and CoP segments ask for them many times)."""
     return tuple(initial + math.fsum(durations[:i]) for i in range(len(durations) + 1))
+
+
+@functools.lru_cache(maxsize=LIFTOFF_TIMINGS_KEPT)
+def _phase_bounds(n: int, initial: float, durations: tuple[float, ...],
+                  doubles: tuple[float, ...]) -> tuple[tuple[PhaseKind, float, float, int], ...]:
+    """`FootstepPlan._bounds` of a plan with n steps and this timing (s), kept by timing."""
+    bounds = [(PhaseKind.DOUBLE, 0.0, initial, -1)]
+    lifts = _liftoff_times(initial, durations)
+    for i in range(n):
+        t0 = lifts[i]  # liftoff_time(i)
+        t1 = t0 + (durations[i] - doubles[i])  # touchdown_time(i)
+        bounds += [(PhaseKind.SINGLE, t0, t1, i),
+                   (PhaseKind.DOUBLE, t1, t0 + durations[i], i)]  # end_of_double_support
+    return tuple(bounds)
 
 
 # -- generators -------------------------------------------------------------------

@@ -190,6 +190,27 @@ class WindowReuse:
         return out
 
 
+def _decision_steps(plan: FootstepPlan, decision: tuple[int, ...],
+                    stance: Footstep) -> tuple[np.ndarray, tuple[str, ...]]:
+    """[x, y, yaw] (m, 3) of the decision steps of `plan` (m, rad), the yaws unwrapped along
+    the chain stance -> step 1 -> ... so that limits compare true differences, and their
+    sides."""
+    steps = np.array([[plan.steps[j].x, plan.steps[j].y, plan.steps[j].yaw]
+                      for j in decision]).reshape(-1, 3)
+    previous = stance.yaw
+    for row in steps:
+        row[2] = previous + wrap_angle(row[2] - previous)
+        previous = row[2]
+    return steps, tuple(plan.steps[j].side for j in decision)
+
+
+def _feet(plan: FootstepPlan) -> tuple[np.ndarray, tuple[str, ...]]:
+    """[x, y, yaw] (F, 3) of the feet [initial_left, initial_right, steps...] (m, rad), and
+    their sides."""
+    feet = [plan.initial_left, plan.initial_right, *plan.steps]
+    return np.array([[f.x, f.y, f.yaw] for f in feet]), tuple(f.side for f in feet)
+
+
 def build_window(
     nominal: FootstepPlan,
     current: FootstepPlan,
@@ -236,25 +257,18 @@ def build_window(
                       else reuse.terminal(cop, omega, t_N))
 
     stance = plan.stance_foot(decision[0]) if decision else plan.foot_before_step(first, Side.LEFT)
-    nominal_steps = np.array([[nominal.steps[j].x, nominal.steps[j].y, nominal.steps[j].yaw]
-                              for j in decision]).reshape(-1, 3)
-    # unwrap the yaws along the chain stance -> step 1 -> ... so limits compare true differences
-    previous = stance.yaw
-    for row in nominal_steps:
-        row[2] = previous + wrap_angle(row[2] - previous)
-        previous = row[2]
-    all_feet = [plan.initial_left, plan.initial_right, *plan.steps]
+    nominal_steps, sides = cop.kept(("decision steps", first, decision),
+                                    lambda: _decision_steps(plan, decision, stance))
+    feet, feet_sides = cop.kept(("feet",), lambda: _feet(plan))
     swinging = bool(decision) and phase.kind == PhaseKind.SINGLE and phase.step_index == decision[0]
     M = cop.M(t)
     return MpcWindow(
         t0=float(t0), dt=dt, t=t, b=omega.sample(t).b if reuse is None else reuse.b(omega, t),
         x0=x0, xi_f=xi_f, xi_dot_f=xi_dot_f,
-        step_indices=decision, sides=tuple(nominal.steps[j].side for j in decision),
-        nominal=nominal_steps,
+        step_indices=decision, sides=sides, nominal=nominal_steps,
         current=np.array([[current.steps[j].x, current.steps[j].y, current.steps[j].yaw]
                           for j in decision]).reshape(-1, 3),
         stance=stance, M=M, F_dec=F_dec, P_fixed=P_fixed, plan=plan,
-        feet_weights=M @ cop.F_e, feet=np.array([[f.x, f.y, f.yaw] for f in all_feet]),
-        feet_sides=tuple(f.side for f in all_feet), decision_cols=cols,
+        feet_weights=M @ cop.F_e, feet=feet, feet_sides=feet_sides, decision_cols=cols,
         swing_time_left=plan.touchdown_time(decision[0]) - float(t0) if swinging else None,
     )
