@@ -31,6 +31,7 @@ from __future__ import annotations
 
 import dataclasses as dc
 import functools
+import math
 
 import numpy as np
 from scipy.linalg import qr, solve_triangular
@@ -71,6 +72,14 @@ def _forward_operators(b: bytes, dt: float) -> ForwardOperators:
     return ops
 
 
+@functools.lru_cache(maxsize=16)
+def _identity(m: int) -> np.ndarray:
+    """The identity (m, m), read-only."""
+    eye = np.eye(m)
+    eye.flags.writeable = False
+    return eye
+
+
 def _acceleration_rows(ops: ForwardOperators, b_N: float, weights: MpcWeights) -> np.ndarray:
     """J of the module docstring: the rows of eq. 20 in the DCM accelerations."""
     sF, sR, sQ, sD = (np.sqrt(getattr(weights, w)) for w in ("F", "R", "Q", "D"))
@@ -84,15 +93,15 @@ def _acceleration_rows(ops: ForwardOperators, b_N: float, weights: MpcWeights) -
 
 
 class AccelerationFactor:
-    """J of `_acceleration_rows`, its QR J = Q [R1; 0] (Householder vectors and their factors,
-    LAPACK's dgeqrf), and what the VRP rows derive from it once: `vrp_gain` G = Yu R1^-1
-    (N, N), the VRP's rate in e = R1 u (`solver._VrpCuts`), and its Gram matrix G G'.
-    Read-only, shared by the windows of one b."""
+    """J of `_acceleration_rows` from the forward operators `ops`, its QR J = Q [R1; 0]
+    (Householder vectors and their factors, LAPACK's dgeqrf), and what the VRP rows derive
+    from it once: `vrp_gain` G = Yu R1^-1 (N, N), the VRP's rate in e = R1 u
+    (`solver._VrpCuts`), and its Gram matrix G G'. Read-only, shared by the windows of one b."""
 
     def __init__(self, ops: ForwardOperators, J: np.ndarray) -> None:
         (self.house, self.tau), _ = qr(J, mode="raw")
         self.R1 = np.triu(self.house[:J.shape[1]])
-        self.J, self._ops = J, ops
+        self.J, self.ops = J, ops
         self._gain: np.ndarray | None = None
         self._gram: np.ndarray | None = None
         for a in (self.house, self.tau, self.R1, self.J):
@@ -101,7 +110,7 @@ class AccelerationFactor:
     @property
     def vrp_gain(self) -> np.ndarray:
         if self._gain is None:
-            self._gain = vrp_gain(self.R1, self._ops)
+            self._gain = vrp_gain(self.R1, self.ops)
             self._gain.flags.writeable = False
         return self._gain
 
@@ -127,15 +136,18 @@ def _acceleration_factor(b: bytes, dt: float, weights: tuple[float, ...]) -> Acc
 
 
 def least_squares_blocks(window: MpcWindow, weights: MpcWeights,
-                         J: np.ndarray | None = None) -> LeastSquaresBlocks:
-    """Assemble [J | K | k] of the module docstring from eqs. 8, 9 and 19 (`J`: the rows in
-    the accelerations if already built)."""
-    ops = _forward_operators(np.asarray(window.b, dtype=float).tobytes(), float(window.dt))
+                         factor: AccelerationFactor | None = None) -> LeastSquaresBlocks:
+    """Assemble [J | K | k] of the module docstring from eqs. 8, 9 and 19 (`factor`: the
+    window's, with J and the operators, if known)."""
+    if factor is None:
+        ops = _forward_operators(np.asarray(window.b, dtype=float).tobytes(), float(window.dt))
+    else:
+        ops = factor.ops
     N, m = window.num_samples, window.num_steps
-    sF, sQ, sD = (np.sqrt(getattr(weights, w)) for w in ("F", "Q", "D"))
+    sF, sQ, sD = math.sqrt(weights.F), math.sqrt(weights.Q), math.sqrt(weights.D)
     bN = window.b[-1]
     x0 = window.x0.T  # (2 state, 2 axes)
-    J = _acceleration_rows(ops, bN, weights) if J is None else J
+    J = _acceleration_rows(ops, bN, weights) if factor is None else factor.J
     Kk = np.zeros((3 * N + 2, m + 2), order="F")
     Kk[N + 2:2 * N + 2, :m] = -sQ * (window.M @ window.F_dec)
     Kk[0, m:] = sF * (ops.P0[-1:] @ x0 - window.xi_f)
@@ -186,8 +198,9 @@ def condense_reusing(window: MpcWindow, weights: MpcWeights) -> CondensedCost:
     equal up to rounding."""
     N = window.num_samples
     factor = _acceleration_factor(np.asarray(window.b, dtype=float).tobytes(), float(window.dt),
-                                  tuple(float(getattr(weights, w)) for w in ("F", "R", "Q", "D")))
-    blocks = least_squares_blocks(window, weights, factor.J)
+                                  (float(weights.F), float(weights.R), float(weights.Q),
+                                   float(weights.D)))
+    blocks = least_squares_blocks(window, weights, factor)
     W, _, info = dormqr("L", "T", factor.house, factor.tau, blocks.Kk,
                         lwork=max(1, 64 * (window.num_steps + 2)))
     if info != 0:
@@ -206,12 +219,12 @@ def _condensed(window: MpcWindow, weights: MpcWeights, blocks: LeastSquaresBlock
     R22, r, rho = R_low[:m, :m], R_low[:m, m:], R_low[m:m + 2, m:]
     H_axis = R22.T @ R22
     g_axis = R22.T @ r  # (m, 2)
-    c = 0.5 * float((r**2).sum() + (np.triu(rho) ** 2).sum())
+    c = 0.5 * float((r**2).sum() + (rho**2).sum())  # (rho: upper triangular, as R_low)
 
     T, V = weights.T, weights.V
     H = np.zeros((3 * m, 3 * m))
     g = np.zeros(3 * m)
-    H_T = H_axis + T * np.eye(m)
+    H_T = H_axis + T * _identity(m)
     for a in (0, 1):  # (every third row and column: axis a of each step)
         H[a::3, a::3] = H_T
         g[a::3] = g_axis[:, a] - T * window.nominal[:, a]
