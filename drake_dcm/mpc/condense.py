@@ -223,13 +223,14 @@ def _condensed(window: MpcWindow, weights: MpcWeights, blocks: LeastSquaresBlock
 
     T, V = weights.T, weights.V
     H = np.zeros((3 * m, 3 * m))
-    g = np.zeros(3 * m)
     H_T = H_axis + T * _identity(m)
     for a in (0, 1):  # (every third row and column: axis a of each step)
         H[a::3, a::3] = H_T
-        g[a::3] = g_axis[:, a] - T * window.nominal[:, a]
     np.fill_diagonal(H[2::3, 2::3], V)
-    g[2::3] = -V * window.nominal[:, 2]
+    g = np.empty((m, 3))  # (step, [x, y, theta])
+    g[:, :2] = g_axis - T * window.nominal[:, :2]
+    g[:, 2] = -V * window.nominal[:, 2]
+    g = g.reshape(-1)
     c += 0.5 * T * float((window.nominal[:, :2] ** 2).sum()) + 0.5 * V * float(
         (window.nominal[:, 2] ** 2).sum())
     return CondensedCost(H, g, c, R1, Z, z, blocks, factor)

@@ -175,7 +175,7 @@ class WindowReuse:
         """`terminal_dcm`, from its tail (class docstring)."""
         if t_N >= cop.duration - 1e-12 or not self._constant(omega):  # (no tail to 1e-12 s)
             return terminal_dcm(cop, omega, t_N)
-        s = int(np.searchsorted(cop.t_end, t_N, side="right"))
+        s = int(cop.t_end.searchsorted(t_N, side="right"))
         ends = cop.tail_end_conditions(s)
         times = cop.bounds[:, s:] - t_N  # rows (start, end)
         times.round(12, out=times)
