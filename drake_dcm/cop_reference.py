@@ -34,8 +34,9 @@ _T = TypeVar("_T")
 COP_REFERENCES_KEPT = 512  #: how many references `build_cop_reference` keeps
 
 #: references by plan and config (the MPC builds the references of the same plans, the
-#: timing candidates', at every update), and their end conditions by feet and config (the
-#: timing candidates share their feet, and so do the updates of one single support)
+#: timing candidates', at every update), and their end conditions with `CopReference.derived`
+#: by feet and config (the timing candidates share their feet, and so do the updates of one
+#: single support)
 _references: dict[tuple, CopReference] = {}
 _ends: dict[tuple, tuple[np.ndarray, np.ndarray, np.ndarray, dict]] = {}
 
@@ -138,9 +139,11 @@ class CopReference:
                          lambda: self.P_s[4 * s:, :2] + self.F_e[4 * s:] @ self.feet[:, :2])
 
     def end_conditions(self, feet: np.ndarray | None = None) -> np.ndarray:
-        """E = P_s + F_e f for all three axes, shape (4S, 3); defaults to the nominal feet."""
-        feet = self.feet if feet is None else np.asarray(feet, dtype=float)
-        return self.P_s + self.F_e @ feet
+        """E = P_s + F_e f for all three axes, shape (4S, 3); defaults to the nominal feet (then
+        read-only, kept)."""
+        if feet is None:
+            return self.kept(("ends",), lambda: self.P_s + self.F_e @ self.feet)
+        return self.P_s + self.F_e @ np.asarray(feet, dtype=float)
 
     def sample(
         self, t: np.ndarray, derivative: int = 0, feet: np.ndarray | None = None
