@@ -83,8 +83,10 @@ class CopReference:
 
     @functools.cached_property
     def bounds(self) -> np.ndarray:
-        """Rows t_start and t_end (s), (2, S)."""
-        return np.stack([self.t_start, self.t_end])
+        """Rows t_start and t_end (s), (2, S), read-only."""
+        bounds = np.stack([self.t_start, self.t_end])
+        bounds.flags.writeable = False
+        return bounds
 
     @property
     def duration(self) -> float:

@@ -318,10 +318,11 @@ def _liftoff_times(initial: float, durations: tuple[float, ...]) -> tuple[float,
 @functools.lru_cache(maxsize=LIFTOFF_TIMINGS_KEPT)
 def _phase_bounds(n: int, initial: float, durations: tuple[float, ...],
                   doubles: tuple[float, ...]) -> tuple[tuple[PhaseKind, float, float, int], ...]:
-    """`FootstepPlan._bounds` of a plan with n steps and this timing (s), kept by timing."""
+    """`FootstepPlan._bounds` of a plan with n steps and this timing (s), kept by timing (an
+    invalid plan with fewer durations than steps gets the phases of its durations)."""
     bounds = [(PhaseKind.DOUBLE, 0.0, initial, -1)]
     lifts = _liftoff_times(initial, durations)
-    for i in range(n):
+    for i in range(min(n, len(durations), len(doubles))):
         t0 = lifts[i]  # liftoff_time(i)
         t1 = t0 + (durations[i] - doubles[i])  # touchdown_time(i)
         bounds += [(PhaseKind.SINGLE, t0, t1, i),
