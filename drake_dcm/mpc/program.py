@@ -11,6 +11,8 @@ step. Everything is built from matrices.
 from __future__ import annotations
 
 import dataclasses as dc
+import functools
+import math
 
 import numpy as np
 import scipy.sparse as sp
@@ -50,24 +52,31 @@ class StepConstraints:
     def num_steps(self) -> int:
         return len(self.offsets)
 
+    @functools.cached_property
+    def _limits(self) -> tuple[list[float], list[float], list[list[float]]]:
+        """yaw_lo, yaw_hi and yaw_domain as Python floats (`violation` compares scalars)."""
+        return self.yaw_lo.tolist(), self.yaw_hi.tolist(), self.yaw_domain.tolist()
+
     def violation(self, steps: np.ndarray) -> float:
         """Largest violation (m or rad) of any constraint by steps (m, 3) = [x, y, yaw]."""
         steps = np.asarray(steps, dtype=float).reshape(-1, 3)
-        yaws = steps[:, 2].tolist()
+        rows = steps.tolist()
+        yaw_lo, yaw_hi, domain = self._limits
         worst = 0.0
         for j in range(self.num_steps):
             if j == 0:
                 centers = self.stance_centers
             else:
-                s, c = self.pwl[j - 1].evaluate(yaws[j - 1])
+                s, c = self.pwl[j - 1].evaluate(rows[j - 1][2])
                 rot = np.array([[c, -s], [s, c]])
                 centers = steps[j - 1, :2] + self.offsets[j] @ rot.T
-            d = steps[j, :2] - centers
-            dist = np.sqrt(np.add.reduce(d * d, axis=1))  # |d| per row, as np.linalg.norm
-            worst = max(worst, float(dist.max()) - self.radius)
-            dyaw = yaws[j] - (self.stance_yaw if j == 0 else yaws[j - 1])
-            worst = max(worst, self.yaw_lo[j] - dyaw, dyaw - self.yaw_hi[j],
-                        self.yaw_domain[j, 0] - yaws[j], yaws[j] - self.yaw_domain[j, 1])
+            x, y, yaw = rows[j]
+            # the farther circle centre's distance (as np.linalg.norm of each row)
+            dist = max(math.sqrt((x - cx) * (x - cx) + (y - cy) * (y - cy))
+                       for cx, cy in centers.tolist())
+            dyaw = yaw - (self.stance_yaw if j == 0 else rows[j - 1][2])
+            worst = max(worst, dist - self.radius, yaw_lo[j] - dyaw, dyaw - yaw_hi[j],
+                        domain[j][0] - yaw, yaw - domain[j][1])
         if self.swing_box is not None and self.num_steps:
             worst = max(worst, float(np.max(self.swing_box[0] - steps[0, :2])),
                         float(np.max(steps[0, :2] - self.swing_box[1])))
