@@ -277,8 +277,19 @@ def run_envelope(path: str, out_dir: str | Path, opts: EnvelopeOptions,
     return report
 
 
+def limit_run(case: Case) -> dict | None:
+    """The run of a case's limit (the largest force survived), or None (none survived, or
+    the case did not finish)."""
+    if case.limit is None:
+        return None
+    return next((r for r in case.runs
+                 if r["fell"] is False and r["force_N"] == case.limit.survived), None)
+
+
 def case_record(case: Case, duration: float) -> dict:
     lim = case.limit
+    at_limit = limit_run(case)
+    summary = at_limit["summary"] if at_limit else None
     return {
         "direction_deg": case.direction_deg,
         "direction": case.direction,
@@ -289,13 +300,16 @@ def case_record(case: Case, duration: float) -> dict:
         "limit_Ns": lim.survived * duration if lim else None,
         "first_fall_N": lim.first_fall if lim else None,
         "complete": lim is not None,
+        # the MPC's update times (wall clock, ms: median, p99, max) in the run of the limit
+        "mpc_solve_ms_at_limit": (summary["mpc_solve_ms"]
+                                  if summary and summary.get("mpc_enabled") else None),
         "error": case.error,
         "runs": case.runs,
     }
 
 
 CSV_FIELDS = ("direction_deg", "phase", "controller", "limit_N", "limit_Ns", "first_fall_N",
-              "runs", "error")
+              "runs", "mpc_p99_ms_at_limit", "mpc_max_ms_at_limit", "error")
 
 
 def write_csv(report: dict, path: Path) -> None:
@@ -304,7 +318,10 @@ def write_csv(report: dict, path: Path) -> None:
         w = csv.DictWriter(f, CSV_FIELDS)
         w.writeheader()
         for c in report["cases"]:
-            w.writerow({**{k: c[k] for k in CSV_FIELDS if k != "runs"}, "runs": len(c["runs"])})
+            ms = c["mpc_solve_ms_at_limit"] or {}
+            w.writerow({**{k: c.get(k) for k in CSV_FIELDS}, "runs": len(c["runs"]),
+                        "mpc_p99_ms_at_limit": ms.get("p99"),
+                        "mpc_max_ms_at_limit": ms.get("max")})
 
 
 def phase_label(phase: float | str | None, report: dict) -> str:
@@ -372,6 +389,13 @@ def format_envelope(report: dict) -> str:
                     else format(case["limit_N"], "g"))
             cells.append(f"{cell:>12}")
         lines.append(f"{d:>8g}  {'  '.join(cells)}")
+    timed = [c for c in report["cases"] if c["mpc_solve_ms_at_limit"]]
+    if timed:
+        worst = max(timed, key=lambda c: c["mpc_solve_ms_at_limit"]["max"])
+        ms = worst["mpc_solve_ms_at_limit"]
+        lines.append(f"slowest MPC update in a run at a limit: {ms['max']:.1f} ms (p99 "
+                     f"{ms['p99']:.1f} ms; {worst['controller']} at {worst['direction_deg']:g} "
+                     f"deg, phase {worst['phase']}, {worst['limit_N']:g} N; wall clock)")
     lines.append(f"engine: {report['engine']}; runs simulated {report['runs_simulated']}, "
                  f"cached {report['runs_cached']}, errors {report['run_errors']}")
     return "\n".join(lines)

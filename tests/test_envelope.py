@@ -1,6 +1,7 @@
 """`drake-dcm envelope` and its engine: bisection, options, cases, resume, errors, and a tiny
 envelope on a 2-worker local Dask cluster checked against direct runs."""
 
+import csv
 import json
 import math
 import os
@@ -20,6 +21,7 @@ from drake_dcm.envelope import (
     EnvelopeOptions,
     bisect_limit,
     case_scenario,
+    format_envelope,
     max_runs,
     run_envelope,
 )
@@ -137,7 +139,11 @@ def fake_job(text: str, out_dir: str) -> dict:
     if controller == "mpc" and fy > 1e-9 and abs(force - 300.0) < 1e-9:
         raise RuntimeError("solver exploded")
     fell = force > limit
-    return {"fell": fell, "fall_reason": "fake" if fell else "", "steps_taken": 6 - 3 * fell}
+    summary = {"fell": fell, "fall_reason": "fake" if fell else "", "steps_taken": 6 - 3 * fell,
+               "mpc_enabled": s["mpc"]["enabled"]}
+    if s["mpc"]["enabled"]:  # update times that grow with the force (ms)
+        summary["mpc_solve_ms"] = {"median": 1.0, "p99": force / 100.0, "max": force / 10.0}
+    return summary
 
 
 def never_run(text: str, out_dir: str) -> dict:
@@ -173,8 +179,18 @@ def test_envelope_outputs_resume_and_errors(tmp_path, inproc_scheduler):
         assert c["limit_N"] == 20.0 * (limit // 20.0) and c["first_fall_N"] == c["limit_N"] + 20
         assert c["limit_Ns"] == pytest.approx(c["limit_N"] * 0.1)
         assert all(r["summary"]["fell"] == (r["force_N"] > limit) for r in c["runs"])
+        # the MPC's update times of the run at the limit (none for the fixed steps)
+        assert c["mpc_solve_ms_at_limit"] == (None if c["controller"] == "fixed" else {
+            "median": 1.0, "p99": c["limit_N"] / 100.0, "max": c["limit_N"] / 10.0})
     assert report["run_errors"] == 2 and report["runs_cached"] == 0
-    assert len((tmp_path / "envelope.csv").read_text().splitlines()) == 1 + 24
+    rows = list(csv.DictReader((tmp_path / "envelope.csv").open()))
+    assert len(rows) == 24
+    mpc0 = next(r for r in rows if r["controller"] == "mpc" and r["direction_deg"] == "0.0"
+                and r["phase"] == "0.5")
+    assert (mpc0["limit_N"], mpc0["mpc_p99_ms_at_limit"], mpc0["mpc_max_ms_at_limit"]) == (
+        "320.0", "3.2", "32.0")
+    assert "slowest MPC update in a run at a limit: 32.0 ms (p99 3.2 ms; mpc at 0 deg" in (
+        format_envelope(report))
     assert (tmp_path / "envelope.png").stat().st_size > 10_000
     assert json.loads((tmp_path / "envelope.json").read_text())["cases"] == report["cases"]
 
