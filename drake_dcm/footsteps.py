@@ -287,7 +287,10 @@ class FootstepPlan:
         return [self._phase(*bounds) for bounds in self._bounds()]
 
     def _bounds(self) -> tuple[tuple[PhaseKind, float, float, int], ...]:
-        """(kind, t_start, t_end, step_index) of every phase in order (s)."""
+        """(kind, t_start, t_end, step_index) of every phase in order (s); a plan without a
+        duration per step raises validate's error naming the field."""
+        if not len(self.step_durations) == len(self.double_support_durations) == self.num_steps:
+            self.validate()
         return _phase_bounds(self.num_steps, self.initial_double_support_duration,
                              tuple(self.step_durations), tuple(self.double_support_durations))
 
@@ -318,11 +321,10 @@ def _liftoff_times(initial: float, durations: tuple[float, ...]) -> tuple[float,
 @functools.lru_cache(maxsize=LIFTOFF_TIMINGS_KEPT)
 def _phase_bounds(n: int, initial: float, durations: tuple[float, ...],
                   doubles: tuple[float, ...]) -> tuple[tuple[PhaseKind, float, float, int], ...]:
-    """`FootstepPlan._bounds` of a plan with n steps and this timing (s), kept by timing (an
-    invalid plan with fewer durations than steps gets the phases of its durations)."""
+    """`FootstepPlan._bounds` of a plan with n steps and this timing (s), kept by timing."""
     bounds = [(PhaseKind.DOUBLE, 0.0, initial, -1)]
     lifts = _liftoff_times(initial, durations)
-    for i in range(min(n, len(durations), len(doubles))):
+    for i in range(n):
         t0 = lifts[i]  # liftoff_time(i)
         t1 = t0 + (durations[i] - doubles[i])  # touchdown_time(i)
         bounds += [(PhaseKind.SINGLE, t0, t1, i),

@@ -79,3 +79,18 @@ def test_phase_at_is_the_phase_of_the_schedule():
     phases = plan.phases()
     for t in np.linspace(-0.5, plan.duration + 0.5, 97):
         assert plan.phase_at(t) == next((p for p in phases if t < p.t_end), phases[-1])
+
+
+@pytest.mark.parametrize("field,entries", [("step_durations", 3), ("double_support_durations", 5)])
+def test_phases_of_a_plan_without_a_duration_per_step_name_the_field(field, entries):
+    """The phase schedule of a plan whose durations do not match its steps raises validate's
+    error (not an index error, and not the phases of the durations it has)."""
+    import dataclasses as dc
+
+    plan = generate_walk(WalkConfig(num_steps=4))
+    durations = getattr(plan, field)
+    bad = dc.replace(plan, **{field: (durations + durations)[:entries]})
+    for call in (bad.phases, lambda: bad.phase_at(0.5)):
+        with pytest.raises(ConfigError, match=rf"plan.{field} has {entries} entries: must have "
+                                              r"one per step \(4\)"):
+            call()
